@@ -1,0 +1,107 @@
+"""The controller contract and the controller registry.
+
+A controller is built by `make_controller(name, robot=None, seed=0, **options)` from its nominal
+robot model (never the plant's), runs at a fixed sampling time, and is called once per sample:
+`step(q, qd, q_ref, qd_ref, qdd_ref) -> tau`, all float64 arrays of shape (3,), tau in N m, with the
+measured position and the estimated velocity. It may keep internal state; `reset()` restores the
+state it had when built (same seed, same weights).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .._validation import positive_float
+from ..errors import ConfigError
+from ..robot import Robot, default_robot
+from ..scenarios import DEFAULT_SAMPLE_TIME_S
+
+
+class Controller(ABC):
+    """Base class: subclasses declare `name`, an `Options` frozen dataclass, `reset` and `step`."""
+
+    name: ClassVar[str]
+    Options: ClassVar[type]
+
+    def __init__(self, robot: Robot, options: Any, *, seed: int = 0,
+                 sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> None:
+        self.robot = robot
+        self.options = options
+        if not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+        self.seed = int(seed)
+        self.sample_time_s = positive_float("sample_time_s", sample_time_s)
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Return to the initial internal state."""
+
+    @abstractmethod
+    def step(self, q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray,
+             qdd_ref: np.ndarray) -> np.ndarray:
+        """Joint torque command (3,) N m for this sample."""
+
+    def describe(self) -> dict[str, Any]:
+        """Name, seed and options as plain data (for result metadata)."""
+        return {"name": self.name, "seed": self.seed, "sample_time_s": self.sample_time_s,
+                "options": _plain(dataclasses.asdict(self.options))}
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+_REGISTRY: dict[str, type[Controller]] = {}
+
+
+def register_controller(cls: type[Controller]) -> type[Controller]:
+    """Class decorator: make `cls` available to make_controller under cls.name."""
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def controller_names() -> list[str]:
+    return list(_REGISTRY)
+
+
+def controller_options(name: str) -> type:
+    """The Options dataclass of a registered controller."""
+    return _controller_class(name).Options
+
+
+def _controller_class(name: str) -> type[Controller]:
+    if name not in _REGISTRY:
+        raise ConfigError(f"unknown controller {name!r}; known: {controller_names()}")
+    return _REGISTRY[name]
+
+
+def build_options(options_type: type, given: dict[str, Any], *, what: str) -> Any:
+    """Instantiate an Options dataclass, rejecting unknown keys with the list of allowed ones."""
+    allowed = [f.name for f in dataclasses.fields(options_type)]
+    unknown = sorted(set(given) - set(allowed))
+    if unknown:
+        raise ConfigError(f"unknown option(s) {unknown} for {what}; allowed: {sorted(allowed)}")
+    return options_type(**given)
+
+
+def make_controller(name: str, robot: Robot | None = None, seed: int = 0, *,
+                    sample_time_s: float = DEFAULT_SAMPLE_TIME_S, **options: Any) -> Controller:
+    """Build the registered controller `name` on the nominal model `robot` (default_robot())."""
+    cls = _controller_class(name)
+    opts = build_options(cls.Options, options, what=f"controller {name!r}")
+    return cls(robot if robot is not None else default_robot(), opts, seed=seed,
+               sample_time_s=sample_time_s)
+
+
+ControllerFactory = Callable[..., Controller]

@@ -1,0 +1,148 @@
+"""Rigid-body dynamics of the arm, Eq. (1): T = M(q) qdd + h(q, qd) + G_f(q) + F(qd).
+
+Computed by the recursive Newton-Euler algorithm in the base frame; the direct-drive rotor inertia
+enters as an armature term (J_rotor qdd on its own joint). The payload is part of link 3 (robot.py).
+Kernels (leading underscore) are plain functions over the RobotArrays; the public functions take a
+Robot, validate shapes, and return float64 arrays: torques in N m, angles in rad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._validation import state_vector
+from ._jit import kernel
+from .kinematics import _cross, _link_frames, _matmul, _matvec
+from .robot import Robot, RobotArrays
+
+_ZERO3 = np.zeros(3)
+
+
+@kernel
+def _rnea(a: RobotArrays, q, qd, qdd, gravity) -> np.ndarray:
+    """Joint torques (3,) of the rigid arm (no friction) for (q, qd, qdd) under `gravity` (3,)."""
+    rot, origin = _link_frames(a.joint_pos, a.joint_axis, q)
+    force = np.empty((3, 3))
+    moment = np.empty((3, 3))
+    lever = np.empty((3, 3))
+    axes = np.empty((3, 3))
+    omega = np.zeros(3)
+    alpha = np.zeros(3)
+    acc = -gravity            # acceleration of the previous origin, gravity as a base acceleration
+    o_prev = np.zeros(3)
+    for i in range(3):
+        z = _matvec(rot[i], a.joint_axis[i])
+        axes[i] = z
+        step = origin[i] - o_prev
+        acc = acc + _cross(alpha, step) + _cross(omega, _cross(omega, step))
+        alpha = alpha + z * qdd[i] + _cross(omega, z * qd[i])
+        omega = omega + z * qd[i]
+        c = _matvec(rot[i], a.com[i])
+        lever[i] = c
+        acc_com = acc + _cross(alpha, c) + _cross(omega, _cross(omega, c))
+        inertia_w = _matmul(_matmul(rot[i], a.inertia[i]), rot[i].T)
+        force[i] = a.mass[i] * acc_com
+        moment[i] = _matvec(inertia_w, alpha) + _cross(omega, _matvec(inertia_w, omega))
+        o_prev = origin[i]
+    tau = np.empty(3)
+    f_next = np.zeros(3)
+    n_next = np.zeros(3)
+    for i in range(2, -1, -1):
+        to_next = origin[i + 1] - origin[i] if i < 2 else np.zeros(3)
+        n = moment[i] + n_next + _cross(lever[i], force[i]) + _cross(to_next, f_next)
+        f_next = force[i] + f_next
+        n_next = n
+        tau[i] = axes[i][0] * n[0] + axes[i][1] * n[1] + axes[i][2] * n[2] + a.rotor[i] * qdd[i]
+    return tau
+
+
+@kernel
+def _mass_matrix(a: RobotArrays, q) -> np.ndarray:
+    m = np.empty((3, 3))
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = 1.0
+        m[:, j] = _rnea(a, q, np.zeros(3), e, np.zeros(3))
+    return 0.5 * (m + m.T)
+
+
+@kernel
+def _friction(a: RobotArrays, qd) -> np.ndarray:
+    return a.viscous * qd + a.coulomb * np.tanh(qd / a.coulomb_eps)
+
+
+@kernel
+def _forward_dynamics(a: RobotArrays, q, qd, tau) -> np.ndarray:
+    rhs = tau - _rnea(a, q, qd, np.zeros(3), a.gravity) - _friction(a, qd)
+    return _solve_spd3(_mass_matrix(a, q), rhs)
+
+
+@kernel
+def _solve_spd3(m: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with m x = b for a symmetric positive definite (3, 3) m, by Cholesky factorisation."""
+    l00 = np.sqrt(m[0, 0])
+    l10 = m[1, 0] / l00
+    l20 = m[2, 0] / l00
+    l11 = np.sqrt(m[1, 1] - l10 * l10)
+    l21 = (m[2, 1] - l20 * l10) / l11
+    l22 = np.sqrt(m[2, 2] - l20 * l20 - l21 * l21)
+    y0 = b[0] / l00
+    y1 = (b[1] - l10 * y0) / l11
+    y2 = (b[2] - l20 * y0 - l21 * y1) / l22
+    x2 = y2 / l22
+    x1 = (y1 - l21 * x2) / l11
+    x0 = (y0 - l10 * x1 - l20 * x2) / l00
+    x = np.empty(3)
+    x[0] = x0
+    x[1] = x1
+    x[2] = x2
+    return x
+
+
+def mass_matrix(robot: Robot, q: object) -> np.ndarray:
+    """Joint-space inertia matrix M(q) (3, 3), kg m^2, symmetric positive definite (rotors included)."""
+    return _mass_matrix(robot.arrays, state_vector("q", q))
+
+
+def bias_torque(robot: Robot, q: object, qd: object) -> np.ndarray:
+    """h(q, qd) + G_f(q) (3,) N m: Coriolis, centrifugal and gravity torque, no friction."""
+    a = robot.arrays
+    return _rnea(a, state_vector("q", q), state_vector("qd", qd), _ZERO3, a.gravity)
+
+
+def gravity_torque(robot: Robot, q: object) -> np.ndarray:
+    """G_f(q) (3,) N m: the torque that holds the arm still against gravity at q."""
+    a = robot.arrays
+    return _rnea(a, state_vector("q", q), _ZERO3, _ZERO3, a.gravity)
+
+
+def friction_torque(robot: Robot, qd: object) -> np.ndarray:
+    """F(qd) (3,) N m: viscous plus smoothed Coulomb friction, opposing the motion."""
+    return _friction(robot.arrays, state_vector("qd", qd))
+
+
+def inverse_dynamics(robot: Robot, q: object, qd: object, qdd: object) -> np.ndarray:
+    """T (3,) N m of Eq. (1) without disturbance: M qdd + h + G_f + F."""
+    a = robot.arrays
+    qd = state_vector("qd", qd)
+    return _rnea(a, state_vector("q", q), qd, state_vector("qdd", qdd), a.gravity) + _friction(a, qd)
+
+
+def forward_dynamics(robot: Robot, q: object, qd: object, tau: object) -> np.ndarray:
+    """Joint accelerations qdd (3,) rad/s^2 produced by the torque tau (3,) N m (inverse of the above)."""
+    return _forward_dynamics(robot.arrays, state_vector("q", q), state_vector("qd", qd),
+                             state_vector("tau", tau))
+
+
+def kinetic_energy(robot: Robot, q: object, qd: object) -> float:
+    """0.5 qd^T M(q) qd, J."""
+    qd = state_vector("qd", qd)
+    return float(0.5 * qd @ mass_matrix(robot, q) @ qd)
+
+
+def potential_energy(robot: Robot, q: object) -> float:
+    """Gravitational potential energy sum_i m_i g z_ci, J (zero at the base origin's height)."""
+    a = robot.arrays
+    rot, origin = _link_frames(a.joint_pos, a.joint_axis, state_vector("q", q))
+    com_world = origin + np.einsum("ijk,ik->ij", rot, a.com)
+    return float(-np.sum(a.mass * (com_world @ a.gravity)))

@@ -1,0 +1,75 @@
+"""The plant interface and the analytic plant (this package's own dynamics, integrated by RK4).
+
+A plant holds the true state and true parameters; the loop only asks it to advance under a held
+torque, to change its payload, and to report its true state for recording and sensing.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from ._validation import state_vector
+from .errors import ConfigError
+from .integrators import _integrate_held
+from .robot import Payload, Robot
+
+
+class Plant(ABC):
+    """A simulated arm the loop can drive."""
+
+    @property
+    @abstractmethod
+    def robot(self) -> Robot:
+        """The plant's true robot, current payload included."""
+
+    @abstractmethod
+    def reset(self, q0: np.ndarray, qd0: np.ndarray) -> None:
+        """Put the arm at rest state (q0, qd0)."""
+
+    @abstractmethod
+    def set_payload(self, payload: Payload) -> None:
+        """Change the tip payload now (the dynamics change from this instant on)."""
+
+    @abstractmethod
+    def advance(self, tau_Nm: np.ndarray, duration_s: float) -> None:
+        """Integrate the true dynamics for duration_s under the constant joint torque tau_Nm (3,)."""
+
+    @property
+    @abstractmethod
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """True (q, qd), rad and rad/s, copies."""
+
+
+class AnalyticPlant(Plant):
+    """The arm of robot.py / dynamics.py, integrated with `substeps` RK4 steps per advance."""
+
+    name = "analytic"
+
+    def __init__(self, robot: Robot, *, substeps: int = 4) -> None:
+        if not isinstance(substeps, int) or substeps < 1:
+            raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")
+        self._robot = robot
+        self.substeps = substeps
+        self._q = np.zeros(3)
+        self._qd = np.zeros(3)
+
+    @property
+    def robot(self) -> Robot:
+        return self._robot
+
+    def reset(self, q0: np.ndarray, qd0: np.ndarray) -> None:
+        self._q = state_vector("q0", q0).copy()
+        self._qd = state_vector("qd0", qd0).copy()
+
+    def set_payload(self, payload: Payload) -> None:
+        self._robot = self._robot.with_payload(payload)
+
+    def advance(self, tau_Nm: np.ndarray, duration_s: float) -> None:
+        self._q, self._qd = _integrate_held(self._robot.arrays, self._q, self._qd,
+                                            np.asarray(tau_Nm, dtype=np.float64), duration_s, self.substeps)
+
+    @property
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._q.copy(), self._qd.copy()

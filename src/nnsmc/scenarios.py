@@ -1,0 +1,177 @@
+"""Scenarios: what happens during a run (reference trajectory, payload changes, disturbances, duration).
+
+Scenarios are registered by name; `scenario(name, **options)` builds one, rejecting unknown options.
+Events take effect at the first control sample at or after their time.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validation import as_tuple, finite_float, positive_float, vector
+from .errors import ConfigError
+from .robot import Payload, Robot, default_robot
+from .trajectory import PTPMove, Trajectory
+
+DEFAULT_SAMPLE_TIME_S = 0.002
+
+
+@dataclass(frozen=True)
+class PayloadChange:
+    """At time_s the tip payload becomes `payload`."""
+
+    time_s: float
+    payload: Payload
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "time_s", finite_float("payload change time_s", self.time_s, low=0.0))
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """An external joint torque torque_Nm (3,) acting from start_s until end_s (not clipped)."""
+
+    start_s: float
+    end_s: float
+    torque_Nm: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start_s", finite_float("disturbance start_s", self.start_s, low=0.0))
+        object.__setattr__(self, "end_s", finite_float("disturbance end_s", self.end_s, low=self.start_s))
+        object.__setattr__(self, "torque_Nm", as_tuple(vector("disturbance torque_Nm", self.torque_Nm, 3)))
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A stretch of the run scored on its own: the PTP move, or the rest after one load change."""
+
+    label: str
+    start_s: float
+    end_s: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything a run needs besides the robot, the controller and the plant."""
+
+    name: str
+    duration_s: float
+    trajectory: Trajectory
+    initial_payload: Payload = field(default_factory=Payload)
+    payload_changes: tuple[PayloadChange, ...] = ()
+    disturbances: tuple[Disturbance, ...] = ()
+    sample_time_s: float = DEFAULT_SAMPLE_TIME_S
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "duration_s", positive_float("duration_s", self.duration_s))
+        object.__setattr__(self, "sample_time_s", positive_float("sample_time_s", self.sample_time_s))
+        object.__setattr__(self, "payload_changes",
+                           tuple(sorted(self.payload_changes, key=lambda c: c.time_s)))
+        object.__setattr__(self, "disturbances", tuple(self.disturbances))
+        last_event = max([self.trajectory.end_s]
+                         + [c.time_s for c in self.payload_changes]
+                         + [d.start_s for d in self.disturbances])
+        if self.duration_s <= last_event:
+            raise ConfigError(f"duration_s = {self.duration_s} s must be longer than the scenario's last "
+                              f"event at {last_event} s")
+
+    @property
+    def n_samples(self) -> int:
+        """Number of control samples, t_k = k Ts for k = 0 .. n_samples - 1."""
+        return int(round(self.duration_s / self.sample_time_s)) + 1
+
+    @property
+    def q0_rad(self) -> np.ndarray:
+        return np.array(self.trajectory.q0_rad)
+
+    @property
+    def phases(self) -> tuple[Phase, ...]:
+        """The motion phase from t = 0, then one phase per payload change, each up to the next."""
+        starts = [("ptp", 0.0)] + [(f"load{i + 1}", c.time_s) for i, c in enumerate(self.payload_changes)]
+        ends = [s for _, s in starts[1:]] + [self.duration_s]
+        return tuple(Phase(label, start, end) for (label, start), end in zip(starts, ends))
+
+
+ScenarioFactory = Callable[..., Scenario]
+_REGISTRY: dict[str, ScenarioFactory] = {}
+
+
+def register_scenario(name: str) -> Callable[[ScenarioFactory], ScenarioFactory]:
+    """Decorator: register a factory taking keyword-only options and returning a Scenario."""
+    def decorate(factory: ScenarioFactory) -> ScenarioFactory:
+        _REGISTRY[name] = factory
+        return factory
+    return decorate
+
+
+def scenario_names() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def scenario(name: str, **options: object) -> Scenario:
+    """Build the registered scenario `name` with the given options."""
+    if name not in _REGISTRY:
+        raise ConfigError(f"unknown scenario {name!r}; known: {scenario_names()}")
+    factory = _REGISTRY[name]
+    allowed = [p for p in inspect.signature(factory).parameters]
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ConfigError(f"unknown option(s) {unknown} for scenario {name!r}; allowed: {sorted(allowed)}")
+    return factory(**options)
+
+
+def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float) -> float:
+    """Tip point mass (kg) whose own gravity torque at pose q equals `fraction` of the motor's maximal
+    torque at the joint where that ratio is highest (the "most loaded joint")."""
+    from .dynamics import gravity_torque
+
+    fraction = finite_float("load_fraction", fraction, low=0.0, low_inclusive=False, high=1.0)
+    per_kg = np.abs(gravity_torque(robot.with_payload(1.0), q) - gravity_torque(robot.with_payload(0.0), q))
+    ratio = per_kg / robot.torque_limits_Nm
+    if np.max(ratio) <= 0.0:
+        raise ConfigError(f"a tip payload exerts no gravity torque at q = {q.tolist()}")
+    return float(fraction / np.max(ratio))
+
+
+@register_scenario("ptp")
+def _ptp(*, goal_rad: float = 1.0, move_duration_s: float = 1.0, payload_kg: float = 5.0,
+         payload_time_s: float = 3.0, duration_s: float = 6.0,
+         sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
+    """PTP move of all joints from 0 to goal_rad, then a payload step at rest."""
+    goal = vector("goal_rad", goal_rad, 3)
+    return Scenario(
+        name="ptp",
+        duration_s=duration_s,
+        trajectory=Trajectory((0.0, 0.0, 0.0), (PTPMove(0.0, move_duration_s, as_tuple(goal)),)),
+        payload_changes=(PayloadChange(payload_time_s, Payload(payload_kg)),),
+        sample_time_s=sample_time_s,
+    )
+
+
+@register_scenario("paper")
+def _paper(*, goal_rad: float = 1.0, move_duration_s: float = 1.0, load_fraction: float = 0.8,
+           payload_kg: float | None = None, first_change_s: float = 4.0, change_interval_s: float = 4.0,
+           n_changes: int = 4, duration_s: float = 20.0,
+           sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
+    """Section 2 of the paper: PTP of all joints from 0 to 1 rad, then at rest the payload is put on
+    and taken off n_changes times. The payload mass defaults to load_fraction (80 %) of the most
+    loaded motor's maximal torque at the goal pose (payload_for_load_fraction)."""
+    goal = vector("goal_rad", goal_rad, 3)
+    if not isinstance(n_changes, int) or n_changes < 1:
+        raise ConfigError(f"n_changes must be an integer >= 1, got {n_changes!r}")
+    change_interval_s = positive_float("change_interval_s", change_interval_s)
+    mass = (payload_for_load_fraction(default_robot(), goal, load_fraction) if payload_kg is None
+            else positive_float("payload_kg", payload_kg))
+    changes = tuple(PayloadChange(first_change_s + i * change_interval_s, Payload(mass if i % 2 == 0 else 0.0))
+                    for i in range(n_changes))
+    return Scenario(
+        name="paper",
+        duration_s=duration_s,
+        trajectory=Trajectory((0.0, 0.0, 0.0), (PTPMove(0.0, move_duration_s, as_tuple(goal)),)),
+        payload_changes=changes,
+        sample_time_s=sample_time_s,
+    )
