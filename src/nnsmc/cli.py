@@ -46,5 +46,85 @@ def demo(out: Path | None, duration: float | None) -> None:
     click.echo(f"wrote {out}")
 
 
+def _progress_bar(total: int):
+    """A tqdm bar over all samples of all runs, labelled with the running controller."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="sample", unit_scale=True, dynamic_ncols=True, mininterval=0.5)
+    done: dict[str, int] = {}
+
+    def update(name: str, k: int, n: int) -> None:
+        if k % 250 == 0 or k == n - 1:
+            bar.set_description(name)
+            bar.update(k - done.get(name, 0))
+            done[name] = k
+    return bar, update
+
+
+def _run_and_report(configs, out: Path) -> None:
+    from .experiment import Prepared, run_experiments
+    from .robot import default_robot
+
+    robot = default_robot()
+    total = sum(Prepared(c, robot).scenario.n_samples for c in configs)
+    bar, update = _progress_bar(total)
+    try:
+        summary = run_experiments(configs, out, progress=update)
+    finally:
+        bar.close()
+    click.echo((out / "summary.md").read_text())
+    diverged = [n for n, s in summary["controllers"].items() if s["diverged"]]
+    if diverged:
+        click.echo(f"diverged: {', '.join(diverged)} (their records up to the stop are written)")
+    click.echo(f"wrote {out}")
+
+
+@main.command()
+@click.option("--controllers", default="cnnsmc,dnnsmc,scnnsmc,sdnnsmc", show_default=True,
+              help="Comma-separated controller names.")
+@click.option("--duration", type=float, default=None, help="Simulated seconds (default: the scenario's).")
+@click.option("--preset", type=click.Choice(["tuned", "paper"]), default="tuned", show_default=True,
+              help="Gain preset of the neural-network controllers.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the initial weights (and sensor noise).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default: results/reproduce-TIMESTAMP).")
+def reproduce(controllers: str, duration: float | None, preset: str, seed: int, out: Path | None) -> None:
+    """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
+    from .controllers import controller_names
+    from .controllers.nnsmc import NNSMCOptions
+    from .experiment import ExperimentConfig
+
+    names = [n.strip() for n in controllers.split(",") if n.strip()]
+    if not names:
+        raise click.BadParameter("give at least one controller", param_hint="--controllers")
+    unknown = [n for n in names if n not in controller_names()]
+    if unknown:
+        raise click.BadParameter(f"unknown controller(s) {unknown}; known: {controller_names()}",
+                                 param_hint="--controllers")
+    scen = {"name": "paper"} if duration is None else {"name": "paper", "duration_s": duration}
+    configs = [ExperimentConfig(n, seed=seed, scenario=scen,
+                                controller_options={"preset": preset} if _takes_preset(n, NNSMCOptions) else {})
+               for n in names]
+    _run_and_report(configs, out if out is not None else _default_out("reproduce"))
+
+
+def _takes_preset(name: str, options_type: type) -> bool:
+    from .controllers import controller_options
+
+    return controller_options(name) is options_type
+
+
+@main.command()
+@click.argument("config", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default: results/run-TIMESTAMP).")
+def run(config: Path, out: Path | None) -> None:
+    """Run one experiment described in a TOML file (see the README for an example)."""
+    from .experiment import ExperimentConfig
+
+    _run_and_report([ExperimentConfig.from_toml(config)], out if out is not None else _default_out("run"))
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -12,7 +12,8 @@ import numpy as np
 
 from ._validation import state_vector
 from ._jit import kernel
-from .kinematics import _cross, _link_frames, _matmul, _matvec
+from . import _vec3 as v3
+from .kinematics import _link_frames
 from .robot import Robot, RobotArrays
 
 _ZERO3 = np.zeros(3)
@@ -21,38 +22,42 @@ _ZERO3 = np.zeros(3)
 @kernel
 def _rnea(a: RobotArrays, q, qd, qdd, gravity) -> np.ndarray:
     """Joint torques (3,) of the rigid arm (no friction) for (q, qd, qdd) under `gravity` (3,)."""
-    rot, origin = _link_frames(a.joint_pos, a.joint_axis, q)
-    force = np.empty((3, 3))
-    moment = np.empty((3, 3))
-    lever = np.empty((3, 3))
-    axes = np.empty((3, 3))
-    omega = np.zeros(3)
-    alpha = np.zeros(3)
-    acc = -gravity            # acceleration of the previous origin, gravity as a base acceleration
-    o_prev = np.zeros(3)
+    work = np.empty((5, 3, 3))   # per link: axis, origin, centre-of-mass lever, force, moment
+    rot = v3.IDENTITY
+    origin = v3.ZERO
+    omega = v3.ZERO
+    alpha = v3.ZERO
+    acc = v3.scale(v3.of(gravity), -1.0)   # gravity as an upward acceleration of the base
     for i in range(3):
-        z = _matvec(rot[i], a.joint_axis[i])
-        axes[i] = z
-        step = origin[i] - o_prev
-        acc = acc + _cross(alpha, step) + _cross(omega, _cross(omega, step))
-        alpha = alpha + z * qdd[i] + _cross(omega, z * qd[i])
-        omega = omega + z * qd[i]
-        c = _matvec(rot[i], a.com[i])
-        lever[i] = c
-        acc_com = acc + _cross(alpha, c) + _cross(omega, _cross(omega, c))
-        inertia_w = _matmul(_matmul(rot[i], a.inertia[i]), rot[i].T)
-        force[i] = a.mass[i] * acc_com
-        moment[i] = _matvec(inertia_w, alpha) + _cross(omega, _matvec(inertia_w, omega))
-        o_prev = origin[i]
+        step = v3.matvec(rot, v3.of(a.joint_pos[i]))
+        origin = v3.add(origin, step)
+        rot = v3.matmul(rot, v3.axis_rotation(v3.of(a.joint_axis[i]), q[i]))
+        z = v3.matvec(rot, v3.of(a.joint_axis[i]))
+        acc = v3.add(acc, v3.add(v3.cross(alpha, step), v3.cross(omega, v3.cross(omega, step))))
+        alpha = v3.add(v3.add(alpha, v3.scale(z, qdd[i])), v3.cross(omega, v3.scale(z, qd[i])))
+        omega = v3.add(omega, v3.scale(z, qd[i]))
+        lever = v3.matvec(rot, v3.of(a.com[i]))
+        acc_com = v3.add(acc, v3.add(v3.cross(alpha, lever), v3.cross(omega, v3.cross(omega, lever))))
+        inertia_w = v3.matmul(v3.matmul(rot, v3.mat_of(a.inertia[i])), v3.transpose(rot))
+        force = v3.scale(acc_com, a.mass[i])
+        moment = v3.add(v3.matvec(inertia_w, alpha), v3.cross(omega, v3.matvec(inertia_w, omega)))
+        for r in range(3):
+            work[0, i, r] = z[r]
+            work[1, i, r] = origin[r]
+            work[2, i, r] = lever[r]
+            work[3, i, r] = force[r]
+            work[4, i, r] = moment[r]
     tau = np.empty(3)
-    f_next = np.zeros(3)
-    n_next = np.zeros(3)
+    f_next = v3.ZERO
+    n_next = v3.ZERO
     for i in range(2, -1, -1):
-        to_next = origin[i + 1] - origin[i] if i < 2 else np.zeros(3)
-        n = moment[i] + n_next + _cross(lever[i], force[i]) + _cross(to_next, f_next)
-        f_next = force[i] + f_next
+        to_next = v3.sub(v3.of(work[1, i + 1]), v3.of(work[1, i])) if i < 2 else v3.ZERO
+        force = v3.of(work[3, i])
+        n = v3.add(v3.add(v3.of(work[4, i]), n_next),
+                   v3.add(v3.cross(v3.of(work[2, i]), force), v3.cross(to_next, f_next)))
+        f_next = v3.add(force, f_next)
         n_next = n
-        tau[i] = axes[i][0] * n[0] + axes[i][1] * n[1] + axes[i][2] * n[2] + a.rotor[i] * qdd[i]
+        tau[i] = v3.dot(v3.of(work[0, i]), n) + a.rotor[i] * qdd[i]
     return tau
 
 

@@ -1,18 +1,134 @@
-"""Running named experiments and writing their outputs (results, summaries, figures) to a folder."""
+"""Experiments: a run described by plain data (a TOML file or defaults), executed and written out.
+
+An experiment is a pure function of its configuration and seed. `run_experiments` runs several
+(one per controller), keeps going when one diverges, and writes into one folder:
+summary.json, summary.md (beside the paper's reported values), figures, and each run's result file.
+"""
 
 from __future__ import annotations
 
 import json
 import math
+import tomllib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import metrics
-from .controllers import make_controller
+from .controllers import controller_names, make_controller
+from .errors import ConfigError
+from .plant import AnalyticPlant, Plant
 from .plotting import plot_joints, plot_tip_error
-from .robot import default_robot
+from .result import Result
+from .robot import Robot, default_robot
 from .scenarios import scenario
+from .sensors import SensorConfig
 from .simulation import simulate
+
+PLANTS = ("analytic",)
+CONFIG_KEYS = ("controller", "seed", "controller_options", "scenario", "plant", "sensor")
+PAPER_CONTROLLERS = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
+
+# Section 2.2 of the paper, as reported (strings: the paper gives ranges and words, not only numbers)
+PAPER_REPORTED: dict[str, dict[str, str]] = {
+    "cnnsmc": {"ptp_peak": "4", "ptp_settle": "2", "load_peak": "4-5", "load_settle": "1",
+               "steady": "practically zero", "step": "1750 (with kinematics, interpolation)"},
+    "dnnsmc": {"ptp_peak": "16", "ptp_settle": "longer than CNNSMC", "load_peak": "4-5", "load_settle": "2",
+               "steady": "almost zero", "step": "1050 (all three axes)"},
+    "scnnsmc": {"ptp_peak": "32", "ptp_settle": "about 5", "load_peak": "66 falling to 5",
+                "load_settle": "2", "steady": "falls over the experiment", "step": "not given"},
+    "sdnnsmc": {"ptp_peak": "18", "ptp_settle": "not given", "load_peak": "10-17", "load_settle": "5",
+                "steady": "0.5-1", "step": "not given"},
+}
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One run: controller and its options, seed, scenario (name and options), plant, sensor."""
+
+    controller: str
+    seed: int = 0
+    controller_options: dict[str, Any] = field(default_factory=dict)
+    scenario: dict[str, Any] = field(default_factory=lambda: {"name": "paper"})
+    plant: dict[str, Any] = field(default_factory=lambda: {"name": "analytic"})
+    sensor: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, source: str = "configuration") -> ExperimentConfig:
+        unknown = sorted(set(data) - set(CONFIG_KEYS))
+        if unknown:
+            raise ConfigError(f"unknown key(s) {unknown} in {source}; allowed: {list(CONFIG_KEYS)}")
+        if "controller" not in data:
+            raise ConfigError(f"{source} must name a controller (one of {controller_names()})")
+        for table in ("controller_options", "scenario", "plant", "sensor"):
+            if table in data and not isinstance(data[table], dict):
+                raise ConfigError(f"[{table}] in {source} must be a table, got {data[table]!r}")
+        seed = data.get("seed", 0)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+        scen = dict(data.get("scenario", {"name": "paper"}))
+        scen.setdefault("name", "paper")
+        plant = dict(data.get("plant", {}))
+        plant.setdefault("name", "analytic")
+        return cls(controller=str(data["controller"]), seed=seed,
+                   controller_options=dict(data.get("controller_options", {})),
+                   scenario=scen, plant=plant, sensor=dict(data.get("sensor", {})))
+
+    @classmethod
+    def from_toml(cls, path: Path) -> ExperimentConfig:
+        if not path.is_file():
+            raise ConfigError(f"no configuration file at {path}")
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+        return cls.from_dict(data, source=str(path))
+
+
+def build_plant(robot: Robot, spec: dict[str, Any]) -> Plant:
+    """The plant named in spec["name"] on the true robot, with its remaining keys as options."""
+    options = dict(spec)
+    name = options.pop("name", "analytic")
+    if name not in PLANTS:
+        raise ConfigError(f"unknown plant {name!r}; known: {list(PLANTS)}")
+    allowed = ["substeps"]
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ConfigError(f"unknown option(s) {unknown} for plant {name!r}; allowed: {allowed}")
+    return AnalyticPlant(robot, **options)
+
+
+def build_sensor(spec: dict[str, Any]) -> SensorConfig:
+    allowed = list(SensorConfig.__dataclass_fields__)
+    unknown = sorted(set(spec) - set(allowed))
+    if unknown:
+        raise ConfigError(f"unknown sensor option(s) {unknown}; allowed: {allowed}")
+    return SensorConfig(**spec)
+
+
+@dataclass
+class Prepared:
+    """A validated experiment, ready to run (everything built before any run starts)."""
+
+    config: ExperimentConfig
+    robot: Robot
+
+    def __post_init__(self) -> None:
+        scen_options = dict(self.config.scenario)
+        self.scenario = scenario(scen_options.pop("name"), **scen_options)
+        self.controller = make_controller(self.config.controller, self.robot, seed=self.config.seed,
+                                          sample_time_s=self.scenario.sample_time_s,
+                                          **self.config.controller_options)
+        self.sensor = build_sensor(self.config.sensor)
+        build_plant(self.robot, self.config.plant)  # validate now, build fresh per run
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> Result:
+        plant = build_plant(self.robot.with_payload(self.scenario.initial_payload), self.config.plant)
+        result = simulate(self.robot, self.controller, self.scenario, plant=plant, sensor=self.sensor,
+                          seed=self.config.seed, progress=progress)
+        result.meta["plant"] = dict(self.config.plant)
+        return result
 
 
 def json_safe(value: Any) -> Any:
@@ -32,20 +148,94 @@ def write_json(path: Path, data: Any) -> Path:
     return path
 
 
+def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
+                    progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
+    """Run each configuration (validated all first), write every output into `out`, return the summary."""
+    robot = default_robot()
+    prepared = [Prepared(c, robot) for c in configs]
+    names = [p.config.controller for p in prepared]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"each controller may appear once, got {names}")
+    out.mkdir(parents=True, exist_ok=True)
+    results: dict[str, Result] = {}
+    summary: dict[str, Any] = {"scenario": prepared[0].scenario.name,
+                               "plant": prepared[0].config.plant.get("name", "analytic"),
+                               "controllers": {}}
+    for prep in prepared:
+        name = prep.config.controller
+        callback = None if progress is None else (lambda k, n, _name=name: progress(_name, k, n))
+        result = prep.run(callback)
+        result.save(out / f"{name}.npz")
+        results[name] = result
+        entry = metrics.summary(result, robot.torque_limits_Nm)
+        entry["step_time_us"] = result.meta["step_time_us"]["median"]
+        entry["step_time_p99_us"] = result.meta["step_time_us"]["p99"]
+        entry["config"] = {"seed": prep.config.seed, "controller": prep.controller.describe(),
+                           "scenario": prep.config.scenario, "plant": prep.config.plant,
+                           "sensor": vars(prep.sensor)}
+        summary["controllers"][name] = entry
+        plot_tip_error({name: result}, out / f"{name}_tip_error.png",
+                       title=f"{name.upper()}: tip error, {prep.scenario.name} scenario")
+        plot_joints(result, out / f"{name}_joints.png", title=f"{name.upper()}: joint errors and torques",
+                    torque_limits_Nm=robot.torque_limits_Nm)
+        write_json(out / "summary.json", summary)   # after every run: nothing finished is lost
+    if len(results) > 1:
+        plot_tip_error(results, out / "all_tip_error.png", title="tip error of every controller")
+    (out / "summary.md").write_text(summary_markdown(summary))
+    return summary
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, list):
+        return ", ".join(_fmt(v, digits) for v in value) if value else "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def summary_markdown(summary: dict[str, Any]) -> str:
+    """The summary as a Markdown table, each measured value beside the paper's reported one."""
+    rows = [("PTP peak tip error [mm]", "ptp_peak_error_mm", "ptp_peak"),
+            ("PTP settling time [s]", "ptp_settling_time_s", "ptp_settle"),
+            ("load-change peak error [mm]", "load_peak_error_mm", "load_peak"),
+            ("load-change settling time [s]", "load_settling_time_s", "load_settle"),
+            ("steady-state error [mm]", "steady_state_error_mm", "steady"),
+            ("controller step [us]", "step_time_us", "step")]
+    lines = [f"# Results: scenario `{summary['scenario']}`, plant `{summary['plant']}`", "",
+             "Measured here / reported by the paper (Section 2.2). Settling: the tip error stays within "
+             "0.1 mm for the rest of the phase (docs/METRICS.md).", ""]
+    names = list(summary["controllers"])
+    lines.append("| metric | " + " | ".join(n.upper() for n in names) + " |")
+    lines.append("|---|" + "---|" * len(names))
+    for label, key, paper_key in rows:
+        cells = []
+        for n in names:
+            value = summary["controllers"][n].get(key)
+            measured = "not settled" if value is None and "settling" in key else _fmt(value)
+            if isinstance(value, list) and "settling" in key:
+                measured = ", ".join("not settled" if v is None else _fmt(v) for v in value)
+            reported = PAPER_REPORTED.get(n, {}).get(paper_key, "-")
+            cells.append(f"{measured} / {reported}")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines.append("| max torque [N m] | " + " | ".join(
+        _fmt(summary["controllers"][n]["max_abs_torque_Nm"]) for n in names) + " |")
+    lines.append("| saturation time [s] | " + " | ".join(
+        _fmt(summary["controllers"][n]["saturation_time_s"]) for n in names) + " |")
+    lines.append("| status | " + " | ".join(
+        ("diverged: " + summary["controllers"][n]["message"]) if summary["controllers"][n]["diverged"]
+        else "completed" for n in names) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def run_demo(out: Path, *, duration_s: float | None = None) -> str:
     """The foundation's demo: PD with gravity compensation on the `ptp` scenario."""
-    robot = default_robot()
-    options = {} if duration_s is None else {"duration_s": duration_s}
-    scen = scenario("ptp", **options)
-    result = simulate(robot, make_controller("pd", robot), scen)
-    out.mkdir(parents=True, exist_ok=True)
-    result.save(out / "pd.npz")
-    plot_tip_error({"pd": result}, out / "tip_error.png", title="PD + gravity compensation, ptp scenario")
-    plot_joints(result, out / "joints.png", title="PD + gravity compensation",
-                torque_limits_Nm=robot.torque_limits_Nm)
-    summary = metrics.summary(result, robot.torque_limits_Nm)
-    write_json(out / "summary.json", {"scenario": scen.name, "plant": "analytic",
-                                      "controllers": {"pd": summary}})
-    loads = ", ".join(f"{x:.3f}" for x in summary["load_peak_error_mm"])
-    return (f"pd on ptp: status {summary['status']}; PTP peak tip error {summary['ptp_peak_error_mm']:.3f} mm; "
-            f"load-step peak {loads} mm; steady-state error {summary['steady_state_error_mm']:.4f} mm")
+    scen: dict[str, Any] = {"name": "ptp"}
+    if duration_s is not None:
+        scen["duration_s"] = duration_s
+    summary = run_experiments([ExperimentConfig("pd", scenario=scen)], out)
+    s = summary["controllers"]["pd"]
+    return (f"pd on ptp: status {s['status']}; PTP peak tip error {_fmt(s['ptp_peak_error_mm'])} mm; "
+            f"load-step peak {_fmt(s['load_peak_error_mm'])} mm; "
+            f"steady-state error {_fmt(s['steady_state_error_mm'])} mm")

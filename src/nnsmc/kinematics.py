@@ -10,88 +10,56 @@ import numpy as np
 
 from ._validation import state_vector, vector
 from .errors import ConfigError
+from . import _vec3 as v3
 from ._jit import kernel
 from .robot import Robot
 
 
 @kernel
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for 3-vectors."""
-    out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
-
-
-@kernel
-def _matvec(m: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """m @ v for (3, 3) m and 3-vector v, without a BLAS call."""
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = m[i, 0] * v[0] + m[i, 1] * v[1] + m[i, 2] * v[2]
-    return out
-
-
-@kernel
-def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a @ b for (3, 3) matrices, without a BLAS call."""
-    out = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
-    return out
-
-
-@kernel
-def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    """(3, 3) rotation by `angle` rad about the unit vector `axis` (Rodrigues' formula)."""
-    x, y, z = axis[0], axis[1], axis[2]
-    c = np.cos(angle)
-    s = np.sin(angle)
-    v = 1.0 - c
-    r = np.empty((3, 3))
-    r[0, 0] = c + x * x * v
-    r[0, 1] = x * y * v - z * s
-    r[0, 2] = x * z * v + y * s
-    r[1, 0] = y * x * v + z * s
-    r[1, 1] = c + y * y * v
-    r[1, 2] = y * z * v - x * s
-    r[2, 0] = z * x * v - y * s
-    r[2, 1] = z * y * v + x * s
-    r[2, 2] = c + z * z * v
-    return r
+def _frame_tuples(joint_pos, joint_axis, q, i_last):
+    """Rotation and origin (tuples) of link frame i_last in the base frame."""
+    rot = v3.IDENTITY
+    origin = v3.ZERO
+    for i in range(i_last + 1):
+        origin = v3.add(origin, v3.matvec(rot, v3.of(joint_pos[i])))
+        rot = v3.matmul(rot, v3.axis_rotation(v3.of(joint_axis[i]), q[i]))
+    return rot, origin
 
 
 @kernel
 def _link_frames(joint_pos: np.ndarray, joint_axis: np.ndarray, q: np.ndarray):
     """Rotations R (3, 3, 3) and origins o (3, 3) of the three link frames in the base frame."""
-    rot = np.empty((3, 3, 3))
-    origin = np.empty((3, 3))
-    r_prev = np.eye(3)
-    o_prev = np.zeros(3)
+    rot_out = np.empty((3, 3, 3))
+    origin_out = np.empty((3, 3))
+    rot = v3.IDENTITY
+    origin = v3.ZERO
     for i in range(3):
-        origin[i] = o_prev + _matvec(r_prev, joint_pos[i])
-        rot[i] = _matmul(r_prev, _axis_rotation(joint_axis[i], q[i]))
-        r_prev = rot[i]
-        o_prev = origin[i]
-    return rot, origin
+        origin = v3.add(origin, v3.matvec(rot, v3.of(joint_pos[i])))
+        rot = v3.matmul(rot, v3.axis_rotation(v3.of(joint_axis[i]), q[i]))
+        for r in range(3):
+            origin_out[i, r] = origin[r]
+            for c in range(3):
+                rot_out[i, r, c] = rot[r][c]
+    return rot_out, origin_out
 
 
 @kernel
 def _tip_position(joint_pos, joint_axis, tip, q) -> np.ndarray:
-    rot, origin = _link_frames(joint_pos, joint_axis, q)
-    return origin[2] + _matvec(rot[2], tip)
+    rot, origin = _frame_tuples(joint_pos, joint_axis, q, 2)
+    p = v3.add(origin, v3.matvec(rot, v3.of(tip)))
+    return np.array([p[0], p[1], p[2]])
 
 
 @kernel
 def _tip_jacobian(joint_pos, joint_axis, tip, q) -> np.ndarray:
     """(3, 3) d(tip position)/dq: column i is (axis_i in base) x (tip - origin_i)."""
     rot, origin = _link_frames(joint_pos, joint_axis, q)
-    p = origin[2] + _matvec(rot[2], tip)
+    p = v3.add(v3.of(origin[2]), v3.matvec(v3.mat_of(rot[2]), v3.of(tip)))
     jac = np.empty((3, 3))
     for i in range(3):
-        jac[:, i] = _cross(_matvec(rot[i], joint_axis[i]), p - origin[i])
+        col = v3.cross(v3.matvec(v3.mat_of(rot[i]), v3.of(joint_axis[i])), v3.sub(p, v3.of(origin[i])))
+        for r in range(3):
+            jac[r, i] = col[r]
     return jac
 
 

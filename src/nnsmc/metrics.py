@@ -27,10 +27,11 @@ class PhaseMetrics:
     steady_state_error_m: float
 
 
-def _phase_slice(result: Result, start_s: float, end_s: float) -> slice:
+def _phase_slice(result: Result, start_s: float, end_s: float, last: bool) -> slice:
+    """Samples of the phase [start, end); the last phase also holds the run's final sample."""
     ts = result.sample_time_s
     lo = int(round(start_s / ts))
-    hi = min(int(round(end_s / ts)), len(result.t))
+    hi = len(result.t) if last else min(int(round(end_s / ts)), len(result.t))
     return slice(lo, max(hi, lo))
 
 
@@ -54,10 +55,11 @@ def phase_metrics(result: Result, *, tolerance_m: float = SETTLING_TOLERANCE_M,
                   steady_window_s: float = STEADY_WINDOW_S) -> list[PhaseMetrics]:
     """Peak error, settling time and steady-state error of each phase the run reached."""
     out = []
-    for phase in result.meta["scenario"]["phases"]:
+    phases = result.meta["scenario"]["phases"]
+    for i, phase in enumerate(phases):
         if phase["start_s"] > result.t[-1]:
             break
-        sl = _phase_slice(result, phase["start_s"], phase["end_s"])
+        sl = _phase_slice(result, phase["start_s"], phase["end_s"], last=i == len(phases) - 1)
         err = result.tip_error[sl]
         t = result.t[sl]
         n_window = max(1, int(round(steady_window_s / result.sample_time_s)))

@@ -72,7 +72,10 @@ class Payload:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "mass_kg", finite_float("payload mass_kg", self.mass_kg, low=0.0))
-        _inertia_matrix("payload inertia_kgm2", self.inertia_kgm2)
+        inertia = _inertia_matrix("payload inertia_kgm2", self.inertia_kgm2)
+        if self.mass_kg == 0.0 and np.any(inertia != 0.0):
+            raise ConfigError("payload inertia_kgm2 must be zero when mass_kg is 0 (a massless body has "
+                              "no inertia)")
         object.__setattr__(self, "inertia_kgm2",
                            as_tuple(vector("payload inertia_kgm2", self.inertia_kgm2, 6)))
 

@@ -75,6 +75,10 @@ class Scenario:
         last_event = max([self.trajectory.end_s]
                          + [c.time_s for c in self.payload_changes]
                          + [d.start_s for d in self.disturbances])
+        samples = self.duration_s / self.sample_time_s
+        if abs(samples - round(samples)) > 1e-6:
+            raise ConfigError(f"duration_s = {self.duration_s} s must be a whole number of sample periods "
+                              f"({self.sample_time_s} s)")
         if self.duration_s <= last_event:
             raise ConfigError(f"duration_s = {self.duration_s} s must be longer than the scenario's last "
                               f"event at {last_event} s")
@@ -152,10 +156,28 @@ def _ptp(*, goal_rad: float = 1.0, move_duration_s: float = 1.0, payload_kg: flo
     )
 
 
+@register_scenario("hold")
+def _hold(*, q_rad: float = 1.0, payload_kg: float = 0.0, payload_time_s: float = 0.0,
+          duration_s: float = 2.0, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
+    """Hold the start pose q_rad (no motion); the payload is put on at payload_time_s (0: from the start)."""
+    q = as_tuple(vector("q_rad", q_rad, 3))
+    payload_time_s = finite_float("payload_time_s", payload_time_s, low=0.0)
+    load = Payload(payload_kg)
+    at_start = payload_time_s == 0.0
+    return Scenario(
+        name="hold",
+        duration_s=duration_s,
+        trajectory=Trajectory(q),
+        initial_payload=load if at_start else Payload(),
+        payload_changes=() if at_start else (PayloadChange(payload_time_s, load),),
+        sample_time_s=sample_time_s,
+    )
+
+
 @register_scenario("paper")
 def _paper(*, goal_rad: float = 1.0, move_duration_s: float = 1.0, load_fraction: float = 0.8,
-           payload_kg: float | None = None, first_change_s: float = 4.0, change_interval_s: float = 4.0,
-           n_changes: int = 4, duration_s: float = 20.0,
+           payload_kg: float | None = None, first_change_s: float = 5.0, change_interval_s: float = 5.0,
+           n_changes: int = 4, duration_s: float = 25.0,
            sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """Section 2 of the paper: PTP of all joints from 0 to 1 rad, then at rest the payload is put on
     and taken off n_changes times. The payload mass defaults to load_fraction (80 %) of the most

@@ -7,10 +7,12 @@ clip(tau_cmd, +-limit) plus any disturbance, held constant while the plant integ
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import numpy as np
 
+from ._validation import positive_float
 from .controllers.base import Controller
 from .errors import ConfigError
 from .kinematics import _tip_position
@@ -36,15 +38,20 @@ def _check_state(robot: Robot, q: np.ndarray, qd: np.ndarray) -> str | None:
     return None
 
 
+MAX_TIP_ERROR_M = 0.25
+
+
 def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant: Plant | None = None,
-             sensor: SensorConfig | None = None, seed: int = 0,
+             sensor: SensorConfig | None = None, seed: int = 0, max_tip_error_m: float = MAX_TIP_ERROR_M,
              progress: ProgressCallback | None = None) -> Result:
     """Run `controller` on the plant (default: AnalyticPlant(robot)) through `scenario`.
 
     `robot` is the true arm; the controller only gets what the sensor measures. A run whose state
-    turns non-finite or leaves the joint limits stops there: the record is kept up to that sample
-    and meta["status"] is "aborted" with the reason in meta["message"].
+    turns non-finite, leaves the joint limits, or whose tip error exceeds max_tip_error_m (the run
+    has diverged) stops there: the record is kept up to that sample and meta["status"] is "aborted"
+    with the reason in meta["message"].
     """
+    max_tip_error_m = positive_float("max_tip_error_m", max_tip_error_m)
     ts = scenario.sample_time_s
     if abs(controller.sample_time_s - ts) > 1e-12:
         raise ConfigError(f"controller sampling time {controller.sample_time_s} s differs from the "
@@ -57,6 +64,7 @@ def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant:
     q_ref, qd_ref, qdd_ref = scenario.trajectory.sample(t)
     rec = {name: np.full((n, 3), np.nan) for name in ("q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau")}
     payload_kg = np.full(n, np.nan)
+    step_ns = np.zeros(n, dtype=np.int64)
     limits = robot.torque_limits_Nm
     changes = list(scenario.payload_changes)
     disturbances = scenario.disturbances
@@ -72,12 +80,20 @@ def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant:
         rec["q"][k], rec["qd"][k] = q_true, qd_true
         payload_kg[k] = plant.robot.payload.mass_kg
         reason = _check_state(robot, q_true, qd_true)
+        if reason is None:
+            a = robot.arrays
+            error = np.linalg.norm(_tip_position(a.joint_pos, a.joint_axis, a.tip, q_true)
+                                   - _tip_position(a.joint_pos, a.joint_axis, a.tip, q_ref[k]))
+            if error > max_tip_error_m:
+                reason = f"the tip error {error * 1e3:.1f} mm exceeds {max_tip_error_m * 1e3:.1f} mm (diverged)"
         if reason is not None:
             status, message, last = "aborted", f"stopped at t = {t[k]:.3f} s: {reason}", k
             break
         q_meas, qd_meas = meter.measure(q_true, qd_true)
+        started = time.perf_counter_ns()
         tau_cmd = np.asarray(controller.step(q_meas, qd_meas, q_ref[k], qd_ref[k], qdd_ref[k]),
                              dtype=np.float64)
+        step_ns[k] = time.perf_counter_ns() - started
         tau = np.clip(tau_cmd, -limits, limits)
         rec["q_meas"][k], rec["qd_meas"][k], rec["tau_cmd"][k], rec["tau"][k] = q_meas, qd_meas, tau_cmd, tau
         if not np.all(np.isfinite(tau_cmd)):
@@ -110,6 +126,8 @@ def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant:
         "plant": getattr(plant, "name", type(plant).__name__),
         "sensor": vars(sensor_config),
         "seed": seed,
+        "step_time_us": {"median": float(np.median(step_ns[keep]) / 1e3),
+                         "p99": float(np.percentile(step_ns[keep], 99) / 1e3)},
     }
     return Result(t=t[keep], q_ref=q_ref[keep], qd_ref=qd_ref[keep], qdd_ref=qdd_ref[keep],
                   q=q_keep, qd=rec["qd"][keep], q_meas=rec["q_meas"][keep], qd_meas=rec["qd_meas"][keep],

@@ -1,6 +1,7 @@
 """Registered controllers; importing this package registers them all."""
 
-from . import pd  # noqa: F401  (registers "pd")
+from . import pd  # noqa: F401, I001  (registers "pd" first: the baseline)
+from . import nnsmc  # noqa: F401  (registers the four neural-network sliding-mode controllers)
 from .base import Controller, controller_names, controller_options, make_controller, register_controller
 
 __all__ = ["Controller", "controller_names", "controller_options", "make_controller", "register_controller"]

@@ -1,0 +1,82 @@
+"""3-vectors and 3x3 matrices as tuples inside compiled kernels: no heap allocation per operation.
+
+A vector is (x, y, z); a matrix is a tuple of three row vectors.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import kernel
+
+
+@kernel
+def of(row):
+    """Tuple from an array row of length 3."""
+    return (row[0], row[1], row[2])
+
+
+@kernel
+def mat_of(arr):
+    """Matrix tuple from a (3, 3) array."""
+    return ((arr[0, 0], arr[0, 1], arr[0, 2]), (arr[1, 0], arr[1, 1], arr[1, 2]),
+            (arr[2, 0], arr[2, 1], arr[2, 2]))
+
+
+@kernel
+def add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@kernel
+def sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@kernel
+def scale(a, s):
+    return (a[0] * s, a[1] * s, a[2] * s)
+
+
+@kernel
+def dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@kernel
+def cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@kernel
+def matvec(m, v):
+    return (dot(m[0], v), dot(m[1], v), dot(m[2], v))
+
+
+@kernel
+def transpose(m):
+    return ((m[0][0], m[1][0], m[2][0]), (m[0][1], m[1][1], m[2][1]), (m[0][2], m[1][2], m[2][2]))
+
+
+@kernel
+def matmul(a, b):
+    bt = transpose(b)
+    return ((dot(a[0], bt[0]), dot(a[0], bt[1]), dot(a[0], bt[2])),
+            (dot(a[1], bt[0]), dot(a[1], bt[1]), dot(a[1], bt[2])),
+            (dot(a[2], bt[0]), dot(a[2], bt[1]), dot(a[2], bt[2])))
+
+
+@kernel
+def axis_rotation(axis, angle):
+    """Rotation by `angle` rad about the unit vector `axis` (Rodrigues' formula)."""
+    x, y, z = axis
+    c = np.cos(angle)
+    s = np.sin(angle)
+    v = 1.0 - c
+    return ((c + x * x * v, x * y * v - z * s, x * z * v + y * s),
+            (y * x * v + z * s, c + y * y * v, y * z * v - x * s),
+            (z * x * v - y * s, z * y * v + x * s, c + z * z * v))
+
+
+IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+ZERO = (0.0, 0.0, 0.0)

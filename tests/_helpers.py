@@ -1,0 +1,93 @@
+"""Shared helpers and Hypothesis strategies of the test suite (the profile is set in conftest.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import strategies as st
+
+import nnsmc
+
+ROBOT = nnsmc.default_robot()
+Q_LIMITS = ROBOT.position_limits_rad
+QD_LIMITS = ROBOT.speed_limits_rad_s
+
+
+def _vec3(lows, highs):
+    return st.tuples(*(st.floats(float(lo), float(hi), allow_nan=False, allow_infinity=False)
+                       for lo, hi in zip(lows, highs))).map(np.array)
+
+
+def joint_angles():
+    """q inside the joint position limits."""
+    return _vec3(Q_LIMITS[:, 0], Q_LIMITS[:, 1])
+
+
+def joint_speeds():
+    """qd inside +- the joint speed limits."""
+    return _vec3(-QD_LIMITS, QD_LIMITS)
+
+
+def joint_accelerations(limit: float = 200.0):
+    return _vec3([-limit] * 3, [limit] * 3)
+
+
+def rotation_from_quaternion(quat: np.ndarray) -> np.ndarray:
+    w, x, y, z = quat / np.linalg.norm(quat)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+@st.composite
+def box_inertias(draw, mass_kg: float):
+    """A physical inertia (ixx, iyy, izz, ixy, ixz, iyz): a solid box of `mass_kg`, randomly rotated."""
+    dims = np.array([draw(st.floats(0.02, 0.3)) for _ in range(3)])
+    quat = np.array([draw(st.floats(-1.0, 1.0)) for _ in range(4)])
+    if np.linalg.norm(quat) < 0.1:
+        quat = np.array([1.0, 0.0, 0.0, 0.0])
+    x, y, z = dims
+    principal = mass_kg / 12.0 * np.diag([y * y + z * z, x * x + z * z, x * x + y * y])
+    rot = rotation_from_quaternion(quat)
+    i = rot @ principal @ rot.T
+    return (i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2])
+
+
+@st.composite
+def payloads(draw, max_mass_kg: float = 15.0):
+    """A tip payload of 0..max_mass_kg, sometimes with a random valid inertia (only when mass > 0)."""
+    mass = draw(st.one_of(st.just(0.0), st.floats(0.0, max_mass_kg)))
+    # MuJoCo rejects inertias below ~1e-15 kg m^2, so only payloads of some heft get one
+    if mass >= 0.05 and draw(st.booleans()):
+        return nnsmc.Payload(mass, draw(box_inertias(mass)))
+    return nnsmc.Payload(mass)
+
+
+def close_rel(actual, reference, rtol: float, atol_floor: float = 1e-12) -> bool:
+    """||actual - reference|| <= rtol * ||reference|| + floor (norms over all elements)."""
+    actual = np.asarray(actual)
+    reference = np.asarray(reference)
+    return bool(np.linalg.norm(actual - reference) <= rtol * np.linalg.norm(reference) + atol_floor)
+
+
+def mujoco_model(robot: nnsmc.Robot, *, include_damping: bool = True):
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(nnsmc.to_mjcf(robot, include_damping=include_damping))
+    return model, mujoco.MjData(model)
+
+
+def mujoco_forward(model, data, q, qd, ctrl=None) -> None:
+    import mujoco
+
+    data.qpos[:] = q
+    data.qvel[:] = qd
+    data.ctrl[:] = 0.0 if ctrl is None else ctrl
+    mujoco.mj_forward(model, data)
+
+
+def hold_scenario(q0=(0.3, 0.6, 1.2), duration_s: float = 1.0, **kwargs) -> nnsmc.Scenario:
+    """Hold still at q0 (the arm starts there at rest)."""
+    return nnsmc.Scenario(name="hold", duration_s=duration_s, trajectory=nnsmc.Trajectory(tuple(q0)),
+                          **kwargs)

@@ -1,0 +1,95 @@
+"""The `nnsmc` command line through click's CliRunner."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import nnsmc
+from nnsmc.cli import main
+
+
+def _strict_json(text: str):
+    def reject(constant):
+        raise ValueError(f"non-standard JSON constant {constant}")
+    return json.loads(text, parse_constant=reject)
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo") / "out"
+    result = CliRunner().invoke(main, ["demo", "--out", str(out)])
+    return out, result
+
+
+def test_demo_writes_its_outputs(demo_run):
+    out, result = demo_run
+    assert result.exit_code == 0, result.output
+    assert "pd on ptp" in result.stdout and "wrote" in result.stdout
+    for name in ("summary.json", "pd.npz"):
+        assert (out / name).is_file(), name
+    # the foundation's demo wrote tip_error.png; the experiment runner names figures per controller
+    # (pd_tip_error.png): either is the tip-error figure
+    figures = [out / n for n in ("tip_error.png", "pd_tip_error.png") if (out / n).is_file()]
+    assert figures, sorted(p.name for p in out.iterdir())
+    for fig in figures:
+        assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert fig.stat().st_size > 10_000
+
+
+def test_demo_summary_is_strict_json(demo_run):
+    out, _ = demo_run
+    summary = _strict_json((out / "summary.json").read_text())
+    pd = summary["controllers"]["pd"]
+    assert pd["status"] == "completed" and pd["diverged"] is False
+    assert len(pd["load_peak_error_mm"]) == 1
+    assert pd["load_peak_error_mm"][0] > pd["steady_state_error_mm"] >= 0.0
+
+
+def test_demo_result_file_loads_and_matches_the_summary(demo_run):
+    out, _ = demo_run
+    res = nnsmc.Result.load(out / "pd.npz")
+    assert res.completed
+    assert res.t[-1] == pytest.approx(6.0)   # the ptp scenario's default duration
+    summary = _strict_json((out / "summary.json").read_text())["controllers"]["pd"]
+    assert summary["rms_error_mm"] == pytest.approx(1e3 * np.sqrt(np.mean(res.tip_error ** 2)), rel=1e-12)
+
+
+def test_bad_duration_exits_2_with_one_line_error():
+    result = CliRunner().invoke(main, ["demo", "--out", "unused-never-written", "--duration", "1"])
+    assert result.exit_code == 2
+    assert result.stderr.startswith("error:")
+    assert "duration_s" in result.stderr
+    assert "Traceback" not in result.output
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert isinstance(result.exception, SystemExit)
+
+
+def test_non_numeric_duration_is_a_usage_error():
+    result = CliRunner().invoke(main, ["demo", "--duration", "soon"])
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output
+
+
+def test_version():
+    result = CliRunner().invoke(main, ["--version"])
+    assert result.exit_code == 0
+    assert nnsmc.__version__ in result.output
+
+
+def test_duration_just_past_the_payload_step_does_not_crash(tmp_path):
+    # BUG (fails at commit b7e93cd, the foundation; passes once fixed):
+    # `nnsmc demo --duration 3.001` is accepted by the scenario (3.001 > payload step at 3.0) but
+    # the sampled run ends at 3.000 s (scenarios.py n_samples rounds), the load phase is empty
+    # (metrics.py _phase_slice), its peak becomes None and experiment.run_demo's report
+    # f"{x:.3f}" (experiment.py, `loads = ...` line) raises TypeError: exit status 1 with a traceback,
+    # against the CLI's promise. Fix at the root (see test_simulation / test_metrics BUG tests) and
+    # format None as "n/a" in run_demo.
+    result = CliRunner().invoke(main, ["demo", "--out", str(tmp_path / "o"), "--duration", "3.001"])
+    assert result.exit_code in (0, 2), result.output
+    assert not isinstance(result.exception, TypeError)
+    if result.exit_code == 2:
+        assert result.stderr.startswith("error:")

@@ -1,0 +1,111 @@
+"""Every registered controller honours the contract of controllers/base.py.
+
+Parameterized over nnsmc.controller_names() at collection time, so controllers registered later are
+checked automatically.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import nnsmc
+from nnsmc.scenarios import DEFAULT_SAMPLE_TIME_S
+from _helpers import hold_scenario
+
+NAMES = nnsmc.controller_names()
+# A divergence guard, not a performance test: a 1 s hold from rest at the reference must finish inside the
+# joint limits, below the speed limits and within 30 cm of the target (the simplified NN controllers,
+# Mhat = I, legitimately sag by 10-20 cm while they learn gravity; performance is tested per controller).
+HOLD_TIP_BOUND_M = 0.3
+
+
+def _measurements(n=25, seed=123):
+    """A made-up but plausible sequence of (q, qd, q_ref, qd_ref, qdd_ref) near a slow motion."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * DEFAULT_SAMPLE_TIME_S
+    q_ref = np.array([0.3, 0.6, 1.2]) + 0.2 * np.sin(np.outer(t, [3.0, 2.0, 4.0]))
+    qd_ref = 0.2 * np.array([3.0, 2.0, 4.0]) * np.cos(np.outer(t, [3.0, 2.0, 4.0]))
+    qdd_ref = -0.2 * np.array([9.0, 4.0, 16.0]) * np.sin(np.outer(t, [3.0, 2.0, 4.0]))
+    q = q_ref + rng.normal(0.0, 1e-3, q_ref.shape)
+    qd = qd_ref + rng.normal(0.0, 1e-2, qd_ref.shape)
+    return [tuple(np.ascontiguousarray(x[k]) for x in (q, qd, q_ref, qd_ref, qdd_ref)) for k in range(n)]
+
+
+def _run(ctrl, samples):
+    return np.array([ctrl.step(*(x.copy() for x in s)) for s in samples])
+
+
+def test_the_baseline_and_at_least_one_controller_are_registered():
+    assert "pd" in NAMES
+    assert len(NAMES) == len(set(NAMES))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_defaults_build_and_declare_sample_time(name):
+    ctrl = nnsmc.make_controller(name)
+    assert isinstance(ctrl, nnsmc.Controller)
+    assert ctrl.name == name
+    assert isinstance(ctrl.sample_time_s, float) and ctrl.sample_time_s == DEFAULT_SAMPLE_TIME_S
+    described = ctrl.describe()
+    assert described["name"] == name
+    json.dumps(described, allow_nan=False)   # goes into the result file's JSON metadata
+    faster = nnsmc.make_controller(name, sample_time_s=0.001)
+    assert faster.sample_time_s == 0.001
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_reset_then_step_returns_finite_float64_3(name, robot):
+    ctrl = nnsmc.make_controller(name, robot, seed=0)
+    ctrl.reset()
+    samples = _measurements()
+    inputs = [tuple(x.copy() for x in s) for s in samples]
+    for s, before in zip(samples, inputs):
+        tau = ctrl.step(*s)
+        assert isinstance(tau, np.ndarray)
+        assert tau.dtype == np.float64 and tau.shape == (3,)
+        assert np.all(np.isfinite(tau))
+        for x, y in zip(s, before):
+            np.testing.assert_array_equal(x, y)   # the controller does not modify its inputs
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_same_seed_same_outputs_and_reset_restores(name, robot):
+    samples = _measurements()
+    a = nnsmc.make_controller(name, robot, seed=5)
+    b = nnsmc.make_controller(name, robot, seed=5)
+    out_a = _run(a, samples)
+    np.testing.assert_array_equal(out_a, _run(b, samples))
+    a.reset()
+    np.testing.assert_array_equal(_run(a, samples), out_a)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_unknown_option_raises(name):
+    with pytest.raises(nnsmc.ConfigError, match="definitely_not_an_option"):
+        nnsmc.make_controller(name, definitely_not_an_option=1)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_bad_seed_raises(name):
+    with pytest.raises(nnsmc.ConfigError, match="seed"):
+        nnsmc.make_controller(name, seed=-1)
+
+
+def test_unknown_controller_raises():
+    with pytest.raises(nnsmc.ConfigError, match="unknown controller"):
+        nnsmc.make_controller("no-such-controller")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_short_closed_loop_hold_stays_bounded(name, robot):
+    scen = hold_scenario(q0=(0.3, 0.6, 1.2), duration_s=1.0)
+    res = nnsmc.simulate(robot, nnsmc.make_controller(name, robot), scen)
+    assert res.completed, res.meta["message"]
+    assert len(res.t) == scen.n_samples
+    assert np.all(np.isfinite(res.q)) and np.all(np.isfinite(res.tau_cmd))
+    assert np.all(np.abs(res.qd) <= robot.speed_limits_rad_s)
+    assert np.max(res.tip_error) < HOLD_TIP_BOUND_M, f"{name}: tip error up to {np.max(res.tip_error):.3g} m"
+    assert res.meta["controller"]["name"] == name

@@ -1,0 +1,88 @@
+"""Experiments from configuration files and the `reproduce` / `run` commands."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+import nnsmc
+from nnsmc.cli import main
+from nnsmc.experiment import ExperimentConfig, run_experiments
+
+SHORT = {"name": "paper", "n_changes": 1, "duration_s": 6.0}
+
+
+def _invoke(args):
+    return CliRunner().invoke(main, args, catch_exceptions=False)
+
+
+@pytest.mark.parametrize("data, match", [
+    ({"controller": "cnnsmc", "gains": {}}, r"unknown key\(s\) \['gains'\]"),
+    ({"seed": 1}, "must name a controller"),
+    ({"controller": "cnnsmc", "seed": -1}, "seed must be a non-negative integer"),
+    ({"controller": "cnnsmc", "controller_options": {"kp": [1, 2]}}, "kp must have 3 elements"),
+    ({"controller": "cnnsmc", "controller_options": {"kv": [1, 0, 2]}}, "kv must be > 0"),
+    ({"controller": "nope"}, "unknown controller 'nope'"),
+    ({"controller": "cnnsmc", "scenario": {"name": "paper", "duraton_s": 3}}, r"unknown option\(s\) \['duraton_s'\]"),
+    ({"controller": "cnnsmc", "scenario": {"name": "paper", "duration_s": 10}}, "must be longer than"),
+    ({"controller": "cnnsmc", "plant": {"name": "bullet"}}, "unknown plant 'bullet'"),
+    ({"controller": "cnnsmc", "sensor": {"mode": "perfect"}}, "sensor mode must be one of"),
+])
+def test_bad_configuration_is_rejected_before_any_run(tmp_path, data, match):
+    with pytest.raises(nnsmc.ConfigError, match=match):
+        run_experiments([ExperimentConfig.from_dict(data)], tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_run_command_writes_every_output(tmp_path):
+    config = tmp_path / "exp.toml"
+    config.write_text('controller = "dnnsmc"\nseed = 2\n[scenario]\nname = "paper"\nn_changes = 1\n'
+                      'duration_s = 6.0\n[sensor]\nnoise_counts = 0.5\n')
+    out = tmp_path / "out"
+    result = _invoke(["run", str(config), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    entry = summary["controllers"]["dnnsmc"]
+    for key in ("ptp_peak_error_mm", "ptp_settling_time_s", "load_peak_error_mm", "load_settling_time_s",
+                "steady_state_error_mm", "max_abs_torque_Nm", "step_time_us", "diverged"):
+        assert key in entry
+    assert len(entry["load_peak_error_mm"]) == 1 and len(entry["max_abs_torque_Nm"]) == 3
+    assert entry["config"]["seed"] == 2 and entry["config"]["sensor"]["noise_counts"] == 0.5
+    for name in ("summary.md", "dnnsmc.npz", "dnnsmc_tip_error.png", "dnnsmc_joints.png"):
+        assert (out / name).is_file()
+    loaded = nnsmc.Result.load(out / "dnnsmc.npz")
+    assert loaded.meta["controller"]["seed"] == 2
+
+
+def test_run_command_bad_file_exits_2_without_traceback(tmp_path):
+    config = tmp_path / "bad.toml"
+    config.write_text('controller = "cnnsmc"\n[controller_options]\nlearning_rate = 1e-6\n')
+    result = _invoke(["run", str(config), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    assert result.output.startswith("error:") and "learning_rate" in result.output
+    assert "Traceback" not in result.output
+    missing = _invoke(["run", str(tmp_path / "missing.toml")])
+    assert missing.exit_code == 2 and "no configuration file" in missing.output
+
+
+def test_reproduce_rejects_unknown_controllers_and_short_durations(tmp_path):
+    bad = _invoke(["reproduce", "--controllers", "cnnsmc,foo", "--out", str(tmp_path / "a")])
+    assert bad.exit_code == 2 and "foo" in bad.output
+    short = _invoke(["reproduce", "--duration", "3", "--out", str(tmp_path / "b")])
+    assert short.exit_code == 2 and "must be longer than" in short.output
+    assert "Traceback" not in short.output
+
+
+def test_a_diverging_run_is_marked_and_the_others_are_still_written(tmp_path):
+    configs = [ExperimentConfig("cnnsmc", controller_options={"kv": 0.01}, scenario=SHORT),
+               ExperimentConfig("pd", scenario=SHORT)]
+    summary = run_experiments(configs, tmp_path)
+    assert summary["controllers"]["cnnsmc"]["diverged"] is True
+    assert summary["controllers"]["cnnsmc"]["message"]
+    assert summary["controllers"]["pd"]["diverged"] is False
+    written = json.loads((tmp_path / "summary.json").read_text())
+    assert set(written["controllers"]) == {"cnnsmc", "pd"}
+    assert "diverged" in (tmp_path / "summary.md").read_text()
+    assert (tmp_path / "all_tip_error.png").is_file()

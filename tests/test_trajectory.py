@@ -1,0 +1,109 @@
+"""The quintic point-to-point reference and holds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import nnsmc
+from nnsmc.trajectory import QUINTIC_PEAK_SPEED, ptp_duration
+from _helpers import ROBOT, joint_angles
+
+Q0 = (0.1, -0.2, 0.3)
+GOAL = (1.1, 0.8, -0.9)
+START, T = 0.5, 1.2
+
+
+def _traj():
+    return nnsmc.Trajectory(Q0, (nnsmc.PTPMove(START, T, GOAL),))
+
+
+def _at(traj, t):
+    q, qd, qdd = traj.sample(np.atleast_1d(np.asarray(t, dtype=float)))
+    return q, qd, qdd
+
+
+def test_starts_and_ends_at_rest_at_the_right_positions():
+    q, qd, qdd = _at(_traj(), [0.0, 0.2, START, START + T, START + T + 0.7])
+    np.testing.assert_array_equal(q[:3], np.tile(Q0, (3, 1)))
+    np.testing.assert_allclose(q[3:], np.tile(GOAL, (2, 1)), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(qd, np.zeros((5, 3)))
+    np.testing.assert_array_equal(qdd, np.zeros((5, 3)))
+
+
+def test_shapes():
+    q, qd, qdd = _at(_traj(), np.linspace(0, 3, 17))
+    assert q.shape == qd.shape == qdd.shape == (17, 3)
+
+
+def test_derivatives_match_finite_differences():
+    traj = _traj()
+    h = 1e-6
+    t = np.linspace(START - 0.1, START + T + 0.1, 101)
+    q, qd, qdd = _at(traj, t)
+    qp, qdp, _ = _at(traj, t + h)
+    qm, qdm, _ = _at(traj, t - h)
+    np.testing.assert_allclose((qp - qm) / (2 * h), qd, rtol=0, atol=1e-7)
+    np.testing.assert_allclose((qdp - qdm) / (2 * h), qdd, rtol=0, atol=1e-6)
+    # the acceleration is continuous at both ends (minimum jerk): nearly zero just inside the move
+    _, _, qdd_in = _at(traj, [START + 1e-4, START + T - 1e-4])
+    assert np.max(np.abs(qdd_in)) < 1e-2
+
+
+def test_peak_speed_is_15_over_8_delta_over_T():
+    traj = _traj()
+    delta = np.array(GOAL) - np.array(Q0)
+    _, qd_mid, _ = _at(traj, START + T / 2)
+    np.testing.assert_allclose(qd_mid[0], QUINTIC_PEAK_SPEED * delta / T, rtol=1e-14)
+    assert QUINTIC_PEAK_SPEED == 15.0 / 8.0
+    _, qd, _ = _at(traj, np.linspace(0, 3, 3001))
+    np.testing.assert_allclose(np.max(np.abs(qd), axis=0), 15.0 / 8.0 * np.abs(delta) / T, rtol=1e-6)
+    # the speed never changes sign during the move (monotone position)
+    assert np.all(qd * np.sign(delta) >= 0.0)
+
+
+@given(start=joint_angles(), goal=joint_angles(), fraction=st.floats(0.05, 1.0))
+def test_ptp_duration_respects_speed_limits(start, goal, fraction):
+    limits = fraction * ROBOT.speed_limits_rad_s
+    duration = ptp_duration(start, goal, limits)
+    if np.max(np.abs(goal - start)) < 1e-9:
+        return
+    traj = nnsmc.Trajectory(tuple(start), (nnsmc.PTPMove(0.0, duration, tuple(goal)),))
+    _, qd, _ = _at(traj, np.array([duration / 2]))
+    peak = np.abs(qd[0])
+    assert np.all(peak <= limits * (1 + 1e-12))
+    assert np.max(peak / limits) == pytest.approx(1.0, rel=1e-12)  # and it is the shortest such duration
+
+
+def test_moves_chain_and_hold_in_between():
+    mid = (0.5, 0.5, 0.5)
+    traj = nnsmc.Trajectory(Q0, (nnsmc.PTPMove(0.0, 1.0, mid), nnsmc.PTPMove(2.0, 0.5, GOAL)))
+    assert traj.end_s == 2.5
+    q, qd, _ = _at(traj, [1.0, 1.5, 2.0, 2.25, 3.0])
+    np.testing.assert_allclose(q[:3], np.tile(mid, (3, 1)), atol=1e-15)
+    np.testing.assert_array_equal(qd[:3], np.zeros((3, 3)))
+    np.testing.assert_allclose(q[3], (np.array(mid) + np.array(GOAL)) / 2, atol=1e-15)  # s(1/2) = 1/2
+    np.testing.assert_allclose(q[4], GOAL, atol=1e-15)
+
+
+def test_hold_is_constant():
+    traj = nnsmc.Trajectory(Q0)
+    assert traj.end_s == 0.0
+    q, qd, qdd = _at(traj, np.linspace(0, 5, 11))
+    np.testing.assert_array_equal(q, np.tile(Q0, (11, 1)))
+    assert not qd.any() and not qdd.any()
+
+
+def test_invalid_moves_raise():
+    with pytest.raises(nnsmc.ConfigError, match="overlap"):
+        nnsmc.Trajectory(Q0, (nnsmc.PTPMove(0.0, 1.0, GOAL), nnsmc.PTPMove(0.5, 1.0, Q0)))
+    with pytest.raises(nnsmc.ConfigError, match="duration_s"):
+        nnsmc.PTPMove(0.0, 0.0, GOAL)
+    with pytest.raises(nnsmc.ConfigError, match="start_s"):
+        nnsmc.PTPMove(-1.0, 1.0, GOAL)
+    with pytest.raises(nnsmc.ConfigError, match="goal_rad"):
+        nnsmc.PTPMove(0.0, 1.0, (1.0, 2.0))
+    with pytest.raises(nnsmc.ConfigError, match="q0_rad"):
+        nnsmc.Trajectory((0.0, float("nan"), 0.0))
