@@ -107,3 +107,14 @@ def test_invalid_moves_raise():
         nnsmc.PTPMove(0.0, 1.0, (1.0, 2.0))
     with pytest.raises(nnsmc.ConfigError, match="q0_rad"):
         nnsmc.Trajectory((0.0, float("nan"), 0.0))
+
+
+def test_scenario_move_duration_from_the_speed_limits():
+    robot = nnsmc.default_robot()
+    scen = nnsmc.scenario("ptp", move_duration_s=None, speed_fraction=0.5)
+    q_ref, qd_ref, _ = scen.trajectory.sample(np.arange(scen.n_samples) * scen.sample_time_s)
+    peak = np.abs(qd_ref).max(axis=0)
+    assert np.all(peak <= 0.5 * robot.speed_limits_rad_s + 1e-9)
+    assert np.isclose(np.max(peak / (0.5 * robot.speed_limits_rad_s)), 1.0, atol=1e-3)  # the binding joint
+    with pytest.raises(nnsmc.ConfigError, match="speed_fraction"):
+        nnsmc.scenario("ptp", move_duration_s=None, speed_fraction=1.5)

@@ -1,7 +1,33 @@
-"""The one place kernels are compiled: Numba's njit with an on-disk cache (fast second start)."""
+"""The one place kernels are compiled: Numba's njit with an on-disk cache (fast second start).
+
+Numba keys a cached function on its own file only, so a kernel that inlines a kernel from another
+file could load stale machine code after that other file changed. The cache therefore lives in a
+folder named by a hash of all of this package's sources: any change of the code starts a new cache.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
+
 import numba
 
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def _source_hash() -> str:
+    digest = hashlib.sha256()
+    for path in sorted(_PACKAGE.rglob("*.py")):
+        digest.update(path.relative_to(_PACKAGE).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("NNSMC_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "nnsmc" / f"numba-{numba.__version__}-{_source_hash()}"
+
+
+numba.config.CACHE_DIR = str(_cache_dir())
 kernel = numba.njit(cache=True, fastmath=False, nogil=True)

@@ -72,6 +72,12 @@ def phase_metrics(result: Result, *, tolerance_m: float = SETTLING_TOLERANCE_M,
     return out
 
 
+def _applied(result: Result) -> np.ndarray:
+    """Rows of applied torque that were computed (an aborted run's last row has none)."""
+    tau = result.tau
+    return tau[np.all(np.isfinite(tau), axis=1)]
+
+
 def rms_error(result: Result) -> float:
     """Root mean square of the tip error over the whole run, m."""
     return float(np.sqrt(np.mean(result.tip_error ** 2)))
@@ -79,25 +85,28 @@ def rms_error(result: Result) -> float:
 
 def torque_rms(result: Result) -> np.ndarray:
     """(3,) root mean square of the applied torque per joint, N m."""
-    return np.sqrt(np.mean(result.tau ** 2, axis=0))
+    tau = _applied(result)
+    return np.sqrt(np.mean(tau ** 2, axis=0)) if len(tau) else np.full(3, np.nan)
 
 
 def torque_variation(result: Result) -> np.ndarray:
     """(3,) chattering: total variation of the applied torque per joint per second, N m/s."""
-    if len(result.t) < 2:
+    tau = _applied(result)
+    if len(tau) < 2:
         return np.zeros(3)
-    return np.sum(np.abs(np.diff(result.tau, axis=0)), axis=0) / (result.t[-1] - result.t[0])
+    return np.sum(np.abs(np.diff(tau, axis=0)), axis=0) / ((len(tau) - 1) * result.sample_time_s)
 
 
 def saturation_time(result: Result, torque_limits_Nm: np.ndarray) -> np.ndarray:
     """(3,) seconds each joint spent with its commanded torque at or beyond its motor limit."""
-    at_limit = np.abs(result.tau_cmd) >= np.asarray(torque_limits_Nm) * (1.0 - 1e-12)
+    at_limit = np.abs(np.nan_to_num(result.tau_cmd)) >= np.asarray(torque_limits_Nm) * (1.0 - 1e-12)
     return np.sum(at_limit, axis=0) * result.sample_time_s
 
 
 def max_abs_torque(result: Result) -> np.ndarray:
     """(3,) largest applied torque per joint, N m."""
-    return np.max(np.abs(result.tau), axis=0)
+    tau = _applied(result)
+    return np.max(np.abs(tau), axis=0) if len(tau) else np.full(3, np.nan)
 
 
 def summary(result: Result, torque_limits_Nm: np.ndarray, *,

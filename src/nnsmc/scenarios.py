@@ -15,7 +15,7 @@ import numpy as np
 from ._validation import as_tuple, finite_float, positive_float, vector
 from .errors import ConfigError
 from .robot import Payload, Robot, default_robot
-from .trajectory import PTPMove, Trajectory
+from .trajectory import PTPMove, Trajectory, ptp_duration
 
 DEFAULT_SAMPLE_TIME_S = 0.002
 
@@ -128,6 +128,15 @@ def scenario(name: str, **options: object) -> Scenario:
     return factory(**options)
 
 
+def _move(goal: np.ndarray, move_duration_s: float | None, speed_fraction: float) -> PTPMove:
+    """The PTP move from rest at 0 to goal: over move_duration_s, or, if None, as fast as
+    speed_fraction of the default arm's joint speed limits allows."""
+    if move_duration_s is None:
+        fraction = finite_float("speed_fraction", speed_fraction, low=0.0, low_inclusive=False, high=1.0)
+        move_duration_s = ptp_duration(np.zeros(3), goal, fraction * default_robot().speed_limits_rad_s)
+    return PTPMove(0.0, move_duration_s, as_tuple(goal))
+
+
 def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float) -> float:
     """Tip point mass (kg) whose own gravity torque at pose q equals `fraction` of the motor's maximal
     torque at the joint where that ratio is highest (the "most loaded joint")."""
@@ -142,7 +151,8 @@ def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float) -> f
 
 
 @register_scenario("ptp")
-def _ptp(*, goal_rad: float = 1.0, move_duration_s: float = 1.0, payload_kg: float = 5.0,
+def _ptp(*, goal_rad: float = 1.0, move_duration_s: float | None = 1.0, speed_fraction: float = 1.0,
+         payload_kg: float = 5.0,
          payload_time_s: float = 3.0, duration_s: float = 6.0,
          sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """PTP move of all joints from 0 to goal_rad, then a payload step at rest."""
@@ -150,7 +160,7 @@ def _ptp(*, goal_rad: float = 1.0, move_duration_s: float = 1.0, payload_kg: flo
     return Scenario(
         name="ptp",
         duration_s=duration_s,
-        trajectory=Trajectory((0.0, 0.0, 0.0), (PTPMove(0.0, move_duration_s, as_tuple(goal)),)),
+        trajectory=Trajectory((0.0, 0.0, 0.0), (_move(goal, move_duration_s, speed_fraction),)),
         payload_changes=(PayloadChange(payload_time_s, Payload(payload_kg)),),
         sample_time_s=sample_time_s,
     )
@@ -175,7 +185,8 @@ def _hold(*, q_rad: float = 1.0, payload_kg: float = 0.0, payload_time_s: float 
 
 
 @register_scenario("paper")
-def _paper(*, goal_rad: float = 1.0, move_duration_s: float = 1.0, load_fraction: float = 0.8,
+def _paper(*, goal_rad: float = 1.0, move_duration_s: float | None = 1.0, speed_fraction: float = 1.0,
+           load_fraction: float = 0.8,
            payload_kg: float | None = None, first_change_s: float = 5.0, change_interval_s: float = 5.0,
            n_changes: int = 4, duration_s: float = 25.0,
            sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
@@ -193,7 +204,7 @@ def _paper(*, goal_rad: float = 1.0, move_duration_s: float = 1.0, load_fraction
     return Scenario(
         name="paper",
         duration_s=duration_s,
-        trajectory=Trajectory((0.0, 0.0, 0.0), (PTPMove(0.0, move_duration_s, as_tuple(goal)),)),
+        trajectory=Trajectory((0.0, 0.0, 0.0), (_move(goal, move_duration_s, speed_fraction),)),
         payload_changes=changes,
         sample_time_s=sample_time_s,
     )
