@@ -22,12 +22,7 @@ def _frozen_state(seed: int):
 
 def _energy(ctrl, w_hidden, w_out, x, n0_p, n0_v, signal):
     """E(w) = 1/2 || s0 + G (N0 - N(w)) ||^2: Eq. (14) with Z frozen at its current value."""
-    saved = ctrl.w_hidden, ctrl.w_out
-    ctrl.w_hidden, ctrl.w_out = w_hidden, w_out
-    try:
-        _, n_p, n_v = ctrl.estimate(*x)
-    finally:
-        ctrl.w_hidden, ctrl.w_out = saved
+    _, n_p, n_v = ctrl.estimate(*x, w_hidden=w_hidden, w_out=w_out)
     s = signal + ctrl.kp * (n0_p - n_p) + ctrl.kv * (n0_v - n_v)
     return 0.5 * float(s @ s)
 
@@ -44,7 +39,6 @@ def test_learning_step_is_gradient_descent_on_the_learning_signal(name, activati
     nnsmc.nn.learn(ctrl.w_hidden, ctrl.w_out, p, ctrl.output_deltas(signal))
     step_hidden = ctrl.w_hidden - w_hidden0
     step_out = ctrl.w_out - w_out0
-    ctrl.w_hidden, ctrl.w_out = w_hidden0, w_out0
 
     h = 1e-6
     for weights, step, which in ((w_out0, step_out, "out"), (w_hidden0, step_hidden, "hidden")):
@@ -140,3 +134,31 @@ def test_paper_preset_holds_the_published_gains():
     d = nnsmc.make_controller("dnnsmc", preset="paper")
     assert d.options.eta == (4e-7, 6e-6, 6e-6) and d.options.kp == (115.0, 150.0, 180.0)
     assert d.options.kv == (25.0, 40.0, 20.0) and d.options.d == (15.0, 23.0, 20.0)
+
+
+@pytest.mark.parametrize("name", NN_CONTROLLERS)
+def test_compiled_step_equals_the_numpy_reference_in_closed_loop(name):
+    """The compiled kernel and nn.py compute the same law; sums run in another order, so they agree
+    to rounding, which the closed loop amplifies (docs/PERFORMANCE.md): compared over the PTP move."""
+    robot = nnsmc.default_robot()
+    scen = nnsmc.scenario("ptp", duration_s=2.0, payload_time_s=1.5)
+    compiled = nnsmc.make_controller(name, robot, seed=4)
+    reference = nnsmc.make_controller(name, robot, seed=4)
+    reference.step = reference.reference_step
+    a = nnsmc.simulate(robot, compiled, scen, sensor=nnsmc.SensorConfig(mode="ideal"))
+    b = nnsmc.simulate(robot, reference, scen, sensor=nnsmc.SensorConfig(mode="ideal"))
+    scale = np.abs(b.tau_cmd).max()
+    assert np.abs(a.tau_cmd - b.tau_cmd).max() <= 1e-12 * scale
+    assert np.abs(a.q - b.q).max() <= 1e-12
+    np.testing.assert_allclose(compiled.mem, reference.mem, rtol=0, atol=1e-12 * np.abs(reference.mem).max())
+
+
+def test_compiled_step_equals_the_reference_over_a_whole_paper_run():
+    robot = nnsmc.default_robot()
+    compiled = nnsmc.make_controller("dnnsmc", robot)
+    reference = nnsmc.make_controller("dnnsmc", robot)
+    reference.step = reference.reference_step
+    a = nnsmc.simulate(robot, compiled, nnsmc.scenario("paper"))
+    b = nnsmc.simulate(robot, reference, nnsmc.scenario("paper"))
+    assert np.abs(a.tau_cmd - b.tau_cmd).max() <= 1e-12 * np.abs(b.tau_cmd).max()
+    assert np.abs(a.q - b.q).max() <= 1e-9

@@ -126,5 +126,24 @@ def run(config: Path, out: Path | None) -> None:
     _run_and_report([ExperimentConfig.from_toml(config)], out if out is not None else _default_out("run"))
 
 
+@main.command()
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write the figures as JSON to this file.")
+@click.option("--repeats", type=click.IntRange(min=100), default=20000, show_default=True,
+              help="Timed calls of each controller step.")
+@click.option("--controllers", default=None, help="Comma-separated controller names (default: all).")
+def bench(out: Path | None, repeats: int, controllers: str | None) -> None:
+    """Measure controller step times and whole-scenario speed (docs/PERFORMANCE.md)."""
+    from .bench import format_report, run_benchmarks
+    from .experiment import write_json
+
+    names = None if controllers is None else [n.strip() for n in controllers.split(",") if n.strip()]
+    report = run_benchmarks(repeats=repeats, controllers=names)
+    click.echo(format_report(report))
+    if out is not None:
+        write_json(out, report)
+        click.echo(f"wrote {out}")
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -29,8 +29,9 @@ import numpy as np
 from .._validation import as_tuple, finite_float, positive_float, vector
 from ..dynamics import mass_matrix
 from ..errors import ConfigError
-from ..estimators import FilteredDifferentiator
+from ..estimators import _filtered_difference, lowpass_gain
 from ..nn import OUTPUT_ACTIVATIONS, forward, init_weights, learn
+from . import _nnsmc_kernel as k
 from .base import Controller, register_controller
 
 GAIN_FIELDS = ("kp", "kv", "d", "eta")
@@ -118,7 +119,11 @@ def resolve_options(options: NNSMCOptions, controller: str) -> NNSMCOptions:
 
 
 class NNSMCController(Controller):
-    """The parameterized law; subclasses fix `centralized` and `simplified` and a registry name."""
+    """The parameterized law; subclasses fix `centralized` and `simplified` and a registry name.
+
+    `step` runs the compiled kernel (_nnsmc_kernel.py); `reference_step` the same equations in NumPy
+    (nn.py), on the same state, as the test oracle.
+    """
 
     centralized: ClassVar[bool]
     simplified: ClassVar[bool]
@@ -131,8 +136,14 @@ class NNSMCController(Controller):
         self.m_hat = self._input_matrix()
         # block b drives joints blocks[b]; centralized: one block of all three joints
         self.blocks = np.array([[0, 1, 2]]) if self.centralized else np.array([[0], [1], [2]])
-        self._x_scale = np.repeat(np.array(o.input_scale), self.blocks.shape[1])
-        self._accel = FilteredDifferentiator(self.sample_time_s, o.accel_cutoff_hz)
+        n_blocks, per_block = self.blocks.shape
+        self._x_scale = np.repeat(np.array(o.input_scale), per_block)
+        w_out_at, filter_at, size = k.mem_layout(n_blocks, o.hidden, per_block)
+        self.mem = np.zeros(size)
+        self.w_hidden = self.mem[:w_out_at].reshape(n_blocks, o.hidden, 3 * per_block + 1)
+        self.w_out = self.mem[w_out_at:filter_at].reshape(n_blocks, 2 * per_block, o.hidden + 1)
+        self._filter = self.mem[filter_at:]
+        self.par = self._parameters(n_blocks, per_block)
         self.reset()
 
     def _input_matrix(self) -> np.ndarray:
@@ -142,13 +153,36 @@ class NNSMCController(Controller):
         m = mass_matrix(self.robot.with_payload(0.0), np.array(self.options.nominal_pose_rad))
         return m if self.centralized else np.diag(np.diag(m))
 
+    def _parameters(self, n_blocks: int, per_block: int) -> np.ndarray:
+        o = self.options
+        par = np.zeros(k.N_PAR)
+        par[k.P_KP:k.P_KP + 3] = self.kp
+        par[k.P_KV:k.P_KV + 3] = self.kv
+        par[k.P_D:k.P_D + 3] = self.d
+        par[k.P_ETA:k.P_ETA + 3] = self.eta
+        par[k.P_MHAT:k.P_MHAT + 9] = self.m_hat.ravel()
+        par[k.P_XSCALE:k.P_XSCALE + 3] = o.input_scale
+        par[k.P_OUT_SCALE] = o.output_scale
+        par[k.P_ACCEL_GAIN] = lowpass_gain(o.accel_cutoff_hz, self.sample_time_s)
+        par[k.P_TS] = self.sample_time_s
+        par[k.P_LINEAR] = float(o.output_activation == "linear")
+        par[k.P_LEARNING] = float(o.learning)
+        par[k.P_BLOCKS], par[k.P_HIDDEN], par[k.P_PER_BLOCK] = n_blocks, o.hidden, per_block
+        return par
+
     def reset(self) -> None:
         rng = np.random.default_rng(self.seed)
-        n_per = self.blocks.shape[1]
-        self.w_hidden, self.w_out = init_weights(rng, self.blocks.shape[0], 3 * n_per, self.options.hidden,
-                                                 2 * n_per, self.options.init_range)
-        self._accel.reset()
-        self.last_signal = np.zeros(3)
+        n_blocks, n_hidden, n_in = self.w_hidden.shape
+        w_hidden, w_out = init_weights(rng, n_blocks, n_in - 1, n_hidden, self.w_out.shape[1],
+                                       self.options.init_range)
+        self.w_hidden[...] = w_hidden
+        self.w_out[...] = w_out
+        self._filter[:] = 0.0
+
+    @property
+    def last_signal(self) -> np.ndarray:
+        """D sigma + sigma_dot of the last step (3,)."""
+        return self._filter[7:10].copy()
 
     def network_inputs(self, q, qd, q_ref) -> np.ndarray:
         """(B, 3 n) scaled inputs (q_J, qd_J, (q_ref - q)_J) of each block."""
@@ -156,10 +190,11 @@ class NNSMCController(Controller):
         x = np.concatenate((q[b], qd[b], (q_ref - q)[b]), axis=1)
         return x / self._x_scale
 
-    def estimate(self, q, qd, q_ref):
-        """Network pass and N = [N_p (3); N_v (3)] assembled in joint order."""
-        p = forward(self.w_hidden, self.w_out, self.network_inputs(q, qd, q_ref),
-                    self.options.output_activation == "linear", self.options.output_scale)
+    def estimate(self, q, qd, q_ref, w_hidden=None, w_out=None):
+        """Network pass (NumPy) and N = [N_p (3); N_v (3)] assembled in joint order."""
+        p = forward(self.w_hidden if w_hidden is None else w_hidden, self.w_out if w_out is None else w_out,
+                    self.network_inputs(q, qd, q_ref), self.options.output_activation == "linear",
+                    self.options.output_scale)
         n_per = self.blocks.shape[1]
         n_p = np.empty(3)
         n_v = np.empty(3)
@@ -174,15 +209,24 @@ class NNSMCController(Controller):
         return np.concatenate(((self.kp * scaled)[b], (self.kv * scaled)[b]), axis=1)
 
     def step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
-        qdd_hat = self._accel.update(qd)
+        return k.nnsmc_step(self.mem, self.par, q, qd, q_ref, qd_ref, qdd_ref)
+
+    def reference_step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
+        """The same step in NumPy, on the same state (the oracle of the compiled kernel)."""
+        f = self._filter
+        if f[6] > 0.0:
+            f[3:6] = _filtered_difference(qd, f[0:3], f[3:6], self.par[k.P_ACCEL_GAIN], self.sample_time_s)
+        f[0:3] = qd
+        f[6] = 1.0
+        qdd_hat = f[3:6]
         sigma = self.kp * (q - q_ref) + self.kv * (qd - qd_ref)
         sigma_dot = self.kp * (qd - qd_ref) + self.kv * (qdd_hat - qdd_ref)
         p, n_p, n_v = self.estimate(q, qd, q_ref)
         v = self.kp * (n_p - qd_ref) + self.kv * (n_v - qdd_ref) + self.d * sigma
         u = -self.m_hat @ (v / self.kv)
-        self.last_signal = self.d * sigma + sigma_dot
+        f[7:10] = self.d * sigma + sigma_dot
         if self.options.learning:
-            learn(self.w_hidden, self.w_out, p, self.output_deltas(self.last_signal))
+            learn(self.w_hidden, self.w_out, p, self.output_deltas(f[7:10]))
         return u
 
 
