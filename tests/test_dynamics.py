@@ -261,3 +261,13 @@ def test_zero_mass_payload_inertia_is_either_rejected_or_modelled():
     m_ref = np.zeros((3, 3))
     mujoco.mj_fullM(model, data, m_ref)
     assert close_rel(nnsmc.mass_matrix(robot, q), m_ref, RTOL)
+
+
+@given(q=joint_angles())
+def test_mass_matrix_equals_the_newton_euler_unit_acceleration_columns(q):
+    from nnsmc.dynamics import _rnea
+
+    robot = ROBOT.with_payload(nnsmc.Payload(4.0, (0.02, 0.025, 0.03, 0.001, 0.0, 0.002)))
+    a = robot.arrays
+    columns = np.column_stack([_rnea(a, q, np.zeros(3), e, np.zeros(3)) for e in np.eye(3)])
+    np.testing.assert_allclose(nnsmc.mass_matrix(robot, q), columns, rtol=0, atol=1e-12)

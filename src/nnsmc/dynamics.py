@@ -1,7 +1,7 @@
 """Rigid-body dynamics of the arm, Eq. (1): T = M(q) qdd + h(q, qd) + G_f(q) + F(qd).
 
-Computed by the recursive Newton-Euler algorithm in the base frame; the direct-drive rotor inertia
-enters as an armature term (J_rotor qdd on its own joint). The payload is part of link 3 (robot.py).
+Torques by the recursive Newton-Euler algorithm in the base frame, the mass matrix from the link
+Jacobians; the direct-drive rotor inertia enters as an armature term (J_rotor qdd on its own joint). The payload is part of link 3 (robot.py).
 Kernels (leading underscore) are plain functions over the RobotArrays; the public functions take a
 Robot, validate shapes, and return float64 arrays: torques in N m, angles in rad.
 """
@@ -63,12 +63,28 @@ def _rnea(a: RobotArrays, q, qd, qdd, gravity) -> np.ndarray:
 
 @kernel
 def _mass_matrix(a: RobotArrays, q) -> np.ndarray:
+    """M(q) from the link Jacobians: M_ij = sum_k m_k Jv_ki . Jv_kj + z_i . I_k z_j (k >= i, j), plus
+    the rotor inertias on the diagonal; Jv_ki = z_i x (c_k - o_i) for a revolute joint i."""
+    rot, origin = _link_frames(a.joint_pos, a.joint_axis, q)
     m = np.empty((3, 3))
-    for j in range(3):
-        e = np.zeros(3)
-        e[j] = 1.0
-        m[:, j] = _rnea(a, q, np.zeros(3), e, np.zeros(3))
-    return 0.5 * (m + m.T)
+    for i in range(3):
+        z_i = v3.matvec(v3.mat_of(rot[i]), v3.of(a.joint_axis[i]))
+        o_i = v3.of(origin[i])
+        for j in range(i, 3):
+            z_j = v3.matvec(v3.mat_of(rot[j]), v3.of(a.joint_axis[j]))
+            o_j = v3.of(origin[j])
+            total = 0.0
+            for k in range(j, 3):
+                r_k = v3.mat_of(rot[k])
+                c_k = v3.add(v3.of(origin[k]), v3.matvec(r_k, v3.of(a.com[k])))
+                jv_i = v3.cross(z_i, v3.sub(c_k, o_i))
+                jv_j = v3.cross(z_j, v3.sub(c_k, o_j))
+                inertia_w = v3.matmul(v3.matmul(r_k, v3.mat_of(a.inertia[k])), v3.transpose(r_k))
+                total += a.mass[k] * v3.dot(jv_i, jv_j) + v3.dot(z_i, v3.matvec(inertia_w, z_j))
+            m[i, j] = total
+            m[j, i] = total
+        m[i, i] += a.rotor[i]
+    return m
 
 
 @kernel
