@@ -82,7 +82,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {"cnnsmc": _PAPER_CENTRALIZED, "scnnsmc": _PAPER_CENTRALIZED,
               "dnnsmc": _PAPER_DECENTRALIZED, "sdnnsmc": _PAPER_DECENTRALIZED},
     "tuned": {
-        "cnnsmc": _tuned(_PAPER_CENTRALIZED, (120.0, 92.0, 320.0), (1.4e-6, 7e-7, 7e-7)),
+        "cnnsmc": _tuned(_PAPER_CENTRALIZED, (120.0, 92.0, 320.0), (7e-7, 7e-7, 7e-7)),
         "dnnsmc": _tuned(_PAPER_DECENTRALIZED, (120.0, 92.0, 160.0), (6.4e-6, 2e-6, 5e-7)),
         "scnnsmc": _tuned(_PAPER_CENTRALIZED, (80.0, 480.0, 64.0), (1e-6, 1e-6, 1.2e-7)),
         "sdnnsmc": _tuned(_PAPER_DECENTRALIZED, (30.0, 184.0, 80.0), (2.56e-5, 4e-6, 1e-7)),
