@@ -11,7 +11,7 @@ import pytest
 import nnsmc
 from nnsmc.controllers.base import Controller
 from nnsmc.result import SERIES
-from _helpers import hold_scenario
+from _helpers import ROBOT, hold_scenario
 
 TS = 0.002
 
@@ -264,8 +264,12 @@ def test_controller_sample_time_must_match(robot):
 def test_progress_callback(robot):
     calls = []
     nnsmc.simulate(robot, nnsmc.make_controller("pd", robot), hold_scenario(duration_s=0.02),
-                   progress=lambda k, n: calls.append((k, n)))
+                   progress=lambda k, n: calls.append((k, n)), engine="python")
     assert calls == [(k, 11) for k in range(1, 11)]
+    calls.clear()   # the compiled engine reports once, at the end
+    nnsmc.simulate(robot, nnsmc.make_controller("pd", robot), hold_scenario(duration_s=0.02),
+                   progress=lambda k, n: calls.append((k, n)), engine="compiled")
+    assert calls == [(10, 11)]
 
 
 def test_initial_payload_is_in_the_plant(robot):
@@ -334,3 +338,40 @@ def test_sampled_horizon_reaches_past_the_last_event():
     except nnsmc.ConfigError:
         return
     assert (scen.n_samples - 1) * scen.sample_time_s > 3.0
+
+
+@pytest.mark.parametrize("name", ["pd", "cnnsmc", "sdnnsmc"])
+def test_compiled_and_python_engines_give_the_same_record_bit_for_bit(name):
+    scen = nnsmc.scenario("paper", n_changes=2, duration_s=11.0)
+    sensor = nnsmc.SensorConfig(noise_counts=1.5)
+    runs = {engine: nnsmc.simulate(ROBOT, nnsmc.make_controller(name, ROBOT, seed=2), scen, sensor=sensor,
+                                   seed=3, engine=engine) for engine in ("compiled", "python")}
+    assert runs["compiled"].meta["engine"] == "compiled" and runs["python"].meta["engine"] == "python"
+    for field in ("q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau", "payload_kg", "tip_error"):
+        np.testing.assert_array_equal(getattr(runs["compiled"], field), getattr(runs["python"], field))
+
+
+def test_compiled_engine_stops_a_diverging_run_with_the_python_engine_message():
+    scen = nnsmc.scenario("paper", n_changes=1, duration_s=6.0)
+    runs = [nnsmc.simulate(ROBOT, nnsmc.make_controller("cnnsmc", ROBOT, kv=0.01), scen, engine=engine)
+            for engine in ("compiled", "python")]
+    assert runs[0].meta["status"] == runs[1].meta["status"] == "aborted"
+    assert runs[0].meta["message"] == runs[1].meta["message"]
+    assert len(runs[0].t) == len(runs[1].t)
+
+
+def test_compiled_engine_refuses_a_controller_without_a_compiled_step():
+    class Zero(nnsmc.Controller):
+        name = "zero"
+        Options = type(nnsmc.make_controller("pd").options)
+
+        def reset(self):
+            pass
+
+        def step(self, q, qd, q_ref, qd_ref, qdd_ref):
+            return np.zeros(3)
+
+    ctrl = Zero(ROBOT, Zero.Options())
+    with pytest.raises(nnsmc.ConfigError, match="compiled engine"):
+        nnsmc.simulate(ROBOT, ctrl, nnsmc.scenario("hold"), engine="compiled")
+    assert nnsmc.simulate(ROBOT, ctrl, nnsmc.scenario("hold")).meta["engine"] == "python"

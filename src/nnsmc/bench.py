@@ -22,7 +22,7 @@ from .scenarios import scenario
 from .simulation import simulate
 
 
-def _percentiles_us(samples_ns: np.ndarray) -> dict[str, float]:
+def percentiles_us(samples_ns: np.ndarray) -> dict[str, float]:
     return {"median_us": float(np.median(samples_ns) / 1e3), "p99_us": float(np.percentile(samples_ns, 99) / 1e3)}
 
 
@@ -63,14 +63,14 @@ def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper",
         inputs = (result.q_meas, result.qd_meas, result.q_ref, result.qd_ref, result.qdd_ref)
         ctrl.reset()
         entry: dict[str, Any] = {
-            "step": _percentiles_us(time_steps(ctrl.step, inputs, repeats)),
+            "step": percentiles_us(time_steps(ctrl.step, inputs, repeats)),
             "scenario_wall_s": wall,
             "real_time_factor": scen.duration_s / wall,
         }
         reference = getattr(ctrl, "reference_step", None)
         if reference is not None:
             ctrl.reset()
-            entry["reference_step"] = _percentiles_us(time_steps(reference, inputs, max(1000, repeats // 10)))
+            entry["reference_step"] = percentiles_us(time_steps(reference, inputs, max(1000, repeats // 10)))
             entry["reference_to_compiled"] = entry["reference_step"]["median_us"] / entry["step"]["median_us"]
         report["controllers"][name] = entry
     return report

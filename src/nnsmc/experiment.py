@@ -131,6 +131,17 @@ class Prepared:
         return result
 
 
+def step_timing(controller, result: Result, calls: int = 2000) -> dict[str, float]:
+    """Median and 99th percentile wall time of controller.step called from Python as the loop calls
+    it, replaying the run's first `calls` recorded samples from the controller's initial state."""
+    from .bench import percentiles_us, time_steps
+
+    n = min(calls, len(result.t))
+    inputs = (result.q_meas[:n], result.qd_meas[:n], result.q_ref[:n], result.qd_ref[:n], result.qdd_ref[:n])
+    controller.reset()
+    return percentiles_us(time_steps(controller.step, inputs, n))
+
+
 def json_safe(value: Any) -> Any:
     """Replace NaN and infinities by None so the output is strict JSON."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -168,8 +179,9 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
         result.save(out / f"{name}.npz")
         results[name] = result
         entry = metrics.summary(result, robot.torque_limits_Nm)
-        entry["step_time_us"] = result.meta["step_time_us"]["median"]
-        entry["step_time_p99_us"] = result.meta["step_time_us"]["p99"]
+        timing = step_timing(prep.controller, result)
+        entry["step_time_us"] = timing["median_us"]
+        entry["step_time_p99_us"] = timing["p99_us"]
         entry["config"] = {"seed": prep.config.seed, "controller": prep.controller.describe(),
                            "scenario": prep.config.scenario, "plant": prep.config.plant,
                            "sensor": vars(prep.sensor)}

@@ -46,6 +46,11 @@ class Controller(ABC):
              qdd_ref: np.ndarray) -> np.ndarray:
         """Joint torque command (3,) N m for this sample."""
 
+    def compiled(self) -> tuple[int, np.ndarray, np.ndarray, Any] | None:
+        """(kind, state array, parameter array, nominal robot arrays) for the compiled loop (_loop.py),
+        or None if this controller only runs in the Python loop."""
+        return None
+
     def describe(self) -> dict[str, Any]:
         """Name, seed and options as plain data (for result metadata)."""
         return {"name": self.name, "seed": self.seed, "sample_time_s": self.sample_time_s,

@@ -35,6 +35,7 @@ from . import _nnsmc_kernel as k
 from .base import Controller, register_controller
 
 GAIN_FIELDS = ("kp", "kv", "d", "eta")
+CONTROLLER_NNSMC = 1  # the kind in the compiled loop (_loop.py)
 
 
 @dataclass(frozen=True)
@@ -150,7 +151,7 @@ class NNSMCController(Controller):
         """Mhat of the law: nominal M, its diagonal, or the identity (Eq. 18, 28, 36, 38)."""
         if self.simplified:
             return np.eye(3)
-        m = mass_matrix(self.robot.with_payload(0.0), np.array(self.options.nominal_pose_rad))
+        m = mass_matrix(self.robot, np.array(self.options.nominal_pose_rad))
         return m if self.centralized else np.diag(np.diag(m))
 
     def _parameters(self, n_blocks: int, per_block: int) -> np.ndarray:
@@ -210,6 +211,9 @@ class NNSMCController(Controller):
 
     def step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         return k.nnsmc_step(self.mem, self.par, q, qd, q_ref, qd_ref, qdd_ref)
+
+    def compiled(self):
+        return CONTROLLER_NNSMC, self.mem, self.par, self.robot.arrays
 
     def reference_step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         """The same step in NumPy, on the same state (the oracle of the compiled kernel)."""

@@ -7,10 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import as_tuple, vector
+from .._jit import kernel
 from ..dynamics import _rnea
 from .base import Controller, register_controller
 
-_ZERO3 = np.zeros(3)
+CONTROLLER_PD = 0  # the kind in the compiled loop (_loop.py)
 
 
 @dataclass(frozen=True)
@@ -26,8 +27,13 @@ class PDOptions:
         object.__setattr__(self, "kd", as_tuple(vector("kd", self.kd, 3, positive=True)))
 
 
-def _pd_torque(kp, kd, q, qd, q_ref, qd_ref, gravity_comp) -> np.ndarray:
-    return kp * (q_ref - q) + kd * (qd_ref - qd) + gravity_comp
+@kernel
+def pd_step(par, nominal, q, qd, q_ref, qd_ref) -> np.ndarray:
+    """tau = Kp (q_ref - q) + Kd (qd_ref - qd) + G_hat(q); par = (kp (3), kd (3), gravity on/off)."""
+    tau = par[0:3] * (q_ref - q) + par[3:6] * (qd_ref - qd)
+    if par[6] > 0.0:
+        tau = tau + _rnea(nominal, q, np.zeros(3), np.zeros(3), nominal.gravity)
+    return tau
 
 
 @register_controller
@@ -39,14 +45,14 @@ class PDController(Controller):
 
     def __init__(self, robot, options, **kwargs) -> None:
         super().__init__(robot, options, **kwargs)
-        self._kp = np.array(options.kp)
-        self._kd = np.array(options.kd)
-        self._nominal = robot.arrays
+        self.par = np.array([*options.kp, *options.kd, float(options.gravity_compensation)])
+        self.nominal = robot.arrays
 
     def reset(self) -> None:
         """Stateless: nothing to reset."""
 
     def step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
-        g = (_rnea(self._nominal, q, _ZERO3, _ZERO3, self._nominal.gravity)
-             if self.options.gravity_compensation else _ZERO3)
-        return _pd_torque(self._kp, self._kd, q, qd, q_ref, qd_ref, g)
+        return pd_step(self.par, self.nominal, q, qd, q_ref, qd_ref)
+
+    def compiled(self):
+        return CONTROLLER_PD, np.zeros(1), self.par, self.nominal
