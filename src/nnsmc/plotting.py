@@ -40,7 +40,7 @@ def plot_tip_error(results: dict[str, Result], path: str | Path, *, title: str =
         _mark_events(ax, next(iter(results.values())))
     if title:
         axes[0].set_title(title)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.94, hspace=0.12)
     return _save(fig, path)
 
 
@@ -65,7 +65,7 @@ def plot_joints(result: Result, path: str | Path, *, title: str = "",
     axes[2, 1].set_xlabel("time [s]")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.07, top=0.93, hspace=0.15, wspace=0.2)
     return _save(fig, path)
 
 
