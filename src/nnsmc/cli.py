@@ -87,9 +87,12 @@ def _run_and_report(configs, out: Path) -> None:
               help="Gain preset of the neural-network controllers.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the initial weights (and sensor noise).")
+@click.option("--plant", type=click.Choice(["analytic", "mujoco"]), default="analytic", show_default=True,
+              help="The simulated arm: this package's dynamics or MuJoCo.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/reproduce-TIMESTAMP).")
-def reproduce(controllers: str, duration: float | None, preset: str, seed: int, out: Path | None) -> None:
+def reproduce(controllers: str, duration: float | None, preset: str, seed: int, plant: str,
+              out: Path | None) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
     from .controllers import controller_names
     from .controllers.nnsmc import NNSMCOptions
@@ -103,7 +106,7 @@ def reproduce(controllers: str, duration: float | None, preset: str, seed: int, 
         raise click.BadParameter(f"unknown controller(s) {unknown}; known: {controller_names()}",
                                  param_hint="--controllers")
     scen = {"name": "paper"} if duration is None else {"name": "paper", "duration_s": duration}
-    configs = [ExperimentConfig(n, seed=seed, scenario=scen,
+    configs = [ExperimentConfig(n, seed=seed, scenario=scen, plant={"name": plant},
                                 controller_options={"preset": preset} if _takes_preset(n, NNSMCOptions) else {})
                for n in names]
     _run_and_report(configs, out if out is not None else _default_out("reproduce"))

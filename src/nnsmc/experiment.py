@@ -26,7 +26,8 @@ from .scenarios import scenario
 from .sensors import SensorConfig
 from .simulation import simulate
 
-PLANTS = ("analytic",)
+PLANT_OPTIONS = {"analytic": ("substeps",), "mujoco": ("substeps", "coulomb")}
+PLANTS = tuple(PLANT_OPTIONS)
 CONFIG_KEYS = ("controller", "seed", "controller_options", "scenario", "plant", "sensor")
 PAPER_CONTROLLERS = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 
@@ -86,16 +87,20 @@ class ExperimentConfig:
         return cls.from_dict(data, source=str(path))
 
 
-def build_plant(robot: Robot, spec: dict[str, Any]) -> Plant:
+def build_plant(robot: Robot, spec: dict[str, Any], sample_time_s: float) -> Plant:
     """The plant named in spec["name"] on the true robot, with its remaining keys as options."""
     options = dict(spec)
     name = options.pop("name", "analytic")
     if name not in PLANTS:
         raise ConfigError(f"unknown plant {name!r}; known: {list(PLANTS)}")
-    allowed = ["substeps"]
+    allowed = list(PLANT_OPTIONS[name])
     unknown = sorted(set(options) - set(allowed))
     if unknown:
         raise ConfigError(f"unknown option(s) {unknown} for plant {name!r}; allowed: {allowed}")
+    if name == "mujoco":
+        from .mujoco_plant import MuJoCoPlant
+
+        return MuJoCoPlant(robot, sample_time_s=sample_time_s, **options)
     return AnalyticPlant(robot, **options)
 
 
@@ -121,10 +126,11 @@ class Prepared:
                                           sample_time_s=self.scenario.sample_time_s,
                                           **self.config.controller_options)
         self.sensor = build_sensor(self.config.sensor)
-        build_plant(self.robot, self.config.plant)  # validate now, build fresh per run
+        build_plant(self.robot, self.config.plant, self.scenario.sample_time_s)  # validate now
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> Result:
-        plant = build_plant(self.robot.with_payload(self.scenario.initial_payload), self.config.plant)
+        plant = build_plant(self.robot.with_payload(self.scenario.initial_payload), self.config.plant,
+                            self.scenario.sample_time_s)
         result = simulate(self.robot, self.controller, self.scenario, plant=plant, sensor=self.sensor,
                           seed=self.config.seed, progress=progress)
         result.meta["plant"] = dict(self.config.plant)

@@ -1,9 +1,10 @@
 """The robot written as a MuJoCo MJCF model (an independent engine to cross-check the dynamics).
 
 Bodies mirror robot.py: link frames parallel to the base at q = 0, one hinge per link, the rotor as
-joint armature, viscous friction as joint damping, torque motors limited to the motor torque.
-The payload is a separate body welded to the forearm at the tip (mass 0 when there is none).
-Coulomb friction is not written (MuJoCo's frictionloss is a constraint, not the smooth tanh law).
+joint armature, viscous friction as joint damping, Coulomb friction as joint frictionloss (MuJoCo's
+constraint-based dry friction, not this package's smooth tanh law: docs/MUJOCO.md), torque motors
+limited to the motor torque. The payload is a separate body welded to the forearm at the tip (mass 0
+when there is none), so that a plant can change it at run time.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ def _full_inertia(inertia: np.ndarray) -> str:
     return _vec([inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]])
 
 
-def to_mjcf(robot: Robot, *, timestep_s: float = 0.0005, include_damping: bool = True) -> str:
+def to_mjcf(robot: Robot, *, timestep_s: float = 0.0005, include_damping: bool = True,
+            include_frictionloss: bool = True) -> str:
     """MJCF XML text of `robot`, including its current payload as the body named "payload"."""
     g = robot.geometry
     joint_pos = robot.arrays.joint_pos
@@ -43,10 +45,12 @@ def to_mjcf(robot: Robot, *, timestep_s: float = 0.0005, include_damping: bool =
                      f'{indent * 6}{_payload_inertial(payload.mass_kg, p_inertia)}\n'
                      f'{indent * 5}</body>\n')
         damping = joint.viscous_Nms if include_damping else 0.0
+        frictionloss = joint.coulomb_Nm if include_frictionloss else 0.0
         body_xml = (
             f'{indent * (i + 2)}<body name="link{i + 1}" pos="{_vec(joint_pos[i])}">\n'
             f'{indent * (i + 3)}<joint name="{names[i]}" type="hinge" axis="{_vec(axes[i])}" '
             f'armature="{joint.rotor_inertia_kgm2:.17g}" damping="{damping:.17g}" '
+            f'frictionloss="{frictionloss:.17g}" '
             f'range="{lo:.17g} {hi:.17g}" limited="false"/>\n'
             f'{indent * (i + 3)}<inertial pos="{_vec(link.com_m)}" mass="{link.mass_kg:.17g}" '
             f'fullinertia="{_full_inertia(link.inertia_matrix)}"/>\n'

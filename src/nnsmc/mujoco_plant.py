@@ -1,0 +1,81 @@
+"""MuJoCo as a second, independent plant, built from the robot's `to_mjcf()` (docs/MUJOCO.md).
+
+The loop's torque (already clipped at the motor limits, plus any disturbance) is applied as a
+generalized force (`qfrc_applied`), held while MuJoCo takes `substeps` RK4 steps per sample.
+Friction is MuJoCo's own: joint damping for the viscous part, frictionloss (a soft dry-friction
+constraint) for the Coulomb part. A payload change edits the payload body's mass and inertia in
+the compiled model and then recomputes MuJoCo's derived constants (`mj_setConst`).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ._validation import state_vector
+from .errors import ConfigError
+from .mjcf import to_mjcf
+from .plant import Plant
+from .robot import Payload, Robot, _inertia_matrix
+
+
+class MuJoCoPlant(Plant):
+    """The arm simulated by MuJoCo; `robot` gives the true parameters (payload included)."""
+
+    name = "mujoco"
+
+    def __init__(self, robot: Robot, *, substeps: int = 4, sample_time_s: float = 0.002,
+                 coulomb: bool = True) -> None:
+        if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
+            raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")
+        self.substeps = substeps
+        self._robot = robot
+        xml = to_mjcf(robot, timestep_s=sample_time_s / substeps, include_frictionloss=coulomb)
+        try:
+            self.model = mujoco.MjModel.from_xml_string(xml)
+        except ValueError as exc:
+            raise ConfigError(f"MuJoCo could not compile the robot's model: {exc}") from None
+        self.data = mujoco.MjData(self.model)
+        self._payload_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "payload")
+        self._step_s = sample_time_s / substeps
+
+    @property
+    def robot(self) -> Robot:
+        return self._robot
+
+    def reset(self, q0: np.ndarray, qd0: np.ndarray) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = state_vector("q0", q0)
+        self.data.qvel[:] = state_vector("qd0", qd0)
+        mujoco.mj_forward(self.model, self.data)
+
+    def set_payload(self, payload: Payload) -> None:
+        """Edit the payload body (mass, principal inertia and its orientation), then recompute the
+        model's derived constants so that MuJoCo's dynamics change from this instant on."""
+        self._robot = self._robot.with_payload(payload)
+        inertia = _inertia_matrix("payload inertia_kgm2", payload.inertia_kgm2)
+        moments, axes = np.linalg.eigh(inertia)
+        if np.linalg.det(axes) < 0:
+            axes[:, 0] = -axes[:, 0]
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, axes.ravel())
+        b = self._payload_body
+        self.model.body_mass[b] = payload.mass_kg
+        self.model.body_inertia[b] = np.maximum(moments, 0.0)
+        self.model.body_iquat[b] = quat
+        qpos, qvel = self.data.qpos.copy(), self.data.qvel.copy()
+        mujoco.mj_setConst(self.model, self.data)
+        self.data.qpos[:], self.data.qvel[:] = qpos, qvel
+        mujoco.mj_forward(self.model, self.data)
+
+    def advance(self, tau_Nm: np.ndarray, duration_s: float) -> None:
+        n = int(round(duration_s / self._step_s))
+        if abs(n * self._step_s - duration_s) > 1e-12:
+            raise ConfigError(f"the MuJoCo plant advances by multiples of {self._step_s} s, got {duration_s}")
+        self.data.qfrc_applied[:] = tau_Nm
+        for _ in range(n):
+            mujoco.mj_step(self.model, self.data)
+
+    @property
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.data.qpos.copy(), self.data.qvel.copy()

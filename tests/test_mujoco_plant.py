@@ -1,0 +1,68 @@
+"""MuJoCo as a second plant: the same loop, controllers and metrics; the two plants agree."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+import pytest
+
+import nnsmc
+from nnsmc.experiment import ExperimentConfig, run_experiments
+from nnsmc.mujoco_plant import MuJoCoPlant
+
+ROBOT = nnsmc.default_robot()
+# the two friction models made equivalent: no Coulomb term (tanh here, frictionloss in MuJoCo)
+VISCOUS_ONLY = replace(ROBOT, joints=tuple(replace(j, coulomb_Nm=0.0) for j in ROBOT.joints))
+
+
+def _bias(plant: MuJoCoPlant, q: np.ndarray) -> np.ndarray:
+    plant.data.qpos[:] = q
+    plant.data.qvel[:] = 0.0
+    mujoco.mj_forward(plant.model, plant.data)
+    return plant.data.qfrc_bias.copy()
+
+
+def test_pd_runs_on_both_plants_agree():
+    """Same scenario (PTP, payload step), same PD: joint angles within 1e-8 rad for 4 s."""
+    scen = nnsmc.scenario("ptp", duration_s=4.0, payload_time_s=2.0)
+    runs = [nnsmc.simulate(VISCOUS_ONLY, nnsmc.make_controller("pd", VISCOUS_ONLY), scen, plant=plant)
+            for plant in (MuJoCoPlant(VISCOUS_ONLY, coulomb=False), None)]
+    assert runs[0].meta["plant"] == "mujoco" and runs[1].meta["plant"] == "analytic"
+    assert np.abs(runs[0].q - runs[1].q).max() < 1e-8
+    assert np.abs(runs[0].tip_error - runs[1].tip_error).max() < 1e-8
+    assert runs[0].tip_error[-1] > 1e-3    # the payload acts on MuJoCo's arm too (PD leaves a sag)
+
+
+@pytest.mark.parametrize("payload", [nnsmc.Payload(5.0), nnsmc.Payload(3.0, (0.02, 0.03, 0.04, 0.004, 0.0, -0.002))])
+def test_payload_change_changes_mujoco_dynamics_by_the_expected_amount(payload):
+    plant = MuJoCoPlant(ROBOT)
+    q = np.array([0.4, 1.0, 1.0])
+    plant.reset(q, np.zeros(3))
+    before = _bias(plant, q)
+    plant.set_payload(payload)
+    after = _bias(plant, q)
+    expected = nnsmc.gravity_torque(ROBOT.with_payload(payload), q) - nnsmc.gravity_torque(ROBOT, q)
+    np.testing.assert_allclose(after - before, expected, rtol=1e-10, atol=1e-10)
+    m = np.zeros((3, 3))
+    mujoco.mj_fullM(plant.model, plant.data, m)
+    np.testing.assert_allclose(m, nnsmc.mass_matrix(ROBOT.with_payload(payload), q), rtol=1e-10, atol=1e-10)
+    plant.set_payload(nnsmc.Payload())
+    np.testing.assert_allclose(_bias(plant, q), before, rtol=1e-12, atol=1e-12)
+
+
+def test_reproduce_config_on_mujoco_writes_the_same_schema(tmp_path):
+    config = ExperimentConfig("dnnsmc", scenario={"name": "paper", "n_changes": 1, "duration_s": 9.0},
+                              plant={"name": "mujoco"})
+    summary = run_experiments([config], tmp_path)
+    assert summary["plant"] == "mujoco"
+    entry = summary["controllers"]["dnnsmc"]
+    assert not entry["diverged"] and entry["steady_state_error_mm"] < 0.1
+
+
+@pytest.mark.parametrize("spec, match", [({"name": "mujoco", "timestep": 1}, r"unknown option\(s\) \['timestep'\]"),
+                                         ({"name": "mujoco", "substeps": 0}, "substeps must be an integer")])
+def test_bad_mujoco_plant_options(tmp_path, spec, match):
+    with pytest.raises(nnsmc.ConfigError, match=match):
+        run_experiments([ExperimentConfig("pd", plant=spec)], tmp_path)
