@@ -1,0 +1,47 @@
+"""The model-based baselines: computed torque and classical sliding mode (Slotine and Li)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import nnsmc
+
+ROBOT = nnsmc.default_robot()
+IDEAL = nnsmc.SensorConfig(mode="ideal")
+
+
+@pytest.mark.parametrize("name", ["ctc", "smc"])
+def test_with_an_exact_model_the_baselines_track_the_ptp_move_closely(name):
+    scen = nnsmc.scenario("ptp", duration_s=4.0, payload_kg=0.0, payload_time_s=3.0)
+    res = nnsmc.simulate(ROBOT, nnsmc.make_controller(name, ROBOT), scen, sensor=IDEAL)
+    pd = nnsmc.simulate(ROBOT, nnsmc.make_controller("pd", ROBOT), scen, sensor=IDEAL)
+    assert res.completed
+    assert res.tip_error.max() < 0.1 * pd.tip_error.max()     # the model does the work PD cannot
+    assert res.tip_error[-1] < 1e-4
+
+
+def test_ctc_is_the_nominal_inverse_dynamics_at_zero_error():
+    ctrl = nnsmc.make_controller("ctc", ROBOT)
+    q, qd, qdd = np.array([0.2, 0.8, 0.5]), np.array([0.3, -0.2, 0.1]), np.array([1.0, -2.0, 0.5])
+    np.testing.assert_allclose(ctrl.step(q, qd, q, qd, qdd), nnsmc.inverse_dynamics(ROBOT, q, qd, qdd),
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_smc_switching_term_saturates_outside_the_boundary_layer():
+    ctrl = nnsmc.make_controller("smc", ROBOT, phi=0.1)
+    q = np.array([0.2, 0.8, 0.5])
+    zero = np.zeros(3)
+    far = ctrl.step(q, np.array([1.0, 0.0, 0.0]), q, zero, zero)        # s_1 = 1 >> phi
+    farther = ctrl.step(q, np.array([2.0, 0.0, 0.0]), q, zero, zero)
+    o = ctrl.options
+    lam, kd = o.lam[0], o.kd[0]
+    # beyond the layer only the linear terms grow: the switching term stays at -k
+    extra = farther - far
+    expected = (nnsmc.inverse_dynamics(ROBOT, q, [2.0, 0, 0], -lam * np.array([2.0, 0, 0]))
+                - nnsmc.inverse_dynamics(ROBOT, q, [1.0, 0, 0], -lam * np.array([1.0, 0, 0])))
+    expected[0] -= kd * 1.0
+    np.testing.assert_allclose(extra, expected, rtol=1e-9, atol=1e-9)
+    inside = ctrl.step(q, np.array([0.05, 0.0, 0.0]), q, zero, zero)     # s_1 = phi / 2: half of k
+    linear = (nnsmc.inverse_dynamics(ROBOT, q, [0.05, 0, 0], -lam * np.array([0.05, 0, 0]))[0] - kd * 0.05)
+    assert inside[0] == pytest.approx(linear - 0.5 * o.k[0], rel=1e-12)
