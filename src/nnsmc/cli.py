@@ -89,9 +89,11 @@ def _run_and_report(configs, out: Path) -> None:
               help="Seed of the initial weights (and sensor noise).")
 @click.option("--plant", type=click.Choice(["analytic", "mujoco"]), default="analytic", show_default=True,
               help="The simulated arm: this package's dynamics or MuJoCo.")
+@click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F",
+              help="Scale the plant's masses, friction and payloads against the controllers' nominal model.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/reproduce-TIMESTAMP).")
-def reproduce(controllers: str, duration: float | None, preset: str, seed: int, plant: str,
+def reproduce(controllers: str, duration: float | None, preset: str, seed: int, plant: str, mismatch: str,
               out: Path | None) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
     from .controllers import controller_names
@@ -106,10 +108,29 @@ def reproduce(controllers: str, duration: float | None, preset: str, seed: int, 
         raise click.BadParameter(f"unknown controller(s) {unknown}; known: {controller_names()}",
                                  param_hint="--controllers")
     scen = {"name": "paper"} if duration is None else {"name": "paper", "duration_s": duration}
-    configs = [ExperimentConfig(n, seed=seed, scenario=scen, plant={"name": plant},
+    plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
+    configs = [ExperimentConfig(n, seed=seed, scenario=scen, plant=plant_spec,
                                 controller_options={"preset": preset} if _takes_preset(n, NNSMCOptions) else {})
                for n in names]
     _run_and_report(configs, out if out is not None else _default_out("reproduce"))
+
+
+def _parse_mismatch(text: str) -> dict[str, float]:
+    """"mass=1.3,friction=0.7" -> {"mass_scale": 1.3, "friction_scale": 0.7}; factors > 0."""
+    out: dict[str, float] = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or key.strip() not in ("mass", "friction", "payload"):
+            raise click.BadParameter(f"{item!r}: expected mass=F, friction=F or payload=F", param_hint="--mismatch")
+        try:
+            factor = float(value)
+        except ValueError:
+            raise click.BadParameter(f"{item!r}: {value!r} is not a number", param_hint="--mismatch") from None
+        if not factor > 0 or factor == float("inf"):
+            raise click.BadParameter(f"{item!r}: the factor must be a finite number > 0",
+                                     param_hint="--mismatch")
+        out[f"{key.strip()}_scale"] = factor
+    return out
 
 
 def _takes_preset(name: str, options_type: type) -> bool:

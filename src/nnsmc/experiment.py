@@ -22,11 +22,12 @@ from .plant import AnalyticPlant, Plant
 from .plotting import plot_joints, plot_tip_error
 from .result import Result
 from .robot import Robot, default_robot
-from .scenarios import scenario
+from .scenarios import scenario, with_payload_scale
 from .sensors import SensorConfig
 from .simulation import simulate
 
-PLANT_OPTIONS = {"analytic": ("substeps",), "mujoco": ("substeps", "coulomb")}
+MISMATCH = ("mass_scale", "friction_scale", "payload_scale")
+PLANT_OPTIONS = {"analytic": ("substeps", *MISMATCH), "mujoco": ("substeps", "coulomb", *MISMATCH)}
 PLANTS = tuple(PLANT_OPTIONS)
 CONFIG_KEYS = ("controller", "seed", "controller_options", "scenario", "plant", "sensor")
 PAPER_CONTROLLERS = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
@@ -97,11 +98,18 @@ def build_plant(robot: Robot, spec: dict[str, Any], sample_time_s: float) -> Pla
     unknown = sorted(set(options) - set(allowed))
     if unknown:
         raise ConfigError(f"unknown option(s) {unknown} for plant {name!r}; allowed: {allowed}")
+    for key in MISMATCH:
+        options.pop(key, None)
     if name == "mujoco":
         from .mujoco_plant import MuJoCoPlant
 
         return MuJoCoPlant(robot, sample_time_s=sample_time_s, **options)
     return AnalyticPlant(robot, **options)
+
+
+def true_robot(nominal: Robot, spec: dict[str, Any]) -> Robot:
+    """The plant's arm: the nominal one with the mismatch factors of the plant spec applied."""
+    return nominal.scaled(mass=spec.get("mass_scale", 1.0), friction=spec.get("friction_scale", 1.0))
 
 
 def build_sensor(spec: dict[str, Any]) -> SensorConfig:
@@ -121,17 +129,19 @@ class Prepared:
 
     def __post_init__(self) -> None:
         scen_options = dict(self.config.scenario)
-        self.scenario = scenario(scen_options.pop("name"), **scen_options)
+        self.scenario = with_payload_scale(scenario(scen_options.pop("name"), **scen_options),
+                                           self.config.plant.get("payload_scale", 1.0))
+        self.plant_robot = true_robot(self.robot, self.config.plant)
         self.controller = make_controller(self.config.controller, self.robot, seed=self.config.seed,
                                           sample_time_s=self.scenario.sample_time_s,
                                           **self.config.controller_options)
         self.sensor = build_sensor(self.config.sensor)
-        build_plant(self.robot, self.config.plant, self.scenario.sample_time_s)  # validate now
+        build_plant(self.plant_robot, self.config.plant, self.scenario.sample_time_s)  # validate now
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> Result:
-        plant = build_plant(self.robot.with_payload(self.scenario.initial_payload), self.config.plant,
+        plant = build_plant(self.plant_robot.with_payload(self.scenario.initial_payload), self.config.plant,
                             self.scenario.sample_time_s)
-        result = simulate(self.robot, self.controller, self.scenario, plant=plant, sensor=self.sensor,
+        result = simulate(self.plant_robot, self.controller, self.scenario, plant=plant, sensor=self.sensor,
                           seed=self.config.seed, progress=progress)
         result.meta["plant"] = dict(self.config.plant)
         return result

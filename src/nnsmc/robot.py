@@ -181,6 +181,18 @@ class Robot:
             payload = Payload(mass_kg=payload)
         return replace(self, payload=payload)
 
+    def scaled(self, *, mass: float = 1.0, friction: float = 1.0) -> Robot:
+        """The same geometry with every link mass and inertia (and rotor inertia) multiplied by `mass`
+        and every friction coefficient by `friction`: a plant that differs from a nominal model."""
+        mass = positive_float("mass_scale", mass)
+        friction = positive_float("friction_scale", friction)
+        links = tuple(RigidBody(b.mass_kg * mass, b.com_m, tuple(mass * v for v in b.inertia_kgm2))
+                      for b in self.links)
+        joints = tuple(replace(j, rotor_inertia_kgm2=j.rotor_inertia_kgm2 * mass,
+                               viscous_Nms=j.viscous_Nms * friction, coulomb_Nm=j.coulomb_Nm * friction)
+                       for j in self.joints)
+        return replace(self, links=links, joints=joints)
+
     def without_friction(self) -> Robot:
         """The same arm with all friction removed (for energy checks)."""
         joints = tuple(replace(j, viscous_Nms=0.0, coulomb_Nm=0.0) for j in self.joints)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -98,6 +98,17 @@ class Scenario:
         starts = [("ptp", 0.0)] + [(f"load{i + 1}", c.time_s) for i, c in enumerate(self.payload_changes)]
         ends = [s for _, s in starts[1:]] + [self.duration_s]
         return tuple(Phase(label, start, end) for (label, start), end in zip(starts, ends))
+
+
+def with_payload_scale(scen: Scenario, factor: float) -> Scenario:
+    """The same scenario with every payload's mass and inertia multiplied by `factor` (> 0)."""
+    factor = positive_float("payload_scale", factor)
+
+    def scale(p: Payload) -> Payload:
+        return Payload(p.mass_kg * factor, tuple(factor * v for v in p.inertia_kgm2))
+
+    return replace(scen, initial_payload=scale(scen.initial_payload),
+                   payload_changes=tuple(PayloadChange(c.time_s, scale(c.payload)) for c in scen.payload_changes))
 
 
 ScenarioFactory = Callable[..., Scenario]
