@@ -140,6 +140,38 @@ def _takes_preset(name: str, options_type: type) -> bool:
 
 
 @main.command()
+@click.option("--controllers", default=None, help="Comma-separated controller names (default: all registered).")
+@click.option("--plant", type=click.Choice(["analytic", "mujoco"]), default="analytic", show_default=True,
+              help="The simulated arm.")
+@click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F",
+              help="Scale the plant's masses, friction and payloads against the controllers' nominal model.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of every run.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default: results/compare-TIMESTAMP).")
+def compare(controllers: str | None, plant: str, mismatch: str, seed: int, out: Path | None) -> None:
+    """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
+    from .controllers import controller_names
+    from .experiment import COMPARE_SCENARIOS, run_comparison
+    from .scenarios import scenario
+
+    names = controller_names() if controllers is None else [n.strip() for n in controllers.split(",") if n.strip()]
+    unknown = [n for n in names if n not in controller_names()]
+    if unknown or not names:
+        raise click.BadParameter(f"unknown controller(s) {unknown}; known: {controller_names()}",
+                                 param_hint="--controllers")
+    plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
+    out = out if out is not None else _default_out("compare")
+    total = len(names) * sum(scenario(s).n_samples for s in COMPARE_SCENARIOS)
+    bar, update = _progress_bar(total)
+    try:
+        run_comparison(names, out, plant=plant_spec, seed=seed, progress=update)
+    finally:
+        bar.close()
+    click.echo((out / "compare.md").read_text())
+    click.echo(f"wrote {out}")
+
+
+@main.command()
 @click.argument("config", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/run-TIMESTAMP).")

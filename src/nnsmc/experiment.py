@@ -267,3 +267,78 @@ def run_demo(out: Path, *, duration_s: float | None = None) -> str:
     return (f"pd on ptp: status {s['status']}; PTP peak tip error {_fmt(s['ptp_peak_error_mm'])} mm; "
             f"load-step peak {_fmt(s['load_peak_error_mm'])} mm; "
             f"steady-state error {_fmt(s['steady_state_error_mm'])} mm")
+
+
+COMPARE_SCENARIOS = ("paper", "circle")
+COMPARED_METRICS: tuple[tuple[str, str], ...] = (
+    ("PTP / tracking peak error [mm]", "ptp_peak_error_mm"),
+    ("largest load-change peak [mm]", "max_load_peak_error_mm"),
+    ("mean load-change settling [s]", "mean_load_settling_time_s"),
+    ("steady-state error [mm]", "steady_state_error_mm"),
+    ("RMS tip error [mm]", "rms_error_mm"),
+    ("torque RMS, sum of joints [N m]", "sum_torque_rms_Nm"),
+    ("chattering, sum of joints [N m/s]", "sum_torque_variation_Nm_per_s"),
+    ("controller step [us]", "step_time_us"),
+)
+
+
+def _compared_values(entry: dict[str, Any]) -> dict[str, float | None]:
+    """The scalar of each compared metric (None when it does not apply or did not settle)."""
+    loads = entry["load_peak_error_mm"]
+    settles = entry["load_settling_time_s"]
+    return {
+        "ptp_peak_error_mm": entry["ptp_peak_error_mm"],
+        "max_load_peak_error_mm": max(loads) if loads and None not in loads else None,
+        "mean_load_settling_time_s": (sum(settles) / len(settles)) if settles and None not in settles else None,
+        "steady_state_error_mm": entry["steady_state_error_mm"],
+        "rms_error_mm": entry["rms_error_mm"],
+        "sum_torque_rms_Nm": sum(entry["torque_rms_Nm"]),
+        "sum_torque_variation_Nm_per_s": sum(entry["torque_variation_Nm_per_s"]),
+        "step_time_us": entry["step_time_us"],
+    }
+
+
+def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]) -> str:
+    """One report: per scenario the metrics table and, per metric, which controller wins (the lowest
+    value among the runs that did not diverge)."""
+    lines = [f"# Controller comparison, plant `{plant.get('name', 'analytic')}`", ""]
+    mismatch = {k: v for k, v in plant.items() if k.endswith("_scale")}
+    lines += [f"Plant mismatch: {mismatch}." if mismatch else "No plant mismatch.", ""]
+    for scen, summary in summaries.items():
+        names = list(summary["controllers"])
+        values = {n: _compared_values(summary["controllers"][n]) for n in names}
+        lines += [f"## Scenario `{scen}`", "", "| metric | " + " | ".join(names) + " |",
+                  "|---|" + "---|" * len(names)]
+        winners = []
+        for label, key in COMPARED_METRICS:
+            cells = [_fmt(values[n][key]) if not summary["controllers"][n]["diverged"] else "diverged"
+                     for n in names]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+            ranked = [(values[n][key], n) for n in names
+                      if values[n][key] is not None and not summary["controllers"][n]["diverged"]]
+            if ranked:
+                winners.append(f"- {label}: **{min(ranked)[1]}**")
+        diverged = [n for n in names if summary["controllers"][n]["diverged"]]
+        lines += ["", "Lowest value per metric:", *winners]
+        if diverged:
+            lines.append(f"- diverged: {', '.join(diverged)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, Any], seed: int = 0,
+                   progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
+    """Each controller (its default preset) through each comparison scenario; each scenario's outputs
+    in out/SCENARIO/ as for reproduce, and out/compare.md."""
+    summaries = {}
+    configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, scenario={"name": scen}, plant=plant)
+                                  for n in controllers]
+                           for scen in COMPARE_SCENARIOS}
+    robot = default_robot()
+    for configs in configs_by_scenario.values():     # validate everything before the first run
+        for c in configs:
+            Prepared(c, robot)
+    for scen, configs in configs_by_scenario.items():
+        summaries[scen] = run_experiments(configs, out / scen, progress=progress)
+    (out / "compare.md").write_text(compare_markdown(summaries, plant))
+    return summaries

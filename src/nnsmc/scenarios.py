@@ -15,7 +15,7 @@ import numpy as np
 from ._validation import as_tuple, finite_float, positive_float, vector
 from .errors import ConfigError
 from .robot import Payload, Robot, default_robot
-from .trajectory import PTPMove, Trajectory, ptp_duration
+from .trajectory import PTPMove, TipCircle, Trajectory, ptp_duration
 
 DEFAULT_SAMPLE_TIME_S = 0.002
 
@@ -60,7 +60,7 @@ class Scenario:
 
     name: str
     duration_s: float
-    trajectory: Trajectory
+    trajectory: Trajectory | TipCircle
     initial_payload: Payload = field(default_factory=Payload)
     payload_changes: tuple[PayloadChange, ...] = ()
     disturbances: tuple[Disturbance, ...] = ()
@@ -219,3 +219,22 @@ def _paper(*, goal_rad: float = 1.0, move_duration_s: float | None = 1.0, speed_
         payload_changes=changes,
         sample_time_s=sample_time_s,
     )
+
+
+@register_scenario("circle")
+def _circle(*, radius_m: float = 0.1, period_s: float = 2.0, laps: float = 2.0,
+            centre_q_rad: tuple[float, float, float] = (1.0, 1.0, 1.5),
+            payload_kg: float = 0.0, duration_s: float = 7.0, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
+    """Tracking: the tip follows a vertical circle of radius_m, centred on the tip at joint angles
+    centre_q_rad, in the vertical plane through the waist axis and that centre, from rest, for `laps`
+    turns of period_s, with a constant tip payload (0 by default)."""
+    robot = default_robot()
+    q_c = vector("centre_q_rad", centre_q_rad, 3)
+    from .kinematics import tip_position
+
+    centre = tip_position(robot, q_c)
+    radial = np.array([centre[0], centre[1], 0.0]) / np.hypot(centre[0], centre[1])
+    circle = TipCircle(robot, as_tuple(centre), radius_m, u=as_tuple(radial), v=(0.0, 0.0, 1.0),
+                       period_s=period_s, laps=laps)
+    return Scenario(name="circle", duration_s=duration_s, trajectory=circle,
+                    initial_payload=Payload(payload_kg), sample_time_s=sample_time_s)

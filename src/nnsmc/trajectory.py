@@ -85,3 +85,81 @@ class Trajectory:
             qdd = np.where(active, delta * dds / move.duration_s ** 2, qdd)
             start = goal
         return q, qd, qdd
+
+
+@dataclass(frozen=True)
+class TipCircle:
+    """The tip follows a circle (centre_m, radius_m, in the plane spanned by the unit vectors u and v)
+    starting at rest at centre + radius u: the angle along the circle is a quintic blend from rest up
+    to constant speed over `ramp_s`, then `laps` full turns of `period_s` each, then a blend back to
+    rest. Joint references come from the closed-form inverse kinematics (elbow-up branch);
+    velocities from J^-1 p_dot, accelerations by central differences of those (h = 1e-5 s)."""
+
+    robot: object
+    centre_m: tuple[float, float, float]
+    radius_m: float
+    u: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    v: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    period_s: float = 2.0
+    laps: float = 2.0
+    ramp_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "radius_m", positive_float("radius_m", self.radius_m))
+        for name in ("period_s", "laps", "ramp_s"):
+            object.__setattr__(self, name, positive_float(name, getattr(self, name)))
+        for name in ("centre_m", "u", "v"):
+            object.__setattr__(self, name, as_tuple(state_vector(name, getattr(self, name))))
+        self.sample(np.linspace(0.0, self.end_s, 200))     # raises ConfigError if out of reach
+
+    @property
+    def end_s(self) -> float:
+        return 2.0 * self.ramp_s + self.laps * self.period_s
+
+    @property
+    def q0_rad(self) -> tuple[float, float, float]:
+        from .kinematics import inverse_kinematics
+
+        return as_tuple(inverse_kinematics(self.robot, self._point(np.array([0.0]))[0][0]))
+
+    def _angle(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Angle along the circle and its rate: the ramps are quintic blends of the speed."""
+        w = 2.0 * np.pi / self.period_s
+        r = self.ramp_s
+        cruise = self.laps * self.period_s
+        t = np.clip(t, 0.0, self.end_s)
+        s_up, _, _ = _quintic(t / r)
+        s_down, _, _ = _quintic((t - r - cruise) / r)
+        rate = w * (s_up - s_down)
+        # integral of the rate: quintic integrals in closed form
+        def blend_integral(x):
+            x = np.clip(x, 0.0, 1.0)
+            return x ** 4 * (2.5 - 3.0 * x + x * x)
+        up = w * r * blend_integral(t / r) + w * np.clip(t - r, 0.0, None)
+        down = w * r * blend_integral((t - r - cruise) / r) + w * np.clip(t - 2 * r - cruise, 0.0, None)
+        return up - down, rate
+
+    def _point(self, t: np.ndarray):
+        angle, rate = self._angle(t)
+        u, v = np.array(self.u), np.array(self.v)
+        direction = np.cos(angle)[:, None] * u + np.sin(angle)[:, None] * v
+        tangent = -np.sin(angle)[:, None] * u + np.cos(angle)[:, None] * v
+        p = np.array(self.centre_m) + self.radius_m * direction
+        p_dot = self.radius_m * rate[:, None] * tangent
+        return p, p_dot
+
+    def _joint(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        from .kinematics import inverse_kinematics, tip_jacobian
+
+        p, p_dot = self._point(t)
+        q = np.array([inverse_kinematics(self.robot, pk) for pk in p])
+        qd = np.array([np.linalg.solve(tip_jacobian(self.robot, qk), vk) for qk, vk in zip(q, p_dot)])
+        return q, qd
+
+    def sample(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.asarray(times_s, dtype=np.float64)
+        q, qd = self._joint(t)
+        h = 1e-5
+        _, qd_plus = self._joint(t + h)
+        _, qd_minus = self._joint(t - h)
+        return q, qd, (qd_plus - qd_minus) / (2.0 * h)
