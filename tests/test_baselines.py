@@ -45,3 +45,23 @@ def test_smc_switching_term_saturates_outside_the_boundary_layer():
     inside = ctrl.step(q, np.array([0.05, 0.0, 0.0]), q, zero, zero)     # s_1 = phi / 2: half of k
     linear = (nnsmc.inverse_dynamics(ROBOT, q, [0.05, 0, 0], -lam * np.array([0.05, 0, 0]))[0] - kd * 0.05)
     assert inside[0] == pytest.approx(linear - 0.5 * o.k[0], rel=1e-12)
+
+
+def test_neural_adaptive_baseline_learns_a_constant_load():
+    """Lewis-Yesildirek-Liu: with its tuning laws on, the load error vanishes; with them (almost) off,
+    the PD-like Kv r term alone leaves a large error."""
+    scen = nnsmc.scenario("hold", q_rad=1.0, payload_kg=4.0, duration_s=5.0)
+    final = {}
+    for label, options in (("learning", {}), ("frozen", {"f": 1e-9, "g": 1e-9})):
+        res = nnsmc.simulate(ROBOT, nnsmc.make_controller("adaptive", ROBOT, **options), scen)
+        assert res.completed
+        final[label] = float(np.mean(res.tip_error[-250:]))
+    assert final["learning"] < 1e-4 and final["frozen"] > 1e-2
+
+
+def test_neural_adaptive_output_weights_start_at_zero_and_follow_the_seed():
+    a = nnsmc.make_controller("adaptive", seed=1)
+    b = nnsmc.make_controller("adaptive", seed=1)
+    assert np.all(a.w == 0.0)
+    np.testing.assert_array_equal(a.v, b.v)
+    assert not np.array_equal(a.v, nnsmc.make_controller("adaptive", seed=2).v)

@@ -1,0 +1,87 @@
+"""A neural adaptive baseline from the literature: the two-layer neural-net robot controller of
+F. L. Lewis, A. Yesildirek and K. Liu, "Multilayer neural-net robot controller with guaranteed
+tracking performance", IEEE Trans. Neural Networks 7(2), 1996 (also Lewis, Jagannathan and
+Yesildirek, Neural Network Control of Robot Manipulators and Nonlinear Systems, 1999, Table 4.3.1).
+
+    e = q_ref - q,  r = e_dot + Lambda e,  x = [1; e; e_dot; q_ref; qd_ref; qdd_ref]
+    tau = W^T sigma(V^T x) + Kv r
+    W_dot = F sigma r^T - F sigma' V^T x r^T - kappa F ||r|| W
+    V_dot = G x (sigma'^T W r)^T - kappa G ||r|| V
+
+integrated with Euler steps at the sampling time. It needs no model of the arm at all; the robust
+term of the paper (for bounded weights) is left out, the e-modification (kappa) keeps them bounded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import as_tuple, finite_float, positive_float, vector
+from ..errors import ConfigError
+from .base import Controller, register_controller
+
+N_INPUTS = 16   # bias, e, e_dot, q_ref, qd_ref, qdd_ref
+
+
+@dataclass(frozen=True)
+class NeuralAdaptiveOptions:
+    """lam (1/s) and kv (N m s/rad) per joint, > 0; hidden neurons; learning rates f (output layer)
+    and g (hidden layer), > 0; kappa >= 0 (e-modification); init_range of the hidden weights (the
+    output weights start at zero, as in the paper)."""
+
+    lam: tuple[float, float, float] = (20.0, 20.0, 20.0)
+    kv: tuple[float, float, float] = (100.0, 80.0, 25.0)
+    hidden: int = 10
+    f: float = 50.0
+    g: float = 5.0
+    kappa: float = 0.01
+    init_range: float = 0.5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lam", as_tuple(vector("lam", self.lam, 3, positive=True)))
+        object.__setattr__(self, "kv", as_tuple(vector("kv", self.kv, 3, positive=True)))
+        if isinstance(self.hidden, bool) or not isinstance(self.hidden, int) or self.hidden < 1:
+            raise ConfigError(f"hidden must be an integer >= 1, got {self.hidden!r}")
+        object.__setattr__(self, "f", positive_float("f", self.f))
+        object.__setattr__(self, "g", positive_float("g", self.g))
+        object.__setattr__(self, "kappa", finite_float("kappa", self.kappa, low=0.0))
+        object.__setattr__(self, "init_range", finite_float("init_range", self.init_range, low=0.0))
+
+
+@register_controller
+class NeuralAdaptive(Controller):
+    """Lewis-Yesildirek-Liu neural-net controller (module docstring)."""
+
+    name = "adaptive"
+    Options = NeuralAdaptiveOptions
+
+    def __init__(self, robot, options, **kwargs) -> None:
+        super().__init__(robot, options, **kwargs)
+        self.lam, self.kv = np.array(options.lam), np.array(options.kv)
+        self.reset()
+
+    def reset(self) -> None:
+        rng = np.random.default_rng(self.seed)
+        o = self.options
+        self.v = rng.uniform(-o.init_range, o.init_range, size=(N_INPUTS, o.hidden))
+        self.w = np.zeros((o.hidden + 1, 3))
+
+    def step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
+        o = self.options
+        e = q_ref - q
+        e_dot = qd_ref - qd
+        r = e_dot + self.lam * e
+        x = np.concatenate(([1.0], e, e_dot, q_ref, qd_ref, qdd_ref))
+        z = 1.0 / (1.0 + np.exp(-np.clip(self.v.T @ x, -50.0, 50.0)))
+        sigma = np.concatenate(([1.0], z))                     # with the output bias
+        slope = np.vstack((np.zeros(o.hidden), np.diag(z * (1.0 - z))))   # d sigma / d(V^T x)
+        tau = self.w.T @ sigma + self.kv * r
+        ts = self.sample_time_s
+        norm_r = float(np.linalg.norm(r))
+        w_dot = o.f * (np.outer(sigma, r) - np.outer(slope @ (self.v.T @ x), r) - o.kappa * norm_r * self.w)
+        v_dot = o.g * (np.outer(x, slope.T @ (self.w @ r)) - o.kappa * norm_r * self.v)
+        self.w = self.w + ts * w_dot
+        self.v = self.v + ts * v_dot
+        return tau
