@@ -66,3 +66,14 @@ def test_reproduce_config_on_mujoco_writes_the_same_schema(tmp_path):
 def test_bad_mujoco_plant_options(tmp_path, spec, match):
     with pytest.raises(nnsmc.ConfigError, match=match):
         run_experiments([ExperimentConfig("pd", plant=spec)], tmp_path)
+
+
+def test_a_model_mujoco_cannot_compile_is_a_clear_error(monkeypatch, tmp_path):
+    import nnsmc.mujoco_plant as mp
+
+    monkeypatch.setattr(mp, "to_mjcf", lambda robot, **kw: "<mujoco><worldbody><body></mujoco>")
+    with pytest.raises(nnsmc.ConfigError, match="MuJoCo could not compile"):
+        MuJoCoPlant(ROBOT)
+    with pytest.raises(nnsmc.ConfigError, match="MuJoCo could not compile"):
+        run_experiments([ExperimentConfig("pd", plant={"name": "mujoco"})], tmp_path / "out")
+    assert not (tmp_path / "out").exists()
