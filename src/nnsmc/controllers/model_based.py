@@ -22,11 +22,11 @@ def _nominal_inverse_dynamics(nominal, q, qd, qdd) -> np.ndarray:
 
 @dataclass(frozen=True)
 class CTCOptions:
-    """Outer-loop gains in acceleration units: kp (1/s^2) and kd (1/s) per joint, > 0. The defaults
-    place both closed-loop poles at -30 rad/s (critically damped, 30 rad/s bandwidth)."""
+    """Outer-loop gains in acceleration units: kp (1/s^2) and kd (1/s) per joint, > 0. Defaults:
+    scripts/tune_gains.py from poles at -30 rad/s, kp = 900, kd = 60 (docs/RESULTS.md)."""
 
-    kp: tuple[float, float, float] = (900.0, 900.0, 900.0)
-    kd: tuple[float, float, float] = (60.0, 60.0, 60.0)
+    kp: tuple[float, float, float] = (3600.0, 1800.0, 3600.0)
+    kd: tuple[float, float, float] = (15.0, 120.0, 480.0)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kp", as_tuple(vector("kp", self.kp, 3, positive=True)))
@@ -56,11 +56,12 @@ class ComputedTorque(Controller):
 @dataclass(frozen=True)
 class SMCOptions:
     """lam (1/s): slope of the sliding surface s = (qd - qd_ref) + lam (q - q_ref); kd (N m s/rad):
-    linear gain on s; k (N m): switching gain; phi (rad/s): boundary-layer width of sat(s / phi)."""
+    linear gain on s; k (N m): switching gain; phi (rad/s): boundary-layer width of sat(s / phi).
+    Defaults: scripts/tune_gains.py from lam = 30, kd = (120, 100, 30), k = (20, 40, 20)."""
 
-    lam: tuple[float, float, float] = (30.0, 30.0, 30.0)
-    kd: tuple[float, float, float] = (120.0, 100.0, 30.0)
-    k: tuple[float, float, float] = (20.0, 40.0, 20.0)
+    lam: tuple[float, float, float] = (120.0, 240.0, 60.0)
+    kd: tuple[float, float, float] = (240.0, 25.0, 30.0)
+    k: tuple[float, float, float] = (20.0, 40.0, 10.0)
     phi: float = 0.2
 
     def __post_init__(self) -> None:

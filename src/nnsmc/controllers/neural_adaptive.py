@@ -29,10 +29,10 @@ N_INPUTS = 16   # bias, e, e_dot, q_ref, qd_ref, qdd_ref
 class NeuralAdaptiveOptions:
     """lam (1/s) and kv (N m s/rad) per joint, > 0; hidden neurons; learning rates f (output layer)
     and g (hidden layer), > 0; kappa >= 0 (e-modification); init_range of the hidden weights (the
-    output weights start at zero, as in the paper)."""
+    output weights start at zero, as in the paper). kv: scripts/tune_gains.py from (100, 80, 25)."""
 
     lam: tuple[float, float, float] = (20.0, 20.0, 20.0)
-    kv: tuple[float, float, float] = (100.0, 80.0, 25.0)
+    kv: tuple[float, float, float] = (400.0, 160.0, 50.0)
     hidden: int = 10
     f: float = 50.0
     g: float = 5.0
