@@ -25,8 +25,9 @@ def _bias(plant: MuJoCoPlant, q: np.ndarray) -> np.ndarray:
 
 
 def test_pd_runs_on_both_plants_agree():
-    """Same scenario (PTP, payload step), same PD: joint angles within 1e-8 rad for 4 s."""
-    scen = nnsmc.scenario("ptp", duration_s=4.0, payload_time_s=2.0)
+    """Same scenario (PTP, payload step, a disturbance), same PD: joint angles within 1e-8 rad for 4 s."""
+    scen = replace(nnsmc.scenario("ptp", duration_s=4.0, payload_time_s=2.0),
+                   disturbances=(nnsmc.Disturbance(2.5, 2.8, (30.0, -20.0, 8.0)),))
     runs = [nnsmc.simulate(VISCOUS_ONLY, nnsmc.make_controller("pd", VISCOUS_ONLY), scen, plant=plant)
             for plant in (MuJoCoPlant(VISCOUS_ONLY, coulomb=False), None)]
     assert runs[0].meta["plant"] == "mujoco" and runs[1].meta["plant"] == "analytic"

@@ -1,7 +1,8 @@
 """MuJoCo as a second, independent plant, built from the robot's `to_mjcf()` (docs/MUJOCO.md).
 
-The loop's torque (already clipped at the motor limits, plus any disturbance) is applied as a
-generalized force (`qfrc_applied`), held while MuJoCo takes `substeps` RK4 steps per sample.
+The motor torque goes through MuJoCo's torque actuators (`ctrl`, limited by their `ctrlrange` to the
+motor limits), an external disturbance through `qfrc_applied`; both are held while MuJoCo takes
+`substeps` RK4 steps per sample.
 Friction is MuJoCo's own: joint damping for the viscous part, frictionloss (a soft dry-friction
 constraint) for the Coulomb part. A payload change edits the payload body's mass and inertia in
 the compiled model and then recomputes MuJoCo's derived constants (`mj_setConst`).
@@ -68,11 +69,12 @@ class MuJoCoPlant(Plant):
         self.data.qpos[:], self.data.qvel[:] = qpos, qvel
         mujoco.mj_forward(self.model, self.data)
 
-    def advance(self, tau_Nm: np.ndarray, duration_s: float) -> None:
+    def advance(self, tau_Nm: np.ndarray, duration_s: float, external_Nm: np.ndarray | None = None) -> None:
         n = int(round(duration_s / self._step_s))
         if abs(n * self._step_s - duration_s) > 1e-12:
             raise ConfigError(f"the MuJoCo plant advances by multiples of {self._step_s} s, got {duration_s}")
-        self.data.qfrc_applied[:] = tau_Nm
+        self.data.ctrl[:] = tau_Nm
+        self.data.qfrc_applied[:] = 0.0 if external_Nm is None else external_Nm
         for _ in range(n):
             mujoco.mj_step(self.model, self.data)
 

@@ -33,8 +33,9 @@ class Plant(ABC):
         """Change the tip payload now (the dynamics change from this instant on)."""
 
     @abstractmethod
-    def advance(self, tau_Nm: np.ndarray, duration_s: float) -> None:
-        """Integrate the true dynamics for duration_s under the constant joint torque tau_Nm (3,)."""
+    def advance(self, tau_Nm: np.ndarray, duration_s: float, external_Nm: np.ndarray | None = None) -> None:
+        """Integrate the true dynamics for duration_s under the constant motor torque tau_Nm (3,)
+        (already within the motor limits) plus an external joint torque external_Nm (3,)."""
 
     @property
     @abstractmethod
@@ -66,9 +67,12 @@ class AnalyticPlant(Plant):
     def set_payload(self, payload: Payload) -> None:
         self._robot = self._robot.with_payload(payload)
 
-    def advance(self, tau_Nm: np.ndarray, duration_s: float) -> None:
-        self._q, self._qd = _integrate_held(self._robot.arrays, self._q, self._qd,
-                                            np.asarray(tau_Nm, dtype=np.float64), duration_s, self.substeps)
+    def advance(self, tau_Nm: np.ndarray, duration_s: float, external_Nm: np.ndarray | None = None) -> None:
+        tau = np.asarray(tau_Nm, dtype=np.float64)
+        if external_Nm is not None:
+            tau = tau + external_Nm
+        self._q, self._qd = _integrate_held(self._robot.arrays, self._q, self._qd, tau, duration_s,
+                                            self.substeps)
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:

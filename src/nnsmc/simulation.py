@@ -122,7 +122,7 @@ def _run_python(robot, controller, scenario, plant, sensor_config, seed, max_tip
                 step_ns[:k + 1]
         if k == n - 1:
             break
-        plant.advance(tau + run.external[k], ts)
+        plant.advance(tau, ts, run.external[k])
         if progress is not None:
             progress(k + 1, n)
     return n - 1, "", step_ns
