@@ -23,10 +23,10 @@ def _nominal_inverse_dynamics(nominal, q, qd, qdd) -> np.ndarray:
 @dataclass(frozen=True)
 class CTCOptions:
     """Outer-loop gains in acceleration units: kp (1/s^2) and kd (1/s) per joint, > 0. Defaults:
-    scripts/tune_gains.py from poles at -30 rad/s, kp = 900, kd = 60 (docs/RESULTS.md)."""
+    scripts/tune_gains.py, the better of two starts: poles at -30 and at -60 rad/s (docs/RESULTS.md)."""
 
-    kp: tuple[float, float, float] = (3600.0, 1800.0, 3600.0)
-    kd: tuple[float, float, float] = (15.0, 120.0, 480.0)
+    kp: tuple[float, float, float] = (7200.0, 7200.0, 14400.0)
+    kd: tuple[float, float, float] = (15.0, 120.0, 960.0)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kp", as_tuple(vector("kp", self.kp, 3, positive=True)))
