@@ -105,3 +105,16 @@ def test_sensor_config_validation():
         nnsmc.SensorConfig(noise_counts=-1)
     with pytest.raises(nnsmc.ConfigError, match="velocity_cutoff_hz"):
         nnsmc.SensorConfig(velocity_cutoff_hz=0.0)
+
+
+def test_noise_sequence_is_what_the_encoder_draws_sample_by_sample():
+    from nnsmc.sensors import Sensor
+
+    config = nnsmc.SensorConfig(noise_counts=2.0, counts_per_rev=4096.0)
+    sensor = Sensor(config, 0.002, seed=5)
+    sequence = sensor.noise_sequence(50)
+    res = config.resolution_rad
+    q = np.array([0.1234, -0.5, 0.77])
+    for k in range(50):
+        np.testing.assert_array_equal(sensor.encoder(q), np.round(q / res + sequence[k]) * res)
+    assert np.all(Sensor(nnsmc.SensorConfig(), 0.002).noise_sequence(4) == 0.0)

@@ -55,6 +55,16 @@ class Sensor:
         self._rng = np.random.default_rng([self._seed, 0x5E45])
         self._velocity.reset()
 
+    def noise_sequence(self, n_samples: int) -> np.ndarray:
+        """(n_samples, 3) encoder noise in counts, the same values `encoder` draws sample by sample
+        from a fresh reset (zeros without noise); for the compiled loop."""
+        if self.config.mode != "encoder" or self.config.noise_counts == 0.0:
+            return np.zeros((n_samples, 3))
+        self.reset()
+        noise = self._rng.normal(0.0, self.config.noise_counts, size=(n_samples, 3))
+        self.reset()
+        return noise
+
     def encoder(self, q_true: np.ndarray) -> np.ndarray:
         """Quantized (and noisy) angles, rad."""
         res = self.config.resolution_rad

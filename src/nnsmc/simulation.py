@@ -133,10 +133,7 @@ def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_conf
     n = len(run.t)
     kind, mem, par, nominal = controller.compiled()
     plants = tuple(plant.robot.with_payload(p).arrays for p in run.payloads)
-    noise = np.zeros((n, 3))
-    if sensor_config.mode == "encoder" and sensor_config.noise_counts > 0.0:
-        rng = Sensor(sensor_config, scenario.sample_time_s, seed=seed)._rng
-        noise = rng.normal(0.0, sensor_config.noise_counts, size=(n, 3))
+    noise = Sensor(sensor_config, scenario.sample_time_s, seed=seed).noise_sequence(n)
     rec = run.rec
     last, status, joint = _loop.closed_loop(
         plants, run.plant_index, robot.arrays, np.array(scenario.q0_rad), plant.substeps,
