@@ -17,6 +17,7 @@ from .controllers.nnsmc import CONTROLLER_NNSMC
 from .controllers.pd import CONTROLLER_PD, pd_step
 from .integrators import _integrate_held
 from .kinematics import _tip_position
+from .robot import RobotArrays
 
 STATUS_COMPLETED = 0
 STATUS_NON_FINITE_STATE = 1
@@ -26,11 +27,15 @@ STATUS_NON_FINITE_TORQUE = 4
 
 
 @kernel
-def closed_loop(plants, plant_index, geometry, q0, substeps, ts, q_ref, qd_ref, qdd_ref, external,
+def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, substeps, ts, q_ref, qd_ref, qdd_ref,
+                external,
                 ideal_sensor, resolution, noise_counts, velocity_gain, torque_limits, position_limits,
                 max_tip_error, controller_kind, ctrl_mem, ctrl_par, nominal,
                 rec_q, rec_qd, rec_q_meas, rec_qd_meas, rec_tau_cmd, rec_tau):
-    """Run the loop; fills the records and returns (last sample index, status, joint or -1)."""
+    """Run the loop; fills the records and returns (last sample index, status, joint or -1).
+
+    The plant model in force at sample k is `plant` with link masses, centres of mass and inertias
+    masses[i], coms[i], inertias[i] for i = plant_index[k] (one entry per payload state)."""
     n = q_ref.shape[0]
     q = q0.copy()
     qd = np.zeros(3)
@@ -72,7 +77,10 @@ def closed_loop(plants, plant_index, geometry, q0, substeps, ts, q_ref, qd_ref, 
                 return k, STATUS_NON_FINITE_TORQUE, -1
         if k == n - 1:
             break
-        q, qd = _integrate_held(plants[plant_index[k]], q, qd, tau + external[k], ts, substeps)
+        i = plant_index[k]
+        current = RobotArrays(plant.joint_pos, plant.joint_axis, masses[i], coms[i], inertias[i], plant.rotor,
+                              plant.viscous, plant.coulomb, plant.coulomb_eps, plant.gravity, plant.tip)
+        q, qd = _integrate_held(current, q, qd, tau + external[k], ts, substeps)
     return n - 1, STATUS_COMPLETED, -1
 
 

@@ -132,11 +132,12 @@ def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_conf
                   run: _Run, progress) -> tuple[int, str, None]:
     n = len(run.t)
     kind, mem, par, nominal = controller.compiled()
-    plants = tuple(plant.robot.with_payload(p).arrays for p in run.payloads)
+    models = [plant.robot.with_payload(p).arrays for p in run.payloads]   # only link 3 differs
     noise = Sensor(sensor_config, scenario.sample_time_s, seed=seed).noise_sequence(n)
     rec = run.rec
     last, status, joint = _loop.closed_loop(
-        plants, run.plant_index, robot.arrays, np.array(scenario.q0_rad), plant.substeps,
+        models[0], np.array([m.mass for m in models]), np.array([m.com for m in models]),
+        np.array([m.inertia for m in models]), run.plant_index, robot.arrays, np.array(scenario.q0_rad), plant.substeps,
         scenario.sample_time_s, run.q_ref, run.qd_ref, run.qdd_ref, run.external,
         sensor_config.mode == "ideal", sensor_config.resolution_rad, noise,
         lowpass_gain(sensor_config.velocity_cutoff_hz, scenario.sample_time_s), robot.torque_limits_Nm,
