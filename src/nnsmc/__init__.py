@@ -3,7 +3,7 @@
 from .controllers import Controller, controller_names, make_controller, register_controller
 from .dynamics import (bias_torque, forward_dynamics, friction_torque, gravity_torque, inverse_dynamics,
                        mass_matrix)
-from .errors import ConfigError, NnsmcError, SimulationError
+from .errors import ConfigError, NnsmcError
 from .kinematics import inverse_kinematics, tip_jacobian, tip_position
 from .mjcf import to_mjcf
 from .plant import AnalyticPlant, Plant
@@ -19,7 +19,7 @@ __version__ = "0.1.0"
 __all__ = [
     "AnalyticPlant", "ConfigError", "Controller", "Disturbance", "Geometry", "Joint", "NnsmcError",
     "PTPMove", "Payload", "PayloadChange", "Plant", "Result", "RigidBody", "Robot", "Scenario",
-    "SensorConfig", "SimulationError", "Trajectory", "bias_torque", "controller_names",
+    "SensorConfig", "Trajectory", "bias_torque", "controller_names",
     "default_robot", "forward_dynamics", "friction_torque", "gravity_torque", "inverse_dynamics",
     "inverse_kinematics", "make_controller", "mass_matrix", "register_controller",
     "register_scenario", "scenario", "scenario_names", "simulate", "tip_jacobian", "tip_position",

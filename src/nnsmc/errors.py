@@ -8,7 +8,3 @@ class NnsmcError(Exception):
 
 class ConfigError(NnsmcError, ValueError):
     """A parameter, option or configuration value is invalid (names the field and the allowed range)."""
-
-
-class SimulationError(NnsmcError, RuntimeError):
-    """A simulation could not continue (non-finite state, joint limit left)."""

@@ -30,7 +30,6 @@ MISMATCH = ("mass_scale", "friction_scale", "payload_scale")
 PLANT_OPTIONS = {"analytic": ("substeps", *MISMATCH), "mujoco": ("substeps", "coulomb", *MISMATCH)}
 PLANTS = tuple(PLANT_OPTIONS)
 CONFIG_KEYS = ("controller", "seed", "controller_options", "scenario", "plant", "sensor")
-PAPER_CONTROLLERS = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 
 # Section 2.2 of the paper, as reported (strings: the paper gives ranges and words, not only numbers)
 PAPER_REPORTED: dict[str, dict[str, str]] = {

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -108,5 +107,3 @@ def make_controller(name: str, robot: Robot | None = None, seed: int = 0, *,
     return cls(robot if robot is not None else default_robot(), opts, seed=seed,
                sample_time_s=sample_time_s)
 
-
-ControllerFactory = Callable[..., Controller]
