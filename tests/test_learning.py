@@ -150,7 +150,7 @@ def test_compiled_step_equals_the_numpy_reference_in_closed_loop(name):
     scale = np.abs(b.tau_cmd).max()
     assert np.abs(a.tau_cmd - b.tau_cmd).max() <= 1e-12 * scale
     assert np.abs(a.q - b.q).max() <= 1e-12
-    np.testing.assert_allclose(compiled.mem, reference.mem, rtol=0, atol=1e-12 * np.abs(reference.mem).max())
+    np.testing.assert_allclose(compiled.state, reference.state, rtol=0, atol=1e-12 * np.abs(reference.state).max())
 
 
 def test_compiled_step_equals_the_reference_over_a_whole_paper_run():

@@ -64,7 +64,8 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
             q_prev_meas = q_meas
             qd_meas = qd_est.copy()
         if controller_kind == CONTROLLER_NNSMC:
-            tau_cmd = nnsmc_step(ctrl_mem, ctrl_par, q_meas, qd_meas, q_ref[k], qd_ref[k], qdd_ref[k])
+            tau_cmd = np.empty(3)
+            nnsmc_step(ctrl_mem, ctrl_par, q_meas, qd_meas, q_ref[k], qd_ref[k], qdd_ref[k], tau_cmd)
         else:
             tau_cmd = pd_step(ctrl_par, nominal, q_meas, qd_meas, q_ref[k], qd_ref[k])
         tau = np.minimum(np.maximum(tau_cmd, -torque_limits), torque_limits)

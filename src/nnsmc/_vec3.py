@@ -24,6 +24,16 @@ def mat_of(arr):
 
 
 @kernel
+def to_array(a):
+    """Array (3,) from a vector tuple."""
+    out = np.empty(3)
+    out[0] = a[0]
+    out[1] = a[1]
+    out[2] = a[2]
+    return out
+
+
+@kernel
 def add(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 

@@ -9,154 +9,196 @@ Robot, validate shapes, and return float64 arrays: torques in N m, angles in rad
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ._validation import state_vector
 from ._jit import kernel
 from . import _vec3 as v3
-from .kinematics import _link_frames
+from .kinematics import _link_step
 from .robot import Robot, RobotArrays
 
 _ZERO3 = np.zeros(3)
 
 
-@kernel
-def _frames(a: RobotArrays, q):
-    """Per link, in the base frame: geo[0] joint axis, geo[1] joint origin, geo[2] centre of mass
-    (each (3, 3), row = link), and the link inertia about its centre, inertia (3, 3, 3)."""
-    geo = np.empty((3, 3, 3))
-    inertia = np.empty((3, 3, 3))
-    rot = v3.IDENTITY
-    origin = v3.ZERO
-    for i in range(3):
-        origin = v3.add(origin, v3.matvec(rot, v3.of(a.joint_pos[i])))
-        rot = v3.matmul(rot, v3.axis_rotation(v3.of(a.joint_axis[i]), q[i]))
-        z = v3.matvec(rot, v3.of(a.joint_axis[i]))
-        com = v3.add(origin, v3.matvec(rot, v3.of(a.com[i])))
-        inertia_w = v3.matmul(v3.matmul(rot, v3.mat_of(a.inertia[i])), v3.transpose(rot))
-        for r in range(3):
-            geo[0, i, r] = z[r]
-            geo[1, i, r] = origin[r]
-            geo[2, i, r] = com[r]
-            for c in range(3):
-                inertia[i, r, c] = inertia_w[r][c]
-    return geo, inertia
+class ArmModel(NamedTuple):
+    """The RobotArrays as tuples, the form the inner kernels take: tuples are passed by value, so a
+    call costs no reference counting (arrays would cost two atomic operations each per call)."""
+
+    joint_pos: tuple
+    joint_axis: tuple
+    mass: tuple
+    com: tuple
+    inertia: tuple
+    rotor: tuple
+    viscous: tuple
+    coulomb: tuple
+    coulomb_eps: float
+    gravity: tuple
 
 
 @kernel
-def _rnea_frames(a: RobotArrays, geo, inertia, qd, qdd, gravity) -> np.ndarray:
-    """Newton-Euler torques (3,) on precomputed frames: outward velocities and accelerations,
-    inward forces and moments; gravity enters as an upward acceleration of the base."""
-    force = np.empty((3, 3))
-    moment = np.empty((3, 3))
-    omega = v3.ZERO
-    alpha = v3.ZERO
-    acc = v3.scale(v3.of(gravity), -1.0)
-    o_prev = v3.ZERO
-    for i in range(3):
-        z = v3.of(geo[0, i])
-        origin = v3.of(geo[1, i])
-        step = v3.sub(origin, o_prev)
-        acc = v3.add(acc, v3.add(v3.cross(alpha, step), v3.cross(omega, v3.cross(omega, step))))
-        alpha = v3.add(v3.add(alpha, v3.scale(z, qdd[i])), v3.cross(omega, v3.scale(z, qd[i])))
-        omega = v3.add(omega, v3.scale(z, qd[i]))
-        lever = v3.sub(v3.of(geo[2, i]), origin)
-        acc_com = v3.add(acc, v3.add(v3.cross(alpha, lever), v3.cross(omega, v3.cross(omega, lever))))
-        inertia_w = v3.mat_of(inertia[i])
-        f = v3.scale(acc_com, a.mass[i])
-        n = v3.add(v3.matvec(inertia_w, alpha), v3.cross(omega, v3.matvec(inertia_w, omega)))
-        for r in range(3):
-            force[i, r] = f[r]
-            moment[i, r] = n[r]
-        o_prev = origin
-    tau = np.empty(3)
-    f_next = v3.ZERO
-    n_next = v3.ZERO
-    for i in range(2, -1, -1):
-        origin = v3.of(geo[1, i])
-        to_next = v3.sub(v3.of(geo[1, i + 1]), origin) if i < 2 else v3.ZERO
-        f = v3.of(force[i])
-        n = v3.add(v3.add(v3.of(moment[i]), n_next),
-                   v3.add(v3.cross(v3.sub(v3.of(geo[2, i]), origin), f), v3.cross(to_next, f_next)))
-        f_next = v3.add(f, f_next)
-        n_next = n
-        tau[i] = v3.dot(v3.of(geo[0, i]), n) + a.rotor[i] * qdd[i]
-    return tau
+def _model(a: RobotArrays) -> ArmModel:
+    return ArmModel((v3.of(a.joint_pos[0]), v3.of(a.joint_pos[1]), v3.of(a.joint_pos[2])),
+                    (v3.of(a.joint_axis[0]), v3.of(a.joint_axis[1]), v3.of(a.joint_axis[2])),
+                    v3.of(a.mass), (v3.of(a.com[0]), v3.of(a.com[1]), v3.of(a.com[2])),
+                    (v3.mat_of(a.inertia[0]), v3.mat_of(a.inertia[1]), v3.mat_of(a.inertia[2])),
+                    v3.of(a.rotor), v3.of(a.viscous), v3.of(a.coulomb), a.coulomb_eps, v3.of(a.gravity))
 
 
 @kernel
-def _mass_frames(a: RobotArrays, geo, inertia) -> np.ndarray:
-    """M from the link Jacobians on precomputed frames: M_ij = sum_k m_k Jv_ki . Jv_kj + z_i . I_k z_j
-    (k >= i, j), plus the rotor inertias on the diagonal; Jv_ki = z_i x (c_k - o_i)."""
-    m = np.empty((3, 3))
-    for i in range(3):
-        z_i = v3.of(geo[0, i])
-        o_i = v3.of(geo[1, i])
-        for j in range(i, 3):
-            z_j = v3.of(geo[0, j])
-            o_j = v3.of(geo[1, j])
-            total = 0.0
-            for k in range(j, 3):
-                c_k = v3.of(geo[2, k])
-                jv_i = v3.cross(z_i, v3.sub(c_k, o_i))
-                jv_j = v3.cross(z_j, v3.sub(c_k, o_j))
-                total += a.mass[k] * v3.dot(jv_i, jv_j) + v3.dot(z_i, v3.matvec(v3.mat_of(inertia[k]), z_j))
-            m[i, j] = total
-            m[j, i] = total
-        m[i, i] += a.rotor[i]
-    return m
+def _link_frame(rot, origin, arm: ArmModel, i: int, angle):
+    """Link i's frame from link i - 1's: rotation, origin, joint axis z, centre of mass and inertia
+    about the centre, all in the base frame (tuples)."""
+    rot, origin = _link_step(rot, origin, arm.joint_pos[i], arm.joint_axis[i], angle)
+    z = v3.matvec(rot, arm.joint_axis[i])
+    com = v3.add(origin, v3.matvec(rot, arm.com[i]))
+    inertia = v3.matmul(v3.matmul(rot, arm.inertia[i]), v3.transpose(rot))
+    return rot, origin, z, com, inertia
 
 
 @kernel
-def _rnea(a: RobotArrays, q, qd, qdd, gravity) -> np.ndarray:
-    """Joint torques (3,) of the rigid arm (no friction) for (q, qd, qdd) under `gravity` (3,)."""
-    geo, inertia = _frames(a, q)
-    return _rnea_frames(a, geo, inertia, qd, qdd, gravity)
+def _frames(arm: ArmModel, q):
+    """(axes, origins, centres of mass, inertias): each a tuple over the three links, base frame."""
+    r0, o0, z0, c0, i0 = _link_frame(v3.IDENTITY, v3.ZERO, arm, 0, q[0])
+    r1, o1, z1, c1, i1 = _link_frame(r0, o0, arm, 1, q[1])
+    _, o2, z2, c2, i2 = _link_frame(r1, o1, arm, 2, q[2])
+    return (z0, z1, z2), (o0, o1, o2), (c0, c1, c2), (i0, i1, i2)
 
 
 @kernel
-def _mass_matrix(a: RobotArrays, q) -> np.ndarray:
-    """M(q) (3, 3), rotors included."""
-    geo, inertia = _frames(a, q)
-    return _mass_frames(a, geo, inertia)
+def _outward(z, origin, origin_prev, com, inertia, mass, qd_i, qdd_i, omega, alpha, acc):
+    """Newton-Euler outward step through one link: its angular velocity and acceleration and the
+    acceleration of its origin, from its parent's, and the force and moment (about its centre of
+    mass) that produce its motion."""
+    step = v3.sub(origin, origin_prev)
+    acc = v3.add(acc, v3.add(v3.cross(alpha, step), v3.cross(omega, v3.cross(omega, step))))
+    alpha = v3.add(v3.add(alpha, v3.scale(z, qdd_i)), v3.cross(omega, v3.scale(z, qd_i)))
+    omega = v3.add(omega, v3.scale(z, qd_i))
+    lever = v3.sub(com, origin)
+    acc_com = v3.add(acc, v3.add(v3.cross(alpha, lever), v3.cross(omega, v3.cross(omega, lever))))
+    force = v3.scale(acc_com, mass)
+    moment = v3.add(v3.matvec(inertia, alpha), v3.cross(omega, v3.matvec(inertia, omega)))
+    return omega, alpha, acc, force, moment
 
 
 @kernel
-def _friction(a: RobotArrays, qd) -> np.ndarray:
-    """Viscous plus smoothed Coulomb friction (3,), N m."""
-    out = np.empty(3)
-    for j in range(3):
-        out[j] = a.viscous[j] * qd[j] + a.coulomb[j] * np.tanh(qd[j] / a.coulomb_eps)
-    return out
+def _inward(force, moment, com, origin, origin_next, f_next, n_next):
+    """Newton-Euler inward step: force and moment (about its origin) that the parent exerts on a
+    link, from the link's own and those it exerts on its child."""
+    n = v3.add(v3.add(moment, n_next),
+               v3.add(v3.cross(v3.sub(com, origin), force), v3.cross(v3.sub(origin_next, origin), f_next)))
+    return v3.add(force, f_next), n
 
 
 @kernel
-def _forward_dynamics(a: RobotArrays, q, qd, tau) -> np.ndarray:
-    geo, inertia = _frames(a, q)
-    rhs = tau - _rnea_frames(a, geo, inertia, qd, np.zeros(3), a.gravity) - _friction(a, qd)
-    return _solve_spd3(_mass_frames(a, geo, inertia), rhs)
+def _rnea_frames(arm: ArmModel, frames, qd, qdd, gravity):
+    """Newton-Euler torques (tuple) on precomputed frames; gravity enters as an upward
+    acceleration of the base."""
+    z, o, c, inertia = frames
+    up = v3.scale(v3.of(gravity), -1.0)
+    w0, al0, ac0, f0, n0 = _outward(z[0], o[0], v3.ZERO, c[0], inertia[0], arm.mass[0], qd[0], qdd[0],
+                                    v3.ZERO, v3.ZERO, up)
+    w1, al1, ac1, f1, n1 = _outward(z[1], o[1], o[0], c[1], inertia[1], arm.mass[1], qd[1], qdd[1], w0, al0, ac0)
+    _, _, _, f2, n2 = _outward(z[2], o[2], o[1], c[2], inertia[2], arm.mass[2], qd[2], qdd[2], w1, al1, ac1)
+    f2t, n2t = _inward(f2, n2, c[2], o[2], v3.ZERO, v3.ZERO, v3.ZERO)
+    f1t, n1t = _inward(f1, n1, c[1], o[1], o[2], f2t, n2t)
+    _, n0t = _inward(f0, n0, c[0], o[0], o[1], f1t, n1t)
+    return (v3.dot(z[0], n0t) + arm.rotor[0] * qdd[0], v3.dot(z[1], n1t) + arm.rotor[1] * qdd[1],
+            v3.dot(z[2], n2t) + arm.rotor[2] * qdd[2])
 
 
 @kernel
-def _solve_spd3(m: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """x with m x = b for a symmetric positive definite (3, 3) m, by Cholesky factorisation."""
-    l00 = np.sqrt(m[0, 0])
-    l10 = m[1, 0] / l00
-    l20 = m[2, 0] / l00
-    l11 = np.sqrt(m[1, 1] - l10 * l10)
-    l21 = (m[2, 1] - l20 * l10) / l11
-    l22 = np.sqrt(m[2, 2] - l20 * l20 - l21 * l21)
+def _mass_entry(arm: ArmModel, frames, i: int, j: int) -> float:
+    """M_ij (i <= j) from the link Jacobians: sum_k m_k Jv_ki . Jv_kj + z_i . I_k z_j over k >= j,
+    with Jv_ki = z_i x (c_k - o_i); the rotor inertia on the diagonal."""
+    z, o, c, inertia = frames
+    total = 0.0
+    for k in range(j, 3):
+        jv_i = v3.cross(z[i], v3.sub(c[k], o[i]))
+        jv_j = v3.cross(z[j], v3.sub(c[k], o[j]))
+        total += arm.mass[k] * v3.dot(jv_i, jv_j) + v3.dot(z[i], v3.matvec(inertia[k], z[j]))
+    return total + arm.rotor[i] if i == j else total
+
+
+@kernel
+def _mass_frames(arm: ArmModel, frames):
+    """M (tuple of rows) on precomputed frames."""
+    m00 = _mass_entry(arm, frames, 0, 0)
+    m01 = _mass_entry(arm, frames, 0, 1)
+    m02 = _mass_entry(arm, frames, 0, 2)
+    m11 = _mass_entry(arm, frames, 1, 1)
+    m12 = _mass_entry(arm, frames, 1, 2)
+    m22 = _mass_entry(arm, frames, 2, 2)
+    return (m00, m01, m02), (m01, m11, m12), (m02, m12, m22)
+
+
+@kernel
+def _joint_friction(arm: ArmModel, j: int, qd_j) -> float:
+    return arm.viscous[j] * qd_j + arm.coulomb[j] * np.tanh(qd_j / arm.coulomb_eps)
+
+
+@kernel
+def _friction_tuple(arm: ArmModel, qd):
+    """Viscous plus smoothed Coulomb friction (tuple), N m."""
+    return (_joint_friction(arm, 0, qd[0]), _joint_friction(arm, 1, qd[1]), _joint_friction(arm, 2, qd[2]))
+
+
+@kernel
+def _solve_spd3(m, b):
+    """x (tuple) with m x = b for a symmetric positive definite 3x3 m, by Cholesky factorisation."""
+    l00 = np.sqrt(m[0][0])
+    l10 = m[1][0] / l00
+    l20 = m[2][0] / l00
+    l11 = np.sqrt(m[1][1] - l10 * l10)
+    l21 = (m[2][1] - l20 * l10) / l11
+    l22 = np.sqrt(m[2][2] - l20 * l20 - l21 * l21)
     y0 = b[0] / l00
     y1 = (b[1] - l10 * y0) / l11
     y2 = (b[2] - l20 * y0 - l21 * y1) / l22
     x2 = y2 / l22
     x1 = (y1 - l21 * x2) / l11
     x0 = (y0 - l10 * x1 - l20 * x2) / l00
-    x = np.empty(3)
-    x[0] = x0
-    x[1] = x1
-    x[2] = x2
-    return x
+    return (x0, x1, x2)
+
+
+@kernel
+def _accelerations(arm: ArmModel, q, qd, tau):
+    """Forward dynamics: qdd (tuple) = M^-1 (tau - h - G_f - F) for q, qd, tau (tuples or arrays)."""
+    frames = _frames(arm, q)
+    bias = _rnea_frames(arm, frames, qd, v3.ZERO, arm.gravity)
+    rhs = v3.sub(v3.sub(tau, bias), _friction_tuple(arm, qd))
+    return _solve_spd3(_mass_frames(arm, frames), rhs)
+
+
+@kernel
+def _rnea(a: RobotArrays, q, qd, qdd, gravity) -> np.ndarray:
+    """Joint torques (3,) of the rigid arm (no friction) for (q, qd, qdd) under `gravity` (3,)."""
+    arm = _model(a)
+    return v3.to_array(_rnea_frames(arm, _frames(arm, q), qd, qdd, gravity))
+
+
+@kernel
+def _mass_matrix(a: RobotArrays, q) -> np.ndarray:
+    """M(q) (3, 3), rotors included."""
+    arm = _model(a)
+    m = _mass_frames(arm, _frames(arm, q))
+    out = np.empty((3, 3))
+    for r in range(3):
+        out[r] = v3.to_array(m[r])
+    return out
+
+
+@kernel
+def _friction(a: RobotArrays, qd) -> np.ndarray:
+    """Viscous plus smoothed Coulomb friction (3,), N m."""
+    return v3.to_array(_friction_tuple(_model(a), qd))
+
+
+@kernel
+def _forward_dynamics(a: RobotArrays, q, qd, tau) -> np.ndarray:
+    return v3.to_array(_accelerations(_model(a), q, qd, v3.of(tau)))
 
 
 def mass_matrix(robot: Robot, q: object) -> np.ndarray:
@@ -203,6 +245,5 @@ def kinetic_energy(robot: Robot, q: object, qd: object) -> float:
 def potential_energy(robot: Robot, q: object) -> float:
     """Gravitational potential energy sum_i m_i g z_ci, J (zero at the base origin's height)."""
     a = robot.arrays
-    rot, origin = _link_frames(a.joint_pos, a.joint_axis, state_vector("q", q))
-    com_world = origin + np.einsum("ijk,ik->ij", rot, a.com)
-    return float(-np.sum(a.mass * (com_world @ a.gravity)))
+    _, _, com, _ = _frames(_model(a), state_vector("q", q))
+    return float(-np.sum(a.mass * (np.array(com) @ a.gravity)))

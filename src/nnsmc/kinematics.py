@@ -16,48 +16,44 @@ from .robot import Robot
 
 
 @kernel
-def _frame_tuples(joint_pos, joint_axis, q, i_last):
-    """Rotation and origin (tuples) of link frame i_last in the base frame."""
-    rot = v3.IDENTITY
-    origin = v3.ZERO
-    for i in range(i_last + 1):
-        origin = v3.add(origin, v3.matvec(rot, v3.of(joint_pos[i])))
-        rot = v3.matmul(rot, v3.axis_rotation(v3.of(joint_axis[i]), q[i]))
+def _link_step(rot, origin, joint_pos, joint_axis, angle):
+    """Rotation and origin (tuples, base frame) of link i from those of link i - 1 (identity and zero
+    for the base), the joint's position and axis in link i - 1 and its angle."""
+    origin = v3.add(origin, v3.matvec(rot, v3.of(joint_pos)))
+    rot = v3.matmul(rot, v3.axis_rotation(v3.of(joint_axis), angle))
     return rot, origin
 
 
 @kernel
-def _link_frames(joint_pos: np.ndarray, joint_axis: np.ndarray, q: np.ndarray):
-    """Rotations R (3, 3, 3) and origins o (3, 3) of the three link frames in the base frame."""
-    rot_out = np.empty((3, 3, 3))
-    origin_out = np.empty((3, 3))
-    rot = v3.IDENTITY
-    origin = v3.ZERO
-    for i in range(3):
-        origin = v3.add(origin, v3.matvec(rot, v3.of(joint_pos[i])))
-        rot = v3.matmul(rot, v3.axis_rotation(v3.of(joint_axis[i]), q[i]))
-        for r in range(3):
-            origin_out[i, r] = origin[r]
-            for c in range(3):
-                rot_out[i, r, c] = rot[r][c]
-    return rot_out, origin_out
+def _chain(joint_pos, joint_axis, q):
+    """Rotations (r0, r1, r2) and origins (o0, o1, o2) of the three link frames in the base frame."""
+    r0, o0 = _link_step(v3.IDENTITY, v3.ZERO, joint_pos[0], joint_axis[0], q[0])
+    r1, o1 = _link_step(r0, o0, joint_pos[1], joint_axis[1], q[1])
+    r2, o2 = _link_step(r1, o1, joint_pos[2], joint_axis[2], q[2])
+    return (r0, r1, r2), (o0, o1, o2)
+
+
+@kernel
+def _tip_point(joint_pos, joint_axis, tip, q):
+    """Tip position as a tuple."""
+    rot, origin = _chain(joint_pos, joint_axis, q)
+    return v3.add(origin[2], v3.matvec(rot[2], v3.of(tip)))
 
 
 @kernel
 def _tip_position(joint_pos, joint_axis, tip, q) -> np.ndarray:
-    rot, origin = _frame_tuples(joint_pos, joint_axis, q, 2)
-    p = v3.add(origin, v3.matvec(rot, v3.of(tip)))
+    p = _tip_point(joint_pos, joint_axis, tip, q)
     return np.array([p[0], p[1], p[2]])
 
 
 @kernel
 def _tip_jacobian(joint_pos, joint_axis, tip, q) -> np.ndarray:
     """(3, 3) d(tip position)/dq: column i is (axis_i in base) x (tip - origin_i)."""
-    rot, origin = _link_frames(joint_pos, joint_axis, q)
-    p = v3.add(v3.of(origin[2]), v3.matvec(v3.mat_of(rot[2]), v3.of(tip)))
+    rot, origin = _chain(joint_pos, joint_axis, q)
+    p = v3.add(origin[2], v3.matvec(rot[2], v3.of(tip)))
     jac = np.empty((3, 3))
     for i in range(3):
-        col = v3.cross(v3.matvec(v3.mat_of(rot[i]), v3.of(joint_axis[i])), v3.sub(p, v3.of(origin[i])))
+        col = v3.cross(v3.matvec(rot[i], v3.of(joint_axis[i])), v3.sub(p, origin[i]))
         for r in range(3):
             jac[r, i] = col[r]
     return jac

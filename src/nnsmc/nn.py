@@ -45,7 +45,8 @@ def init_weights(rng: np.random.Generator, n_blocks: int, n_in: int, n_hidden: i
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
-    return 0.5 * (1.0 + np.tanh(0.5 * x))   # the logistic function, without overflow
+    with np.errstate(over="ignore"):          # exp(-x) = inf for x < -709 gives 0, as it should
+        return 1.0 / (1.0 + np.exp(-x))
 
 
 def forward(w_hidden: np.ndarray, w_out: np.ndarray, x: np.ndarray, linear_output: bool,

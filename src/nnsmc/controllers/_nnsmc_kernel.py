@@ -1,16 +1,21 @@
 """The compiled step of the neural-network sliding-mode law (the same equations as nnsmc.py / nn.py,
 which stay as the NumPy reference that the tests compare this kernel with).
 
-All state lives in one float64 array `mem` and all parameters in one float64 array `par`, so that
-a call from Python unboxes few arguments. Layout of `mem` for B blocks, H hidden neurons, n joints per
+All state lives in one float64 array `mem` and all parameters in one float64 array `par`, and the
+torque is written into a given array, so that a call from Python unboxes few arguments and boxes
+nothing; the kernel allocates nothing. Layout of `mem` for B blocks, H hidden neurons, n joints per
 block (I = 3 n inputs, O = 2 n outputs):
 
-    [0, W_OUT)                  w_hidden (B, H, I + 1)
-    [W_OUT, FILTER)             w_out    (B, O, H + 1)
+    [0, W_OUT)                  w_hidden, stored (B, I + 1, H): the transpose of nn.py's (B, H, I + 1)
+    [W_OUT, FILTER)             w_out, stored (B, H + 1, O): the transpose of nn.py's (B, O, H + 1)
     FILTER + (0..2)             previous measured velocity
     FILTER + (3..5)             acceleration estimate
     FILTER + 6                  1 once the first sample has been seen
     FILTER + (7..9)             last learning signal D sigma + sigma_dot
+    [WORK, end)                 scratch of one step (inputs, hidden outputs, output signals, ...)
+
+The transposed storage lets the sums over inputs run across neurons (vectorized) while each sum
+still adds its terms in the order of nn.py's definition.
 """
 
 from __future__ import annotations
@@ -28,82 +33,94 @@ N_PAR = 32
 FILTER_SIZE = 10
 
 
-def mem_layout(n_blocks: int, n_hidden: int, per_block: int) -> tuple[int, int, int]:
-    """(start of w_out, start of the filter state, total size) of `mem`."""
-    w_out = n_blocks * n_hidden * (3 * per_block + 1)
-    filt = w_out + n_blocks * 2 * per_block * (n_hidden + 1)
-    return w_out, filt, filt + FILTER_SIZE
+@kernel
+def mem_layout(n_blocks: int, n_hidden: int, per_block: int) -> tuple[int, int, int, int]:
+    """(start of w_out, start of the filter state, start of the scratch space, total size) of `mem`."""
+    n_in = 3 * per_block
+    n_out = 2 * per_block
+    w_out = n_blocks * n_hidden * (n_in + 1)
+    filt = w_out + n_blocks * n_out * (n_hidden + 1)
+    work = filt + FILTER_SIZE
+    return w_out, filt, work, work + (n_in + 1) + (n_hidden + 1) + n_out + n_hidden + 12
 
 
 @kernel
-def nnsmc_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref):
+def nnsmc_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau):
     """One control period: acceleration estimate, Eq. (22) sigma, network pass, Eq. (19) law,
-    one learning step (Eq. 23-24 / 33-34 and back-propagation). Returns tau (3,), updates mem."""
+    one learning step (Eq. 23-24 / 33-34 and back-propagation). Writes tau (3,), updates mem."""
     n_blocks = int(par[P_BLOCKS])
     n_hidden = int(par[P_HIDDEN])
     n = int(par[P_PER_BLOCK])
     n_in = 3 * n
     n_out = 2 * n
-    off_out = n_blocks * n_hidden * (n_in + 1)
-    filt = off_out + n_blocks * n_out * (n_hidden + 1)
+    w_out_at, filt, work, _ = mem_layout(n_blocks, n_hidden, n)
+    hidden_size = (n_in + 1) * n_hidden
+    out_size = (n_hidden + 1) * n_out
+    qd_prev = mem[filt:filt + 3]
+    accel = mem[filt + 3:filt + 6]
+    signal = mem[filt + 7:filt + 10]
+    x = mem[work:work + n_in + 1]
+    o = mem[work + n_in + 1:work + n_in + n_hidden + 2]
+    g = mem[work + n_in + n_hidden + 2:work + n_in + n_hidden + n_out + 2]
+    grad = mem[work + n_in + n_hidden + n_out + 2:work + n_in + 2 * n_hidden + n_out + 2]
+    vec = work + n_in + 2 * n_hidden + n_out + 2
+    sigma = mem[vec:vec + 3]
+    n_p = mem[vec + 3:vec + 6]
+    n_v = mem[vec + 6:vec + 9]
+    v = mem[vec + 9:vec + 12]
+
     ts = par[P_TS]
     gain = par[P_ACCEL_GAIN]
     started = mem[filt + 6] > 0.0
     for j in range(3):
         if started:
-            raw = (qd[j] - mem[filt + j]) / ts
-            mem[filt + 3 + j] += gain * (raw - mem[filt + 3 + j])
-        mem[filt + j] = qd[j]
+            accel[j] += gain * ((qd[j] - qd_prev[j]) / ts - accel[j])
+        qd_prev[j] = qd[j]
     mem[filt + 6] = 1.0
-
-    sigma = np.empty(3)
-    signal = np.empty(3)
     for j in range(3):
         kp = par[P_KP + j]
         kv = par[P_KV + j]
         sigma[j] = kp * (q[j] - q_ref[j]) + kv * (qd[j] - qd_ref[j])
-        sigma_dot = kp * (qd[j] - qd_ref[j]) + kv * (mem[filt + 3 + j] - qdd_ref[j])
+        sigma_dot = kp * (qd[j] - qd_ref[j]) + kv * (accel[j] - qdd_ref[j])
         signal[j] = par[P_D + j] * sigma[j] + sigma_dot
-        mem[filt + 7 + j] = signal[j]
 
     linear = par[P_LINEAR] > 0.0
     learning = par[P_LEARNING] > 0.0
     out_scale = par[P_OUT_SCALE]
-    n_p = np.empty(3)
-    n_v = np.empty(3)
-    x = np.empty(n_in + 1)
-    o = np.empty(n_hidden + 1)
-    g = np.empty(n_out)
     for b in range(n_blocks):
+        w_hidden = mem[b * hidden_size:(b + 1) * hidden_size].reshape((n_in + 1, n_hidden))
+        w_out = mem[w_out_at + b * out_size:w_out_at + (b + 1) * out_size].reshape((n_hidden + 1, n_out))
         for k in range(n):
             j = b * n + k
             x[k] = q[j] / par[P_XSCALE]
             x[n + k] = qd[j] / par[P_XSCALE + 1]
             x[2 * n + k] = (q_ref[j] - q[j]) / par[P_XSCALE + 2]
         x[n_in] = 1.0
-        base_h = b * n_hidden * (n_in + 1)
+        # hidden layer, summed over the inputs in order (vectorized across neurons)
         for h in range(n_hidden):
-            acc = 0.0
-            row = base_h + h * (n_in + 1)
-            for i in range(n_in + 1):
-                acc += mem[row + i] * x[i]
-            o[h] = 0.5 * (1.0 + np.tanh(0.5 * acc))
+            o[h] = 0.0
+        for i in range(n_in + 1):
+            xi = x[i]
+            for h in range(n_hidden):
+                o[h] += w_hidden[i, h] * xi
+        for h in range(n_hidden):
+            o[h] = 1.0 / (1.0 + np.exp(-o[h]))
         o[n_hidden] = 1.0
-        base_o = off_out + b * n_out * (n_hidden + 1)
         for i in range(n_out):
-            acc = 0.0
-            row = base_o + i * (n_hidden + 1)
-            for h in range(n_hidden + 1):
-                acc += mem[row + h] * o[h]
+            g[i] = 0.0
+        for h in range(n_hidden + 1):
+            oh = o[h]
+            for i in range(n_out):
+                g[i] += w_out[h, i] * oh
+        for i in range(n_out):
             if linear:
-                out = acc
+                out = g[i]
                 slope = 1.0
             else:
-                t = np.tanh(acc)
+                t = np.tanh(g[i])
                 out = out_scale * t
                 slope = out_scale * (1.0 - t * t)
-            k = i % n
-            j = b * n + k
+            j = b * n + i % n
             if i < n:
                 n_p[j] = out
                 coeff = par[P_KP + j]
@@ -112,24 +129,22 @@ def nnsmc_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref):
                 coeff = par[P_KV + j]
             g[i] = par[P_ETA + j] * coeff * signal[j] * slope
         if learning:
-            for h in range(n_hidden):
+            for h in range(n_hidden):      # back-propagation through the pre-update output weights
                 back = 0.0
                 for i in range(n_out):
-                    back += g[i] * mem[base_o + i * (n_hidden + 1) + h]
-                grad = back * o[h] * (1.0 - o[h])
-                row = base_h + h * (n_in + 1)
-                for i in range(n_in + 1):
-                    mem[row + i] += grad * x[i]
-            for i in range(n_out):
-                row = base_o + i * (n_hidden + 1)
-                for h in range(n_hidden + 1):
-                    mem[row + h] += g[i] * o[h]
+                    back += g[i] * w_out[h, i]
+                grad[h] = back * o[h] * (1.0 - o[h])
+            for i in range(n_in + 1):
+                xi = x[i]
+                for h in range(n_hidden):
+                    w_hidden[i, h] += grad[h] * xi
+            for h in range(n_hidden + 1):
+                oh = o[h]
+                for i in range(n_out):
+                    w_out[h, i] += g[i] * oh
 
-    v = np.empty(3)
     for j in range(3):
         v[j] = (par[P_KP + j] * (n_p[j] - qd_ref[j]) + par[P_KV + j] * (n_v[j] - qdd_ref[j])
                 + par[P_D + j] * sigma[j]) / par[P_KV + j]
-    tau = np.empty(3)
     for r in range(3):
         tau[r] = -(par[P_MHAT + 3 * r] * v[0] + par[P_MHAT + 3 * r + 1] * v[1] + par[P_MHAT + 3 * r + 2] * v[2])
-    return tau

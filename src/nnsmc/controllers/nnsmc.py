@@ -139,11 +139,13 @@ class NNSMCController(Controller):
         self.blocks = np.array([[0, 1, 2]]) if self.centralized else np.array([[0], [1], [2]])
         n_blocks, per_block = self.blocks.shape
         self._x_scale = np.repeat(np.array(o.input_scale), per_block)
-        w_out_at, filter_at, size = k.mem_layout(n_blocks, o.hidden, per_block)
+        w_out_at, filter_at, work_at, size = k.mem_layout(n_blocks, o.hidden, per_block)
         self.mem = np.zeros(size)
-        self.w_hidden = self.mem[:w_out_at].reshape(n_blocks, o.hidden, 3 * per_block + 1)
-        self.w_out = self.mem[w_out_at:filter_at].reshape(n_blocks, 2 * per_block, o.hidden + 1)
-        self._filter = self.mem[filter_at:]
+        # views in nn.py's shapes of the kernel's transposed storage
+        self.w_hidden = self.mem[:w_out_at].reshape(n_blocks, 3 * per_block + 1, o.hidden).transpose(0, 2, 1)
+        self.w_out = self.mem[w_out_at:filter_at].reshape(n_blocks, o.hidden + 1, 2 * per_block).transpose(0, 2, 1)
+        self._filter = self.mem[filter_at:work_at]
+        self.state = self.mem[:work_at]   # weights and filter; the rest is the kernel's scratch
         self.par = self._parameters(n_blocks, per_block)
         self.reset()
 
@@ -210,7 +212,9 @@ class NNSMCController(Controller):
         return np.concatenate(((self.kp * scaled)[b], (self.kv * scaled)[b]), axis=1)
 
     def step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
-        return k.nnsmc_step(self.mem, self.par, q, qd, q_ref, qd_ref, qdd_ref)
+        tau = np.empty(3)
+        k.nnsmc_step(self.mem, self.par, q, qd, q_ref, qd_ref, qdd_ref, tau)
+        return tau
 
     def compiled(self):
         return CONTROLLER_NNSMC, self.mem, self.par, self.robot.arrays
