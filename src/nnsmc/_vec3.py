@@ -49,6 +49,11 @@ def scale(a, s):
 
 
 @kernel
+def div(a, s):
+    return (a[0] / s, a[1] / s, a[2] / s)
+
+
+@kernel
 def dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 

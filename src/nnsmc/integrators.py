@@ -36,14 +36,19 @@ def _rk4_step(a: RobotArrays, q, qd, tau, h: float):
 
 
 @kernel
+def _integrate_tuples(arm: ArmModel, q, qd, tau, duration: float, substeps: int):
+    """Advance (q, qd) (tuples) by `duration` s under constant torque tau with `substeps` RK4 steps."""
+    h = duration / substeps
+    for _ in range(substeps):
+        q, qd = _rk4_tuples(arm, q, qd, tau, h)
+    return q, qd
+
+
+@kernel
 def _integrate_held(a: RobotArrays, q, qd, tau, duration: float, substeps: int):
     """Advance (q, qd) (arrays (3,)) by `duration` s under constant torque tau with `substeps` RK4 steps."""
-    h = duration / substeps
-    arm = _model(a)
-    qt, qdt, taut = v3.of(q), v3.of(qd), v3.of(tau)
-    for _ in range(substeps):
-        qt, qdt = _rk4_tuples(arm, qt, qdt, taut, h)
-    return v3.to_array(qt), v3.to_array(qdt)
+    q_next, qd_next = _integrate_tuples(_model(a), v3.of(q), v3.of(qd), v3.of(tau), duration, substeps)
+    return v3.to_array(q_next), v3.to_array(qd_next)
 
 
 def state_derivative(a: RobotArrays, tau: np.ndarray):
