@@ -53,11 +53,12 @@ def test_replay_reproduces_the_run_exactly(robot, recorded):
 
 
 def test_default_substeps_match_scipy_dop853(robot, recorded, reference):
-    assert nnsmc.AnalyticPlant(robot).substeps == 4
+    """The default (2 RK4 steps per 2 ms sample) stays far below one encoder count (9.6e-6 rad)."""
     q, qd = _replay(robot, recorded)
     err_q = np.max(np.abs(q - reference[:3]))
     err_qd = np.max(np.abs(qd - reference[3:]))
-    print(f"RK4 x4 vs DOP853 after 2 s: |q err| = {err_q:.3g} rad, |qd err| = {err_qd:.3g} rad/s")
+    print(f"RK4 x{nnsmc.AnalyticPlant(robot).substeps} vs DOP853 after 2 s: |q err| = {err_q:.3g} rad, "
+          f"|qd err| = {err_qd:.3g} rad/s")
     assert err_q < STATE_TOL_RAD
     assert err_qd < 100 * STATE_TOL_RAD
 
@@ -65,11 +66,9 @@ def test_default_substeps_match_scipy_dop853(robot, recorded, reference):
 def test_rk4_converges_at_fourth_order(robot, recorded, reference):
     """Halving the step cuts the global error by about 2^4 (a wrong RK4 coefficient drops the order)."""
     err = {}
-    for substeps in (1, 2):
+    for substeps in (1, 2, 4):
         q, _ = _replay(robot, recorded, substeps=substeps)
         err[substeps] = np.max(np.abs(q - reference[:3]))
-    q4, _ = _replay(robot, recorded)
-    err[4] = np.max(np.abs(q4 - reference[:3]))
     assert 8.0 < err[1] / err[2] < 40.0, err
     assert 8.0 < err[2] / err[4] < 40.0, err
 

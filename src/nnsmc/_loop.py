@@ -18,7 +18,7 @@ from .controllers.pd import CONTROLLER_PD, pd_step
 from . import _vec3 as v3
 from .dynamics import _model
 from .integrators import _integrate_tuples
-from .kinematics import _tip_point, _tip_position
+from .kinematics import _tip_point
 from .robot import RobotArrays
 
 STATUS_COMPLETED = 0
@@ -120,6 +120,6 @@ def tip_batch(joint_pos, joint_axis, tip, q):
     """Tip positions (N, 3) of joint angles (N, 3); NaN rows stay NaN."""
     out = np.full((q.shape[0], 3), np.nan)
     for k in range(q.shape[0]):
-        if np.all(np.isfinite(q[k])):
-            out[k] = _tip_position(joint_pos, joint_axis, tip, q[k])
+        if np.isfinite(q[k, 0]) and np.isfinite(q[k, 1]) and np.isfinite(q[k, 2]):
+            _store(out[k], _tip_point(joint_pos, joint_axis, tip, q[k]))
     return out

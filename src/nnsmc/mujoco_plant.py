@@ -25,7 +25,7 @@ class MuJoCoPlant(Plant):
 
     name = "mujoco"
 
-    def __init__(self, robot: Robot, *, substeps: int = 4, sample_time_s: float = 0.002,
+    def __init__(self, robot: Robot, *, substeps: int = 2, sample_time_s: float = 0.002,
                  coulomb: bool = True) -> None:
         if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
             raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")

@@ -48,7 +48,7 @@ class AnalyticPlant(Plant):
 
     name = "analytic"
 
-    def __init__(self, robot: Robot, *, substeps: int = 4) -> None:
+    def __init__(self, robot: Robot, *, substeps: int = 2) -> None:
         if not isinstance(substeps, int) or substeps < 1:
             raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")
         self._robot = robot

@@ -53,16 +53,12 @@ def _prepare(scenario: Scenario) -> _Run:
     n = scenario.n_samples
     t = np.arange(n) * scenario.sample_time_s
     q_ref, qd_ref, qdd_ref = scenario.trajectory.sample(t)
-    payloads = [scenario.initial_payload]
-    plant_index = np.zeros(n, dtype=np.int64)
-    changes = list(scenario.payload_changes)
+    payloads = [scenario.initial_payload, *(c.payload for c in scenario.payload_changes)]
+    change_times = np.array([c.time_s for c in scenario.payload_changes])
+    plant_index = np.searchsorted(change_times, t + 1e-9, side="right").astype(np.int64)
     external = np.zeros((n, 3))
-    for k in range(n):
-        while changes and changes[0].time_s <= t[k] + 1e-9:
-            payloads.append(changes.pop(0).payload)
-        plant_index[k] = len(payloads) - 1
-        external[k] = sum((np.array(d.torque_Nm) for d in scenario.disturbances if d.start_s <= t[k] < d.end_s),
-                          np.zeros(3))
+    for d in scenario.disturbances:
+        external[(d.start_s <= t) & (t < d.end_s)] += d.torque_Nm
     rec = {name: np.full((n, 3), np.nan) for name in RECORDED}
     return _Run(t, q_ref, qd_ref, qdd_ref, plant_index, payloads, external, rec)
 
