@@ -19,7 +19,7 @@ from . import metrics
 from .controllers import controller_names, make_controller
 from .errors import ConfigError
 from .plant import AnalyticPlant, Plant
-from .plotting import plot_joints, plot_tip_error
+from .plotting import FigureQueue, plot_joints, plot_tip_error
 from .result import Result
 from .robot import Robot, default_robot
 from .scenarios import scenario, with_payload_scale
@@ -187,28 +187,29 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
     summary: dict[str, Any] = {"scenario": prepared[0].scenario.name,
                                "plant": prepared[0].config.plant.get("name", "analytic"),
                                "controllers": {}}
-    for prep in prepared:
-        name = prep.config.controller
-        callback = None if progress is None else (lambda k, n, _name=name: progress(_name, k, n))
-        result = prep.run(callback)
-        result.save(out / f"{name}.npz")
-        results[name] = result
-        entry = metrics.summary(result, robot.torque_limits_Nm)
-        timing = step_timing(prep.controller, result)
-        entry["step_time_us"] = timing["median_us"]
-        entry["step_time_p99_us"] = timing["p99_us"]
-        entry["config"] = {"seed": prep.config.seed, "controller": prep.controller.describe(),
-                           "scenario": prep.config.scenario, "plant": prep.config.plant,
-                           "sensor": vars(prep.sensor)}
-        summary["controllers"][name] = entry
-        plot_tip_error({name: result}, out / f"{name}_tip_error.png",
-                       title=f"{name.upper()}: tip error, {prep.scenario.name} scenario")
-        plot_joints(result, out / f"{name}_joints.png", title=f"{name.upper()}: joint errors and torques",
-                    torque_limits_Nm=robot.torque_limits_Nm)
-        write_json(out / "summary.json", summary)   # after every run: nothing finished is lost
-    if len(results) > 1:
-        plot_tip_error(results, out / "all_tip_error.png", title="tip error of every controller")
-    (out / "summary.md").write_text(summary_markdown(summary))
+    with FigureQueue() as figures:
+        for prep in prepared:
+            name = prep.config.controller
+            callback = None if progress is None else (lambda k, n, _name=name: progress(_name, k, n))
+            result = prep.run(callback)
+            result.save(out / f"{name}.npz")
+            results[name] = result
+            entry = metrics.summary(result, robot.torque_limits_Nm)
+            timing = step_timing(prep.controller, result)
+            entry["step_time_us"] = timing["median_us"]
+            entry["step_time_p99_us"] = timing["p99_us"]
+            entry["config"] = {"seed": prep.config.seed, "controller": prep.controller.describe(),
+                               "scenario": prep.config.scenario, "plant": prep.config.plant,
+                               "sensor": vars(prep.sensor)}
+            summary["controllers"][name] = entry
+            write_json(out / "summary.json", summary)   # after every run: nothing finished is lost
+            figures.draw(plot_tip_error, {name: result}, out / f"{name}_tip_error.png",
+                         title=f"{name.upper()}: tip error, {prep.scenario.name} scenario")
+            figures.draw(plot_joints, result, out / f"{name}_joints.png",
+                         title=f"{name.upper()}: joint errors and torques", torque_limits_Nm=robot.torque_limits_Nm)
+        (out / "summary.md").write_text(summary_markdown(summary))
+        if len(results) > 1:
+            figures.draw(plot_tip_error, results, out / "all_tip_error.png", title="tip error of every controller")
     return summary
 
 

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -75,3 +78,35 @@ def _save(fig, path: str | Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+class FigureQueue:
+    """Draws figures in worker processes while the caller goes on (drawing takes most of a
+    `reproduce`); inline where processes cannot be forked or one core is all there is.
+
+    Use as a context manager: leaving it waits for every figure and re-raises a drawing error.
+    """
+
+    def __init__(self, workers: int | None = None) -> None:
+        workers = min(2, os.cpu_count() or 1) if workers is None else workers
+        forkable = "fork" in multiprocessing.get_all_start_methods()
+        self._pool = (ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+                      if workers > 1 and forkable else None)
+        self._pending: list[Future] = []
+
+    def draw(self, plot: Callable[..., Path], *args, **kwargs) -> None:
+        if self._pool is None:
+            plot(*args, **kwargs)
+        else:
+            self._pending.append(self._pool.submit(plot, *args, **kwargs))
+
+    def __enter__(self) -> FigureQueue:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        try:
+            for future in self._pending:
+                future.result()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(cancel_futures=True)
