@@ -7,11 +7,32 @@ from nnsmc.bench import format_report, run_benchmarks
 
 
 def test_bench_reports_step_times_and_real_time_factor():
-    report = run_benchmarks(repeats=200, scenario_name="hold", controllers=["pd", "dnnsmc"])
+    report = run_benchmarks(repeats=200, scenario_name="hold", controllers=["pd", "dnnsmc"], runs=2,
+                            memory=False, startup=False)
     assert set(report["controllers"]) == {"pd", "dnnsmc"}
     for entry in report["controllers"].values():
         assert entry["step"]["median_us"] > 0 and entry["step"]["p99_us"] >= entry["step"]["median_us"]
-        assert entry["real_time_factor"] > 0
+        assert entry["real_time_factor"] > 0 and entry["engine"] == "compiled"
+        assert entry["mujoco_wall_s"] > 0 and entry["mujoco_to_analytic"] == entry["mujoco_wall_s"] / entry[
+            "scenario_wall_s"]
     assert "reference_step" in report["controllers"]["dnnsmc"]
     assert "reference_step" not in report["controllers"]["pd"]
     assert "| dnnsmc |" in format_report(report)
+
+
+def test_record_memory_grows_linearly_with_duration():
+    from nnsmc.bench import record_memory
+
+    m = record_memory(duration_s=20.0)
+    # 36 float64 values per 2 ms sample (docs/RESULTS-FORMAT.md): 144 kB per simulated second
+    assert m["record_bytes_per_simulated_s"] == 36 * 8 * 500 + 36 * 8 / 10.0
+    assert 20.0 * m["record_bytes_per_simulated_s"] / 1e6 < m["long_run_peak_MB"] < 200.0
+
+
+def test_bench_rejects_an_unknown_controller():
+    from click.testing import CliRunner
+
+    from nnsmc.cli import main
+
+    out = CliRunner().invoke(main, ["bench", "--controllers", "pd,nope", "--no-startup"])
+    assert out.exit_code == 2 and "unknown controller(s) ['nope']" in out.output

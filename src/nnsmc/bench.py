@@ -3,20 +3,33 @@
 - controller step: median and 99th percentile wall time of `ctrl.step` called from Python as the
   loop calls it, on inputs recorded from a closed-loop run, for every registered controller; for the
   neural-network controllers also the NumPy reference step on the same inputs, and the ratio;
-- scenario: wall time of the whole `paper` scenario per controller and its real-time factor
-  (simulated seconds per wall second), with the plant's integrator settings.
+- scenario: median wall time of the whole scenario per controller over several runs on the analytic
+  plant and its real-time factor (simulated seconds per wall second), with the integrator settings;
+  one run of the same scenario on the MuJoCo plant beside it, and the ratio;
+- memory: bytes of a run's record per simulated second, and the peak memory of a 10-minute run;
+- start-up: wall time of `nnsmc reproduce` in a fresh process with an empty kernel cache (cold:
+  compilation included) and again with that cache filled (warm).
 """
 
 from __future__ import annotations
 
+import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
+import tracemalloc
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ._jit import kernel
 from .controllers import controller_names, make_controller
+from .controllers._nnsmc_kernel import nnsmc_step
 from .plant import AnalyticPlant
+from .result import SERIES
 from .robot import default_robot
 from .scenarios import scenario
 from .simulation import simulate
@@ -40,8 +53,72 @@ def time_steps(step, inputs: tuple[np.ndarray, ...], repeats: int) -> np.ndarray
     return out
 
 
-def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper",
-                   controllers: list[str] | None = None) -> dict[str, Any]:
+@kernel
+def _empty_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
+    """A compiled function with the neural-network step's arguments that does nothing."""
+
+
+@kernel
+def _repeated_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau, n: int) -> None:
+    for _ in range(n):
+        nnsmc_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau)
+
+
+def step_anatomy(ctrl, inputs: tuple[np.ndarray, ...], repeats: int) -> dict[str, float]:
+    """Where a neural-network step's time goes: the call from Python of an empty compiled function
+    with the same arguments (plus the output array), and the step's own compute inside a compiled
+    loop (median of 20 blocks of `repeats` // 20 steps)."""
+    mem, par = ctrl.mem.copy(), ctrl.par
+
+    def floor(q, qd, q_ref, qd_ref, qdd_ref):
+        tau = np.empty(3)
+        _empty_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau)
+        return tau
+
+    floor(*(x[0] for x in inputs))
+    call = percentiles_us(time_steps(floor, inputs, repeats))["median_us"]
+    args = (mem, par, *(x[len(x) // 2].copy() for x in inputs), np.empty(3))
+    block = max(1, repeats // 20)
+    _repeated_step(*args, 1)
+    compute = np.median([_wall(lambda: _repeated_step(*args, block)) for _ in range(20)]) / block * 1e6
+    return {"call_from_python_us": call, "compute_us": float(compute)}
+
+
+def _wall(run) -> float:
+    t0 = time.perf_counter()
+    run()
+    return time.perf_counter() - t0
+
+
+def record_memory(duration_s: float = 600.0) -> dict[str, float]:
+    """Record size per simulated second (from a short run) and the traced peak memory of one run of
+    `duration_s` simulated seconds (CNNSMC holding a pose)."""
+    robot = default_robot()
+    ctrl = make_controller("cnnsmc", robot)
+    short = simulate(robot, ctrl, scenario("hold", duration_s=10.0))
+    per_s = sum(getattr(short, name).nbytes for name in SERIES) / 10.0
+    tracemalloc.start()
+    simulate(robot, ctrl, scenario("hold", duration_s=duration_s))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return {"record_bytes_per_simulated_s": per_s, "long_run_s": duration_s, "long_run_peak_MB": peak / 1e6}
+
+
+def startup_times() -> dict[str, float]:
+    """Wall time of `nnsmc reproduce` cold (empty kernel cache) and warm (the same cache again)."""
+    command = [sys.executable, "-m", "nnsmc.cli", "reproduce", "--out"]
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, NNSMC_CACHE_DIR=str(Path(tmp) / "cache"))
+        times = {}
+        for kind in ("cold", "warm"):
+            t0 = time.perf_counter()
+            subprocess.run([*command, str(Path(tmp) / kind)], env=env, check=True, capture_output=True)
+            times[f"reproduce_{kind}_s"] = time.perf_counter() - t0
+    return times
+
+
+def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper", controllers: list[str] | None = None,
+                   runs: int = 5, mujoco: bool = True, memory: bool = True, startup: bool = True) -> dict[str, Any]:
     """Every figure of docs/PERFORMANCE.md, as plain data."""
     robot = default_robot()
     names = controllers or controller_names()
@@ -49,21 +126,21 @@ def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper",
     plant = AnalyticPlant(robot)
     report: dict[str, Any] = {
         "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
-                    "system": platform.platform()},
+                    "system": platform.platform(), "cores": os.cpu_count()},
         "scenario": {"name": scen.name, "duration_s": scen.duration_s, "sample_time_s": scen.sample_time_s,
-                     "integrator": f"RK4, {plant.substeps} substeps per sample"},
+                     "integrator": f"RK4, {plant.substeps} substeps per sample", "runs": runs},
         "controllers": {},
     }
     for name in names:
         ctrl = make_controller(name, robot)
-        simulate(robot, ctrl, scenario(scenario_name, duration_s=scen.duration_s))  # warm-up, compile
-        t0 = time.perf_counter()
-        result = simulate(robot, ctrl, scen)
-        wall = time.perf_counter() - t0
+        result = simulate(robot, ctrl, scen)   # warm-up (compilation or cache load) and the recorded inputs
+        walls = [_wall(lambda: simulate(robot, ctrl, scen)) for _ in range(runs)]
         inputs = (result.q_meas, result.qd_meas, result.q_ref, result.qd_ref, result.qdd_ref)
         ctrl.reset()
+        wall = float(np.median(walls))
         entry: dict[str, Any] = {
             "step": percentiles_us(time_steps(ctrl.step, inputs, repeats)),
+            "engine": result.meta["engine"],
             "scenario_wall_s": wall,
             "real_time_factor": scen.duration_s / wall,
         }
@@ -72,22 +149,49 @@ def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper",
             ctrl.reset()
             entry["reference_step"] = percentiles_us(time_steps(reference, inputs, max(1000, repeats // 10)))
             entry["reference_to_compiled"] = entry["reference_step"]["median_us"] / entry["step"]["median_us"]
+            entry["step_anatomy"] = step_anatomy(ctrl, inputs, repeats)
+        if mujoco:
+            from .mujoco_plant import MuJoCoPlant
+
+            mj_plant = MuJoCoPlant(robot.with_payload(scen.initial_payload), sample_time_s=scen.sample_time_s)
+            entry["mujoco_wall_s"] = _wall(lambda: simulate(robot, ctrl, scen, plant=mj_plant))
+            entry["mujoco_to_analytic"] = entry["mujoco_wall_s"] / wall
         report["controllers"][name] = entry
+    if memory:
+        report["memory"] = record_memory()
+    if startup:
+        report["startup"] = startup_times()
     return report
 
 
 def format_report(report: dict[str, Any]) -> str:
-    """The report as a Markdown table."""
-    lines = [f"scenario `{report['scenario']['name']}` ({report['scenario']['duration_s']} s, "
-             f"{report['scenario']['integrator']}); {report['machine']['processor']}, "
+    """The report as Markdown tables."""
+    s = report["scenario"]
+    lines = [f"scenario `{s['name']}` ({s['duration_s']} s, {s['integrator']}, median of {s['runs']} runs); "
+             f"{report['machine']['processor']}, {report['machine']['cores']} cores, "
              f"Python {report['machine']['python']}", "",
              "| controller | step median [us] | step p99 [us] | NumPy reference median [us] | ratio | "
-             "scenario wall [s] | real-time factor |",
-             "|---|---|---|---|---|---|---|"]
+             "engine | scenario wall [s] | real-time factor | MuJoCo plant wall [s] | MuJoCo / analytic |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for name, e in report["controllers"].items():
         ref = e.get("reference_step")
-        lines.append(f"| {name} | {e['step']['median_us']:.2f} | {e['step']['p99_us']:.2f} | "
-                     f"{ref['median_us']:.1f} | {e['reference_to_compiled']:.0f}x | " if ref else
-                     f"| {name} | {e['step']['median_us']:.2f} | {e['step']['p99_us']:.2f} | - | - | ")
-        lines[-1] += f"{e['scenario_wall_s']:.3f} | {e['real_time_factor']:.0f} |"
+        cells = [name, f"{e['step']['median_us']:.2f}", f"{e['step']['p99_us']:.2f}",
+                 f"{ref['median_us']:.1f}" if ref else "-", f"{e['reference_to_compiled']:.0f}x" if ref else "-",
+                 e["engine"], f"{e['scenario_wall_s']:.3f}", f"{e['real_time_factor']:.0f}",
+                 f"{e['mujoco_wall_s']:.2f}" if "mujoco_wall_s" in e else "-",
+                 f"{e['mujoco_to_analytic']:.0f}x" if "mujoco_wall_s" in e else "-"]
+        lines.append("| " + " | ".join(cells) + " |")
+    anatomy = {n: e["step_anatomy"] for n, e in report["controllers"].items() if "step_anatomy" in e}
+    if anatomy:
+        lines += ["", "| step anatomy | call of an empty kernel with the same arguments [us] | "
+                      "compute inside a compiled loop [us] |", "|---|---|---|"]
+        lines += [f"| {n} | {a['call_from_python_us']:.2f} | {a['compute_us']:.2f} |" for n, a in anatomy.items()]
+    if "memory" in report:
+        m = report["memory"]
+        lines += ["", f"record: {m['record_bytes_per_simulated_s'] / 1e3:.0f} kB per simulated second; "
+                      f"a {m['long_run_s']:.0f} s run peaks at {m['long_run_peak_MB']:.0f} MB (traced)"]
+    if "startup" in report:
+        st = report["startup"]
+        lines += ["", f"`nnsmc reproduce`: cold {st['reproduce_cold_s']:.1f} s (empty kernel cache), "
+                      f"warm {st['reproduce_warm_s']:.1f} s"]
     return "\n".join(lines) + "\n"

@@ -188,13 +188,24 @@ def run(config: Path, out: Path | None) -> None:
 @click.option("--repeats", type=click.IntRange(min=100), default=20000, show_default=True,
               help="Timed calls of each controller step.")
 @click.option("--controllers", default=None, help="Comma-separated controller names (default: all).")
-def bench(out: Path | None, repeats: int, controllers: str | None) -> None:
-    """Measure controller step times and whole-scenario speed (docs/PERFORMANCE.md)."""
+@click.option("--runs", type=click.IntRange(min=1), default=5, show_default=True,
+              help="Whole-scenario runs per controller on the analytic plant (the median is reported).")
+@click.option("--no-mujoco", is_flag=True, help="Skip the MuJoCo-plant runs.")
+@click.option("--no-startup", is_flag=True, help="Skip timing `nnsmc reproduce` cold and warm (about 40 s).")
+def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no_mujoco: bool,
+          no_startup: bool) -> None:
+    """Measure step times, whole-scenario speed on both plants, memory and start-up (docs/PERFORMANCE.md)."""
     from .bench import format_report, run_benchmarks
+    from .controllers import controller_names
+    from .errors import ConfigError
     from .experiment import write_json
 
     names = None if controllers is None else [n.strip() for n in controllers.split(",") if n.strip()]
-    report = run_benchmarks(repeats=repeats, controllers=names)
+    unknown = sorted(set(names or []) - set(controller_names()))
+    if unknown:
+        raise ConfigError(f"unknown controller(s) {unknown}; known: {controller_names()}")
+    report = run_benchmarks(repeats=repeats, controllers=names, runs=runs, mujoco=not no_mujoco,
+                            startup=not no_startup)
     click.echo(format_report(report))
     if out is not None:
         write_json(out, report)
