@@ -183,6 +183,58 @@ def run(config: Path, out: Path | None) -> None:
 
 
 @main.command()
+@click.argument("sweep_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default: results/sweep-<file name>); rerunning into it completes a sweep.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Local worker processes (default: one per core).")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run on this Dask distributed scheduler (tcp://host:port) instead of local processes.")
+@click.option("--max-runs", type=click.IntRange(min=1), default=None,
+              help="Refuse larger sweeps without --yes (default: the file's max_runs, else 2000).")
+@click.option("--yes", is_flag=True, help="Run a sweep larger than the maximum.")
+def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: str | None, max_runs: int | None,
+          yes: bool) -> None:
+    """Run every variation of a base experiment given in a sweep file (see docs/SWEEPS.md)."""
+    from tqdm import tqdm
+
+    from .sweeps.executors import DaskCluster, LocalPool
+    from .sweeps.run import run_sweep, validate
+    from .sweeps.spec import Sweep
+
+    spec = Sweep.from_toml(sweep_file)
+    runs = spec.runs()
+    validate(spec, runs, max_runs=max_runs, yes=yes)
+    if scheduler is not None and workers is not None:
+        raise click.UsageError("--workers applies to the local pool; a Dask cluster brings its own workers")
+    executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)
+    out = out if out is not None else Path("results") / f"sweep-{sweep_file.stem}"
+    click.echo(f"{len(runs)} runs on a {executor.description}; writing {out}")
+    bar = tqdm(total=len(runs), unit="run", dynamic_ncols=True)
+    failed = 0
+
+    def update(row: dict) -> None:
+        nonlocal failed
+        failed += bool(row.get("error"))
+        bar.update(1)
+        bar.set_postfix(failed=failed)
+
+    try:
+        outcome = run_sweep(spec, out, executor, title=f"Sweep `{sweep_file.name}`", progress=update,
+                            max_runs=max_runs, yes=yes)
+    finally:
+        bar.close()
+        executor.close()
+    done = len(outcome.table)
+    click.echo(f"{done} of {outcome.planned} runs finished ({outcome.ran} now, {outcome.failed} failed or "
+               f"diverged); table: {out / 'sweep.parquet'}, {out / 'sweep.csv'}")
+    if outcome.interrupted:
+        click.echo("interrupted: run the same command again to complete the missing runs", err=True)
+        sys.exit(130)
+    click.echo(outcome.report.read_text() if outcome.report else "")
+
+
+@main.command()
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the figures as JSON to this file.")
 @click.option("--repeats", type=click.IntRange(min=100), default=20000, show_default=True,

@@ -44,7 +44,7 @@ def plot_tip_error(results: dict[str, Result], path: str | Path, *, title: str =
     if title:
         axes[0].set_title(title)
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.94, hspace=0.12)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_joints(result: Result, path: str | Path, *, title: str = "",
@@ -69,10 +69,10 @@ def plot_joints(result: Result, path: str | Path, *, title: str = "",
     if title:
         fig.suptitle(title)
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.07, top=0.93, hspace=0.15, wspace=0.2)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
-def _save(fig, path: str | Path) -> Path:
+def save_figure(fig, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

@@ -153,7 +153,7 @@ def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float) -> f
     torque at the joint where that ratio is highest (the "most loaded joint")."""
     from .dynamics import gravity_torque
 
-    fraction = finite_float("load_fraction", fraction, low=0.0, low_inclusive=False, high=1.0)
+    fraction = finite_float("load_fraction", fraction, low=0.0, high=1.0)
     per_kg = np.abs(gravity_torque(robot.with_payload(1.0), q) - gravity_torque(robot.with_payload(0.0), q))
     ratio = per_kg / robot.torque_limits_Nm
     if np.max(ratio) <= 0.0:

@@ -1,0 +1,71 @@
+"""Running a sweep: validate every run before any work, skip the runs a previous attempt finished,
+execute the rest, write each row as it arrives, then the tables, the figures and the report."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from ..errors import ConfigError
+from ..robot import default_robot
+from .report import write_report
+from .runner import run_one
+from .spec import Run, Sweep, prepare
+from .store import SweepStore
+
+Progress = Callable[[dict], None]
+
+
+@dataclass
+class SweepOutcome:
+    table: pd.DataFrame
+    planned: int
+    ran: int          # runs executed by this call (the rest were finished before)
+    failed: int       # rows with an error among all finished runs
+    interrupted: bool
+    report: Path | None
+
+
+def validate(sweep: Sweep, runs: list[Run], *, max_runs: int | None = None, yes: bool = False) -> None:
+    """Every run's configuration is built once (nothing is simulated); the first bad one is named.
+    More runs than max_runs (default: the sweep file's) need `yes`."""
+    limit = sweep.max_runs if max_runs is None else max_runs
+    if len(runs) > limit and not yes:
+        raise ConfigError(f"the sweep has {len(runs)} runs, more than the maximum {limit}; pass --yes to run "
+                          f"it anyway, or raise --max-runs / max_runs")
+    robot = default_robot()
+    for run in runs:
+        try:
+            prepare(sweep.base, run.values, robot)
+        except ConfigError as exc:
+            raise ConfigError(f"run {run.index} ({run.values}): {exc}") from None
+
+
+def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progress: Progress | None = None,
+              max_runs: int | None = None, yes: bool = False) -> SweepOutcome:
+    runs = sweep.runs()
+    validate(sweep, runs, max_runs=max_runs, yes=yes)
+    store = SweepStore(out, sweep)
+    finished = store.finished()
+    todo = [run for run in runs if run.index not in finished]
+    failed = sum(1 for row in store.rows() if row.get("error"))
+    ran = 0
+    interrupted = False
+    try:
+        for row in executor.results(run_one, sweep.base, todo):
+            store.append(row)
+            ran += 1
+            failed += bool(row.get("error"))
+            if progress is not None:
+                progress(row)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        table = store.write_tables() if (ran or finished) else pd.DataFrame()
+    report = None
+    if not interrupted and len(table):
+        report = write_report(table, sweep.axes, out, title)
+    return SweepOutcome(table, len(runs), ran, failed, interrupted, report)
