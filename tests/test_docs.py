@@ -31,3 +31,14 @@ def test_readme_example_is_the_shipped_example_and_is_valid():
     assert tomllib.loads(block) == tomllib.loads(shipped)
     config = ExperimentConfig.from_dict(tomllib.loads(block))
     assert config.controller == "cnnsmc"
+
+
+def test_readme_sweep_example_is_the_shipped_smoke_sweep_and_every_shipped_sweep_is_valid():
+    from nnsmc.sweeps.spec import Sweep
+
+    readme = (ROOT / "README.md").read_text()
+    block = _blocks(readme, "toml")[1]
+    assert tomllib.loads(block) == tomllib.loads((ROOT / "examples" / "sweep-smoke.toml").read_text())
+    assert len(Sweep.from_dict(tomllib.loads(block)).runs()) == 8
+    sizes = {path.stem: len(Sweep.from_toml(path).runs()) for path in (ROOT / "examples").glob("study-*.toml")}
+    assert sizes == {"study-seeds": 400, "study-robustness": 360, "study-sensitivity": 270}

@@ -107,7 +107,12 @@ def test_a_run_that_fails_is_a_row_with_its_error_and_the_sweep_goes_on(tmp_path
 def test_local_pool_and_serial_give_the_same_table_and_a_rerun_completes_only_what_is_missing(tmp_path):
     sweep = _short({"controller": ["dnnsmc", "sdnnsmc"], "seed": [0, 1, 2]})
     serial = run_sweep(sweep, tmp_path / "serial", _Serial()).table
-    pooled = run_sweep(sweep, tmp_path / "pool", LocalPool(2))
+    pool = LocalPool(2)
+    try:
+        pooled = run_sweep(sweep, tmp_path / "pool", pool)
+        assert run_sweep(sweep, tmp_path / "pool", pool).ran == 0   # the same pool serves again
+    finally:
+        pool.close()
     assert pooled.ran == 6 and len(pooled.table) == 6 and list(pooled.table["run"]) == list(range(6))
     _same_apart_from_wall_time(serial, pooled.table)
     for column in ("controller", "seed", "ptp_peak_error_mm", "steady_state_error_mm", "load_peak_error_mm_1",

@@ -32,21 +32,23 @@ def _ignore_interrupt() -> None:
 
 
 class LocalPool:
-    """Processes on this machine (spawned: each imports nnsmc and loads the compiled kernels once)."""
+    """Processes on this machine, spawned on first use and kept until close(): each imports nnsmc and
+    loads the compiled kernels once."""
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers if workers is not None else (os.cpu_count() or 1)
         if self.workers < 1:
             raise ConfigError(f"workers must be >= 1, got {self.workers}")
         self.description = f"local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
+        self._pool: ProcessPoolExecutor | None = None
 
     def results(self, fn: RunFunction, base: dict[str, Any], runs: Sequence[Run]) -> Iterator[dict[str, Any]]:
-        context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(min(self.workers, max(1, len(runs))), mp_context=context,
-                                   initializer=_ignore_interrupt)
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_ignore_interrupt)
         complete = False
         try:
-            pending = {pool.submit(fn, base, run) for run in runs}
+            pending = {self._pool.submit(fn, base, run) for run in runs}
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for future in done:
@@ -57,16 +59,20 @@ class LocalPool:
                                          "(run the same command again to complete them)") from None
             complete = True
         finally:
-            if complete:
-                pool.shutdown(wait=True)
-            else:   # interrupted, or a worker died: stop the others now
-                processes = list((pool._processes or {}).values())
-                pool.shutdown(wait=False, cancel_futures=True)
-                for process in processes:
-                    process.terminate()
+            if not complete:   # interrupted, or a worker died: stop the others now
+                self._terminate()
+
+    def _terminate(self) -> None:
+        processes = list((self._pool._processes or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+        self._pool = None
 
     def close(self) -> None:
-        """Nothing held between sweeps."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
 
 class DaskCluster:
