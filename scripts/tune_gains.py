@@ -32,18 +32,22 @@ TUNED = {"cnnsmc": ("d", "eta"), "dnnsmc": ("d", "eta"), "scnnsmc": ("d", "eta")
          "pd": ("kp", "kd"), "ctc": ("kp", "kd"), "smc": ("lam", "kd", "k"), "adaptive": ("kv", "f", "g")}
 
 
+def run_score(s: dict) -> float:
+    """The score of one run's summary (module docstring)."""
+    if s["diverged"]:
+        return 1e4
+    settle = [s["ptp_settling_time_s"], *s["load_settling_time_s"]]
+    return (s["ptp_peak_error_mm"] + max(s["load_peak_error_mm"])
+            + 5.0 * sum(10.0 if x is None else x for x in settle) + 20.0 * sum(s["saturation_time_s"]))
+
+
 def score(name: str, gains: dict, seed: int) -> tuple[float, dict]:
     robot = nnsmc.default_robot()
     scen = nnsmc.scenario("paper")
     ctrl = nnsmc.make_controller(name, robot, seed=seed, **gains)
     res = nnsmc.simulate(robot, ctrl, scen, seed=seed)
     s = metrics.summary(res, robot.torque_limits_Nm)
-    if s["diverged"]:
-        return 1e4, s
-    settle = [s["ptp_settling_time_s"], *s["load_settling_time_s"]]
-    total = (s["ptp_peak_error_mm"] + max(s["load_peak_error_mm"])
-             + 5.0 * sum(10.0 if x is None else x for x in settle) + 20.0 * sum(s["saturation_time_s"]))
-    return total, s
+    return run_score(s), s
 
 
 def _run(args):

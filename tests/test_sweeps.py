@@ -185,3 +185,5 @@ def test_cli_smoke_sweep_and_its_errors(tmp_path):
     bad.write_text(bad.read_text().replace("seed = [0, 1, 2, 3]", "seed = []"))
     empty = runner.invoke(main, ["sweep", str(bad)])
     assert empty.exit_code == 2 and "grid axis 'seed' is empty" in empty.output
+    missing = runner.invoke(main, ["sweep", str(tmp_path / "none.toml")])
+    assert missing.exit_code == 2 and "no sweep file at" in missing.output

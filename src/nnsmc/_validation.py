@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import tomllib
 from collections.abc import Iterable
+from pathlib import Path
 
 import numpy as np
 
@@ -73,3 +75,13 @@ def reject_unknown(kind: str, given: Iterable[str], allowed: Iterable[str]) -> N
     unknown = sorted(set(given) - set(allowed))
     if unknown:
         raise ConfigError(f"unknown {kind} option(s) {unknown}; allowed: {allowed}")
+
+
+def read_toml(path: Path, kind: str) -> dict:
+    """The table of a TOML file; ConfigError naming the file if it is missing or not TOML."""
+    if not path.is_file():
+        raise ConfigError(f"no {kind} at {path}")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path} is not valid TOML: {exc}") from None

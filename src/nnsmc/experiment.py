@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import metrics
+from ._validation import read_toml
 from .controllers import controller_names, make_controller
 from .errors import ConfigError
 from .plant import AnalyticPlant, Plant
@@ -78,12 +78,7 @@ class ExperimentConfig:
 
     @classmethod
     def from_toml(cls, path: Path) -> ExperimentConfig:
-        if not path.is_file():
-            raise ConfigError(f"no configuration file at {path}")
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+        data = read_toml(path, "configuration file")
         return cls.from_dict(data, source=str(path))
 
 

@@ -29,13 +29,13 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._validation import read_toml
 from ..errors import ConfigError
 from ..experiment import ExperimentConfig, Prepared
 from ..robot import Robot
@@ -108,12 +108,7 @@ class Sweep:
 
     @classmethod
     def from_toml(cls, path: Path) -> Sweep:
-        if not path.is_file():
-            raise ConfigError(f"no sweep file at {path}")
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+        data = read_toml(path, "sweep file")
         return cls.from_dict(data, source=str(path))
 
     @classmethod
