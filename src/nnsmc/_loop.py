@@ -96,7 +96,7 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
         _store(rec_qd_meas[k], qd_meas)
         tau_cmd = rec_tau_cmd[k]
         if controller_kind == CONTROLLER_NNSMC:
-            nnsmc_step(ctrl_mem, ctrl_par, rec_q_meas[k], rec_qd_meas[k], q_ref[k], qd_ref[k], qdd_ref[k], tau_cmd)
+            nnsmc_step(ctrl_mem, rec_q_meas[k], rec_qd_meas[k], q_ref[k], qd_ref[k], qdd_ref[k], tau_cmd)
         else:
             _store(tau_cmd, pd_step(ctrl_par, nominal, rec_q_meas[k], rec_qd_meas[k], q_ref[k], qd_ref[k]))
         tau = (_clip(tau_cmd[0], limit[0]), _clip(tau_cmd[1], limit[1]), _clip(tau_cmd[2], limit[2]))

@@ -54,30 +54,30 @@ def time_steps(step, inputs: tuple[np.ndarray, ...], repeats: int) -> np.ndarray
 
 
 @kernel
-def _empty_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
+def _empty_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
     """A compiled function with the neural-network step's arguments that does nothing."""
 
 
 @kernel
-def _repeated_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau, n: int) -> None:
+def _repeated_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau, n: int) -> None:
     for _ in range(n):
-        nnsmc_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau)
+        nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
 
 
 def step_anatomy(ctrl, inputs: tuple[np.ndarray, ...], repeats: int) -> dict[str, float]:
     """Where a neural-network step's time goes: the call from Python of an empty compiled function
     with the same arguments (plus the output array), and the step's own compute inside a compiled
     loop (median of 20 blocks of `repeats` // 20 steps)."""
-    mem, par = ctrl.mem.copy(), ctrl.par
+    mem = ctrl.mem.copy()
 
     def floor(q, qd, q_ref, qd_ref, qdd_ref):
         tau = np.empty(3)
-        _empty_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau)
+        _empty_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
         return tau
 
     floor(*(x[0] for x in inputs))
     call = percentiles_us(time_steps(floor, inputs, repeats))["median_us"]
-    args = (mem, par, *(x[len(x) // 2].copy() for x in inputs), np.empty(3))
+    args = (mem, *(x[len(x) // 2].copy() for x in inputs), np.empty(3))
     block = max(1, repeats // 20)
     _repeated_step(*args, 1)
     compute = np.median([_wall(lambda: _repeated_step(*args, block)) for _ in range(20)]) / block * 1e6

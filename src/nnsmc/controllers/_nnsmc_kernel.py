@@ -1,12 +1,13 @@
 """The compiled step of the neural-network sliding-mode law (the same equations as nnsmc.py / nn.py,
 which stay as the NumPy reference that the tests compare this kernel with).
 
-All state lives in one float64 array `mem` and all parameters in one float64 array `par`, and the
-torque is written into a given array, so that a call from Python unboxes few arguments and boxes
-nothing; the kernel allocates nothing. Layout of `mem` for B blocks, H hidden neurons, n joints per
-block (I = 3 n inputs, O = 2 n outputs):
+Parameters and state live in one float64 array `mem` and the torque is written into a given array,
+so that a call from Python unboxes few arguments (each costs about 0.1 us) and boxes nothing; the
+kernel allocates nothing. Layout of `mem` for B blocks, H hidden neurons, n joints per block
+(I = 3 n inputs, O = 2 n outputs):
 
-    [0, W_OUT)                  w_hidden, stored (B, I + 1, H): the transpose of nn.py's (B, H, I + 1)
+    [0, N_PAR)                  parameters (indices P_* below), constant
+    [N_PAR, W_OUT)              w_hidden, stored (B, I + 1, H): the transpose of nn.py's (B, H, I + 1)
     [W_OUT, FILTER)             w_out, stored (B, H + 1, O): the transpose of nn.py's (B, O, H + 1)
     FILTER + (0..2)             previous measured velocity
     FILTER + (3..5)             acceleration estimate
@@ -24,7 +25,7 @@ import numpy as np
 
 from .._jit import kernel
 
-# indices into `par`
+# indices into the parameters, mem[:N_PAR]
 P_KP, P_KV, P_D, P_ETA = 0, 3, 6, 9
 P_MHAT = 12                    # 9 values, row-major
 P_XSCALE = 21                  # 3 values: divisors of q, qd, q_ref - q
@@ -35,27 +36,27 @@ FILTER_SIZE = 10
 
 @kernel
 def mem_layout(n_blocks: int, n_hidden: int, per_block: int) -> tuple[int, int, int, int]:
-    """(start of w_out, start of the filter state, start of the scratch space, total size) of `mem`."""
+    """(start of w_out, start of the filter state, start of the scratch space, total size) of `mem`;
+    w_hidden starts at N_PAR."""
     n_in = 3 * per_block
     n_out = 2 * per_block
-    w_out = n_blocks * n_hidden * (n_in + 1)
+    w_out = N_PAR + n_blocks * n_hidden * (n_in + 1)
     filt = w_out + n_blocks * n_out * (n_hidden + 1)
     work = filt + FILTER_SIZE
     return w_out, filt, work, work + (n_in + 1) + (n_hidden + 1) + n_out + n_hidden + 12
 
 
 @kernel
-def nnsmc_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau):
+def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
     """One control period: acceleration estimate, Eq. (22) sigma, network pass, Eq. (19) law,
     one learning step (Eq. 23-24 / 33-34 and back-propagation). Writes tau (3,), updates mem."""
+    par = mem[:N_PAR]
     n_blocks = int(par[P_BLOCKS])
     n_hidden = int(par[P_HIDDEN])
     n = int(par[P_PER_BLOCK])
     n_in = 3 * n
     n_out = 2 * n
     w_out_at, filt, work, _ = mem_layout(n_blocks, n_hidden, n)
-    hidden_size = (n_in + 1) * n_hidden
-    out_size = (n_hidden + 1) * n_out
     qd_prev = mem[filt:filt + 3]
     accel = mem[filt + 3:filt + 6]
     signal = mem[filt + 7:filt + 10]
@@ -87,9 +88,9 @@ def nnsmc_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau):
     linear = par[P_LINEAR] > 0.0
     learning = par[P_LEARNING] > 0.0
     out_scale = par[P_OUT_SCALE]
+    w_hidden = mem[N_PAR:w_out_at].reshape((n_blocks, n_in + 1, n_hidden))
+    w_out = mem[w_out_at:filt].reshape((n_blocks, n_hidden + 1, n_out))
     for b in range(n_blocks):
-        w_hidden = mem[b * hidden_size:(b + 1) * hidden_size].reshape((n_in + 1, n_hidden))
-        w_out = mem[w_out_at + b * out_size:w_out_at + (b + 1) * out_size].reshape((n_hidden + 1, n_out))
         for k in range(n):
             j = b * n + k
             x[k] = q[j] / par[P_XSCALE]
@@ -102,7 +103,7 @@ def nnsmc_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau):
         for i in range(n_in + 1):
             xi = x[i]
             for h in range(n_hidden):
-                o[h] += w_hidden[i, h] * xi
+                o[h] += w_hidden[b, i, h] * xi
         for h in range(n_hidden):
             o[h] = 1.0 / (1.0 + np.exp(-o[h]))
         o[n_hidden] = 1.0
@@ -111,7 +112,7 @@ def nnsmc_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau):
         for h in range(n_hidden + 1):
             oh = o[h]
             for i in range(n_out):
-                g[i] += w_out[h, i] * oh
+                g[i] += w_out[b, h, i] * oh
         for i in range(n_out):
             if linear:
                 out = g[i]
@@ -132,16 +133,16 @@ def nnsmc_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau):
             for h in range(n_hidden):      # back-propagation through the pre-update output weights
                 back = 0.0
                 for i in range(n_out):
-                    back += g[i] * w_out[h, i]
+                    back += g[i] * w_out[b, h, i]
                 grad[h] = back * o[h] * (1.0 - o[h])
             for i in range(n_in + 1):
                 xi = x[i]
                 for h in range(n_hidden):
-                    w_hidden[i, h] += grad[h] * xi
+                    w_hidden[b, i, h] += grad[h] * xi
             for h in range(n_hidden + 1):
                 oh = o[h]
                 for i in range(n_out):
-                    w_out[h, i] += g[i] * oh
+                    w_out[b, h, i] += g[i] * oh
 
     for j in range(3):
         v[j] = (par[P_KP + j] * (n_p[j] - qd_ref[j]) + par[P_KV + j] * (n_v[j] - qdd_ref[j])

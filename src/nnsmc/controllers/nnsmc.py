@@ -141,12 +141,13 @@ class NNSMCController(Controller):
         self._x_scale = np.repeat(np.array(o.input_scale), per_block)
         w_out_at, filter_at, work_at, size = k.mem_layout(n_blocks, o.hidden, per_block)
         self.mem = np.zeros(size)
+        self.par = self.mem[:k.N_PAR]
+        self.par[:] = self._parameters(n_blocks, per_block)
         # views in nn.py's shapes of the kernel's transposed storage
-        self.w_hidden = self.mem[:w_out_at].reshape(n_blocks, 3 * per_block + 1, o.hidden).transpose(0, 2, 1)
+        self.w_hidden = self.mem[k.N_PAR:w_out_at].reshape(n_blocks, 3 * per_block + 1, o.hidden).transpose(0, 2, 1)
         self.w_out = self.mem[w_out_at:filter_at].reshape(n_blocks, o.hidden + 1, 2 * per_block).transpose(0, 2, 1)
         self._filter = self.mem[filter_at:work_at]
-        self.state = self.mem[:work_at]   # weights and filter; the rest is the kernel's scratch
-        self.par = self._parameters(n_blocks, per_block)
+        self.state = self.mem[:work_at]   # parameters, weights and filter; the rest is the kernel's scratch
         self.reset()
 
     def _input_matrix(self) -> np.ndarray:
@@ -213,7 +214,7 @@ class NNSMCController(Controller):
 
     def step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         tau = np.empty(3)
-        k.nnsmc_step(self.mem, self.par, q, qd, q_ref, qd_ref, qdd_ref, tau)
+        k.nnsmc_step(self.mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
         return tau
 
     def compiled(self):
