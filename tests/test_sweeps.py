@@ -14,7 +14,7 @@ from click.testing import CliRunner
 
 from nnsmc.cli import main
 from nnsmc.errors import ConfigError
-from nnsmc.sweeps.executors import DaskCluster, LocalPool, WorkerLost
+from nnsmc.sweeps.executors import WORKER_DIED, DaskCluster, LocalPool
 from nnsmc.sweeps.run import run_sweep
 from nnsmc.sweeps.runner import run_one
 from nnsmc.sweeps.spec import Sweep
@@ -142,10 +142,35 @@ def _crash_on_run_1(base, run):
     return run_one(base, run)
 
 
-def test_a_killed_worker_stops_the_local_pool_with_a_clear_error():
+def _die_once(base, run):
+    """Kills its worker the first time run 0 starts (as an outside kill would), then runs normally."""
+    flag = Path(base["_flag_dir"]) / "died"
+    if run.index == 0 and not flag.exists():
+        flag.write_text("x")
+        os._exit(9)
+    return run_one({k: v for k, v in base.items() if k != "_flag_dir"}, run)
+
+
+def test_a_run_that_kills_its_worker_is_a_failed_row_and_the_others_finish():
+    sweep = _short({"seed": [0, 1, 2, 3]})
+    pool = LocalPool(2)
+    try:
+        rows = {row["run"]: row for row in pool.results(_crash_on_run_1, sweep.base, sweep.runs())}
+    finally:
+        pool.close()
+    assert sorted(rows) == [0, 1, 2, 3]
+    assert rows[1]["error"] == WORKER_DIED and rows[1]["seed"] == 1
+    assert all(rows[i]["error"] == "" and rows[i]["steady_state_error_mm"] > 0 for i in (0, 2, 3))
+
+
+def test_a_worker_killed_from_outside_loses_no_run(tmp_path):
     sweep = _short({"seed": [0, 1, 2]})
-    with pytest.raises(WorkerLost, match="run the same command again"):
-        list(LocalPool(1).results(_crash_on_run_1, sweep.base, sweep.runs()))
+    pool = LocalPool(2)
+    try:
+        rows = list(pool.results(_die_once, {**sweep.base, "_flag_dir": str(tmp_path)}, sweep.runs()))
+    finally:
+        pool.close()
+    assert sorted(r["run"] for r in rows) == [0, 1, 2] and all(r["error"] == "" for r in rows)
 
 
 def test_dask_local_cluster_gives_the_same_table(tmp_path):

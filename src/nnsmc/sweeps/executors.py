@@ -10,30 +10,46 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import shutil
 import signal
+import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
 from typing import Any
 
-from ..errors import ConfigError, NnsmcError
+from ..errors import ConfigError
 from .runner import identity_row
 from .spec import Run
 
 RunFunction = Callable[[dict[str, Any], Run], dict[str, Any]]
 
 
-class WorkerLost(NnsmcError):
-    """A worker process died (killed, or crashed by a run); the runs it held did not finish."""
+WORKER_DIED = "the worker process died while running this run, alone"
 
 
 def _ignore_interrupt() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _tracked(fn: RunFunction, base: dict[str, Any], run: Run, marks: str) -> dict[str, Any]:
+    """fn in a worker, with a mark of the run left in `marks` while it executes (read after a crash)."""
+    mark = Path(marks) / str(os.getpid())
+    mark.write_text(str(run.index))
+    row = fn(base, run)
+    mark.unlink()
+    return row
+
+
 class LocalPool:
     """Processes on this machine, spawned on first use and kept until close(): each imports nnsmc and
-    loads the compiled kernels once."""
+    loads the compiled kernels once.
+
+    When a worker dies (killed, or crashed by a run), the runs it was executing are run again, each
+    alone in a fresh pool, and the others go on in a fresh pool: a run that kills its worker even
+    alone becomes a failed row, any other run its row.
+    """
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers if workers is not None else (os.cpu_count() or 1)
@@ -41,28 +57,63 @@ class LocalPool:
             raise ConfigError(f"workers must be >= 1, got {self.workers}")
         self.description = f"local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
         self._pool: ProcessPoolExecutor | None = None
+        self._marks = tempfile.mkdtemp(prefix="nnsmc-sweep-")
 
     def results(self, fn: RunFunction, base: dict[str, Any], runs: Sequence[Run]) -> Iterator[dict[str, Any]]:
+        complete = False
+        try:
+            todo = list(runs)
+            while todo:
+                broken = yield from self._until_broken(fn, base, todo)
+                if broken is None:
+                    break
+                todo, suspects = broken
+                for run in [r for r in todo if r.index in suspects]:
+                    if (yield from self._until_broken(fn, base, [run])) is not None:
+                        yield {**identity_row(base, run), "error": WORKER_DIED, "wall_s": None}
+                todo = [r for r in todo if r.index not in suspects]
+            complete = True
+        finally:
+            if not complete:   # interrupted: stop the workers now
+                self._terminate()
+
+    def _until_broken(self, fn: RunFunction, base: dict[str, Any], runs: Sequence[Run]):
+        """Yield the rows of `runs`; return None when all finished, or (the runs not finished, the
+        indices of those in flight) when a worker died."""
         if self._pool is None:
             self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
                                              initializer=_ignore_interrupt)
-        complete = False
-        try:
-            pending = {self._pool.submit(fn, base, run) for run in runs}
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    try:
-                        yield future.result()
-                    except BrokenProcessPool:
-                        raise WorkerLost("a worker process died; the runs it held are missing "
-                                         "(run the same command again to complete them)") from None
-            complete = True
-        finally:
-            if not complete:   # interrupted, or a worker died: stop the others now
+        futures = {self._pool.submit(_tracked, fn, base, run, self._marks): run for run in runs}
+        left = {run.index: run for run in runs}
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            broken = False
+            for future in done:
+                try:
+                    row = future.result()
+                except BrokenProcessPool:
+                    broken = True
+                    continue
+                del left[futures[future].index]
+                yield row
+            if broken:
                 self._terminate()
+                return list(left.values()), self._take_marks()
+        return None
+
+    def _take_marks(self) -> set[int]:
+        suspects = set()
+        for mark in Path(self._marks).iterdir():
+            text = mark.read_text()
+            if text.isdigit():
+                suspects.add(int(text))
+            mark.unlink()
+        return suspects
 
     def _terminate(self) -> None:
+        if self._pool is None:
+            return
         processes = list((self._pool._processes or {}).values())
         self._pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
@@ -73,6 +124,7 @@ class LocalPool:
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
+        shutil.rmtree(self._marks, ignore_errors=True)
 
 
 class DaskCluster:
