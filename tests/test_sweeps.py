@@ -212,3 +212,15 @@ def test_cli_smoke_sweep_and_its_errors(tmp_path):
     assert empty.exit_code == 2 and "grid axis 'seed' is empty" in empty.output
     missing = runner.invoke(main, ["sweep", str(tmp_path / "none.toml")])
     assert missing.exit_code == 2 and "no sweep file at" in missing.output
+
+
+def test_an_axis_of_mixed_types_is_written_as_text(tmp_path):
+    from nnsmc.sweeps.store import SweepStore
+
+    sweep = _short({"seed": [0]})
+    store = SweepStore(tmp_path, sweep)
+    store.append({"run": 0, "controller_options.accel_cutoff_hz": 40.0, "diverged": False, "error": ""})
+    store.append({"run": 1, "controller_options.accel_cutoff_hz": "off", "error": "ConfigError: ..."})
+    frame = store.write_tables()
+    assert list(pd.read_parquet(tmp_path / "sweep.parquet")["controller_options.accel_cutoff_hz"]) == ["40.0", "off"]
+    assert list(frame["error"]) == ["", "ConfigError: ..."]

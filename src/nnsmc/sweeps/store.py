@@ -70,6 +70,11 @@ class SweepStore:
         frame = pd.DataFrame([rows[k] for k in sorted(rows)])
         if "error" in frame:
             frame["error"] = frame["error"].fillna("").astype(str)
+        for column in frame.columns[frame.dtypes == object]:
+            kinds = {type(v) for v in frame[column] if v is not None and not (isinstance(v, float) and v != v)}
+            if len(kinds) > 1 and not kinds <= {int, float} and not kinds <= {bool}:
+                # an axis mixing types (TOML allows [1.0, "x"]): one column type for Parquet, as text
+                frame[column] = frame[column].map(lambda v: None if v is None or v != v else str(v))
         return frame
 
     def write_tables(self) -> pd.DataFrame:
