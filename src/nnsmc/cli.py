@@ -202,11 +202,11 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
     from .sweeps.run import run_sweep, validate
     from .sweeps.spec import Sweep
 
+    if scheduler is not None and workers is not None:
+        raise click.UsageError("--workers applies to the local pool; a Dask cluster brings its own workers")
     spec = Sweep.from_toml(sweep_file)
     runs = spec.runs()
     validate(spec, runs, max_runs=max_runs, yes=yes)
-    if scheduler is not None and workers is not None:
-        raise click.UsageError("--workers applies to the local pool; a Dask cluster brings its own workers")
     executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)
     out = out if out is not None else Path("results") / f"sweep-{sweep_file.stem}"
     click.echo(f"{len(runs)} runs on a {executor.description}; writing {out}")
@@ -221,7 +221,7 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
 
     try:
         outcome = run_sweep(spec, out, executor, title=f"Sweep `{sweep_file.name}`", progress=update,
-                            max_runs=max_runs, yes=yes)
+                            validated=True)
     finally:
         bar.close()
         executor.close()

@@ -45,9 +45,11 @@ def validate(sweep: Sweep, runs: list[Run], *, max_runs: int | None = None, yes:
 
 
 def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progress: Progress | None = None,
-              max_runs: int | None = None, yes: bool = False) -> SweepOutcome:
+              max_runs: int | None = None, yes: bool = False, validated: bool = False) -> SweepOutcome:
+    """Run the sweep into `out` (validated first unless the caller already did: `validated`)."""
     runs = sweep.runs()
-    validate(sweep, runs, max_runs=max_runs, yes=yes)
+    if not validated:
+        validate(sweep, runs, max_runs=max_runs, yes=yes)
     store = SweepStore(out, sweep)
     finished = store.finished()
     todo = [run for run in runs if run.index not in finished]
