@@ -188,6 +188,23 @@ def test_dask_local_cluster_gives_the_same_table(tmp_path):
     _same_apart_from_wall_time(serial, outcome.table)
 
 
+def test_dask_records_a_run_that_kills_its_worker_and_goes_on(tmp_path):
+    import dask
+    from distributed import LocalCluster
+
+    sweep = _short({"seed": [0, 1, 2]})
+    # no retry, and one task per worker thread at a time: only the run on the dying worker is lost
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}), \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        executor = DaskCluster(cluster.scheduler_address)
+        try:
+            rows = {row["run"]: row for row in executor.results(_crash_on_run_1, sweep.base, sweep.runs())}
+        finally:
+            executor.close()
+    assert sorted(rows) == [0, 1, 2] and rows[1]["error"].startswith("KilledWorker")
+    assert rows[0]["error"] == rows[2]["error"] == ""
+
+
 def test_cli_smoke_sweep_and_its_errors(tmp_path):
     runner = CliRunner()
     out = tmp_path / "smoke"
