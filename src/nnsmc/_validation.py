@@ -69,14 +69,6 @@ def as_tuple(values: Iterable[float]) -> tuple[float, ...]:
     return tuple(float(v) for v in values)
 
 
-def reject_unknown(kind: str, given: Iterable[str], allowed: Iterable[str]) -> None:
-    """Raise ConfigError listing the unknown keys and the allowed ones."""
-    allowed = sorted(allowed)
-    unknown = sorted(set(given) - set(allowed))
-    if unknown:
-        raise ConfigError(f"unknown {kind} option(s) {unknown}; allowed: {allowed}")
-
-
 def read_toml(path: Path, kind: str) -> dict:
     """The table of a TOML file; ConfigError naming the file if it is missing or not TOML."""
     if not path.is_file():

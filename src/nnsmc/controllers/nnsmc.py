@@ -183,11 +183,6 @@ class NNSMCController(Controller):
         self.w_out[...] = w_out
         self._filter[:] = 0.0
 
-    @property
-    def last_signal(self) -> np.ndarray:
-        """D sigma + sigma_dot of the last step (3,)."""
-        return self._filter[7:10].copy()
-
     def network_inputs(self, q, qd, q_ref) -> np.ndarray:
         """(B, 3 n) scaled inputs (q_J, qd_J, (q_ref - q)_J) of each block."""
         b = self.blocks
