@@ -2,8 +2,9 @@
 
 1. a 1,000-run sweep of the `paper` scenario (4 controllers x 250 seeds) on a local pool of 1 and
    of 2 worker processes: wall time and the speed-up;
-2. the per-run overhead of the Dask path against the local pool: the same sweep of short runs on
-   a local pool of 2 processes and on a LocalCluster of 2 single-threaded worker processes.
+2. the per-run overhead of the Dask path against the local pool: the same sweep of 600 short runs
+   on a local pool of 2 processes and on a LocalCluster of 2 single-threaded worker processes,
+   after a warm-up, three times each (the median is compared).
 
     python benchmarks/sweep_scaling.py [--out FILE.json] [--seeds 250]
 """
@@ -16,6 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 from distributed import LocalCluster
 
 from nnsmc.sweeps.executors import DaskCluster, LocalPool
@@ -57,20 +59,22 @@ def main() -> None:
     report["speed_up_1_to_2"] = report["paper_1_workers"]["wall_s"] / report["paper_2_workers"]["wall_s"]
 
     short = Sweep.from_dict({"base": {"controller": "dnnsmc", "scenario": {"name": "hold", "duration_s": 0.5}},
-                             "grid": {"seed": list(range(200))}})
+                             "grid": {"seed": list(range(600))}})
     pool = LocalPool(2)
     timed_sweep(short, pool)                            # workers load the kernels once
-    report["short_local_pool"] = timed_sweep(short, pool)
+    local = [timed_sweep(short, pool) for _ in range(3)]
     pool.close()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         executor = DaskCluster(cluster.scheduler_address)
-        timed_sweep(short, executor)                    # workers load the kernels once
-        report["short_dask"] = timed_sweep(short, executor)
+        timed_sweep(short, executor)
+        dask = [timed_sweep(short, executor) for _ in range(3)]
         executor.close()
-    for key in ("short_local_pool", "short_dask"):
-        report[key]["overhead_per_run_s"] = overhead_per_run(report[key], 2)
-    report["dask_to_local_overhead"] = (report["short_dask"]["overhead_per_run_s"]
-                                        / report["short_local_pool"]["overhead_per_run_s"])
+    for key, entries in (("short_local_pool", local), ("short_dask", dask)):
+        overheads = [overhead_per_run(e, 2) for e in entries]
+        report[key] = {"runs": entries[0]["runs"], "repeats": len(entries), "wall_s": [e["wall_s"] for e in entries],
+                       "overhead_per_run_s": overheads, "median_overhead_per_run_s": float(np.median(overheads))}
+    report["dask_to_local_overhead"] = (report["short_dask"]["median_overhead_per_run_s"]
+                                        / report["short_local_pool"]["median_overhead_per_run_s"])
     text = json.dumps(report, indent=2)
     print(text)
     if args.out is not None:

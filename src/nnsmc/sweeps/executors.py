@@ -143,13 +143,17 @@ class DaskCluster:
         from distributed import as_completed
         from distributed.scheduler import KilledWorker
 
-        futures = {self.client.submit(fn, base, run, pure=False): run for run in runs}
+        runs = list(runs)
+        futures = dict(zip(self.client.map(fn, [base] * len(runs), runs, pure=False), runs))  # one message
         try:
-            for future in as_completed(futures, loop=self.client.loop):
-                try:
-                    yield future.result()
-                except KilledWorker as exc:   # the run took its workers down: record it as failed
-                    yield {**identity_row(base, futures[future]), "error": f"KilledWorker: {exc}", "wall_s": None}
+            finished = as_completed(futures, loop=self.client.loop, with_results=True, raise_errors=False)
+            for future, result in finished:
+                if isinstance(result, KilledWorker):   # the run took its workers down: record it as failed
+                    yield {**identity_row(base, futures[future]), "error": f"KilledWorker: {result}", "wall_s": None}
+                elif isinstance(result, BaseException):
+                    raise result
+                else:
+                    yield result
         finally:
             self.client.cancel(list(futures))
 
