@@ -148,12 +148,14 @@ class DaskCluster:
         try:
             finished = as_completed(futures, loop=self.client.loop, with_results=True, raise_errors=False)
             for future, result in finished:
-                if isinstance(result, KilledWorker):   # the run took its workers down: record it as failed
-                    yield {**identity_row(base, futures[future]), "error": f"KilledWorker: {result}", "wall_s": None}
-                elif isinstance(result, BaseException):
-                    raise result
-                else:
+                if future.status != "error":
                     yield result
+                    continue
+                error = future.exception()
+                if not isinstance(error, KilledWorker):
+                    raise error
+                # the run took its workers down: record it as failed
+                yield {**identity_row(base, futures[future]), "error": f"KilledWorker: {error}", "wall_s": None}
         finally:
             self.client.cancel(list(futures))
 
