@@ -5,7 +5,10 @@ of tune_gains.TUNED), log-uniform in [1/4, 4], each applied to the controller's 
 (`gain_scale` axes of a sweep), plus the preset itself; every candidate runs the `paper` scenario on
 weight seeds 0, 1, 2 and is scored as in tune_gains.py (worst over the seeds). If a baseline's best
 draw beat its preset by much more than the neural-network controllers' best draws beat theirs, the
-presets would not have had equal effort. Prints a Markdown table; the sweeps land in --out.
+presets would not have had equal effort. Prints a Markdown table, and a second one with the seed-0
+headline figures (`paper` largest load peak / steady-state error, `circle` RMS error) of the preset
+and of the better of preset and best draw, to show whether the comparison's conclusions depend on
+the tuning; the sweeps land in --out (a rerun into it reuses them).
 
     python scripts/tuning_fairness.py [--samples 30] [--out results/tuning-fairness]
 """
@@ -20,7 +23,8 @@ import pandas as pd
 from nnsmc.controllers import controller_names
 from nnsmc.sweeps.executors import LocalPool
 from nnsmc.sweeps.run import run_sweep
-from nnsmc.sweeps.spec import Sweep
+from nnsmc.sweeps.runner import run_one
+from nnsmc.sweeps.spec import Run, Sweep
 from tune_gains import TUNED, run_score
 
 SEEDS = [0, 1, 2]
@@ -42,6 +46,15 @@ def row_score(row: pd.Series) -> float:
                       "saturation_time_s": _lists(row, "saturation_time_s")})
 
 
+def headline(name: str, values: dict) -> str:
+    """Seed 0 with these gain factors: `paper` largest load peak / steady-state error; `circle` RMS (mm)."""
+    paper = run_one({"controller": name}, Run(0, values))
+    circle = run_one({"controller": name, "scenario": {"name": "circle"}}, Run(0, values))
+    loads = [v for k, v in paper.items() if k.startswith("load_peak_error_mm_")]
+    state = "" if not paper["error"] else " (diverged)"
+    return f"{max(loads):.3g} / {paper['steady_state_error_mm']:.2g}{state}; {circle['rms_error_mm']:.3g}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=30)
@@ -51,6 +64,7 @@ def main() -> None:
     pool = LocalPool(args.workers)
     lines = ["| controller | preset score | best of the random draws | factors of the best draw | change |",
              "|---|---|---|---|---|"]
+    effect = ["| controller | preset | better of preset and best draw |", "|---|---|---|"]
     try:
         for name in controller_names():
             gains = {f"gain_scale.{g}": {"loguniform": [0.25, 4.0]} for g in TUNED[name]}
@@ -68,9 +82,14 @@ def main() -> None:
             lines.append(f"| {name} | {preset_score:.1f} | {best_score:.1f} | {factors} | "
                          f"{(best_score - preset_score) / preset_score:+.0%} |")
             print(lines[-1], flush=True)
+            chosen = dict(zip(gains, best_factors if isinstance(best_factors, tuple) else (best_factors,)))
+            effect.append(f"| {name} | {headline(name, {})} | "
+                          + (headline(name, chosen) if best_score < preset_score else "the preset") + " |")
     finally:
         pool.close()
     print("\n".join(lines))
+    print("\nSeed 0: paper largest load peak / steady-state error; circle RMS error (mm)\n")
+    print("\n".join(effect))
 
 
 if __name__ == "__main__":
