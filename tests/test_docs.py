@@ -40,5 +40,11 @@ def test_readme_sweep_example_is_the_shipped_smoke_sweep_and_every_shipped_sweep
     block = _blocks(readme, "toml")[1]
     assert tomllib.loads(block) == tomllib.loads((ROOT / "examples" / "sweep-smoke.toml").read_text())
     assert len(Sweep.from_dict(tomllib.loads(block)).runs()) == 8
-    sizes = {path.stem: len(Sweep.from_toml(path).runs()) for path in (ROOT / "examples").glob("study-*.toml")}
+    from nnsmc.sweeps.run import validate
+
+    sizes = {}
+    for path in (ROOT / "examples").glob("study-*.toml"):
+        sweep = Sweep.from_toml(path)
+        validate(sweep, sweep.runs())          # every run of every shipped study is a valid experiment
+        sizes[path.stem] = len(sweep.runs())
     assert sizes == {"study-seeds": 400, "study-robustness": 360, "study-sensitivity": 270}
