@@ -29,6 +29,23 @@ def finite_float(name: str, value: object, *, low: float | None = None, high: fl
     return x
 
 
+def integer(name: str, value: object, *, low: int) -> int:
+    """Return `value` (an int or NumPy integer, not a bool) as an int >= low."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        bound = "a non-negative integer" if low == 0 else f"an integer >= {low}"
+        raise ConfigError(f"{name} must be {bound}, got {value!r}")
+    return int(value)
+
+
+def reject_unknown(kind: str, given: Iterable[str], allowed: Iterable[str], where: str = "") -> None:
+    """Raise ConfigError naming the entries of `given` not in `allowed` (and the allowed ones):
+    "unknown {kind}(s) [...]{where}; allowed: [...]"."""
+    allowed = list(allowed)
+    unknown = sorted(set(given) - set(allowed))
+    if unknown:
+        raise ConfigError(f"unknown {kind}(s) {unknown}{where}; allowed: {allowed}")
+
+
 def positive_float(name: str, value: object) -> float:
     """Return `value` as a finite float > 0."""
     return finite_float(name, value, low=0.0, low_inclusive=False)

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from . import metrics
-from ._validation import read_toml
+from ._validation import integer, read_toml, reject_unknown
 from .controllers import controller_names, make_controller
 from .errors import ConfigError
 from .plant import AnalyticPlant, Plant
@@ -57,17 +57,13 @@ class ExperimentConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "configuration") -> ExperimentConfig:
-        unknown = sorted(set(data) - set(CONFIG_KEYS))
-        if unknown:
-            raise ConfigError(f"unknown key(s) {unknown} in {source}; allowed: {list(CONFIG_KEYS)}")
+        reject_unknown("key", data, CONFIG_KEYS, f" in {source}")
         if "controller" not in data:
             raise ConfigError(f"{source} must name a controller (one of {controller_names()})")
         for table in ("controller_options", "scenario", "plant", "sensor"):
             if table in data and not isinstance(data[table], dict):
                 raise ConfigError(f"[{table}] in {source} must be a table, got {data[table]!r}")
-        seed = data.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+        seed = integer("seed", data.get("seed", 0), low=0)
         scen = dict(data.get("scenario", {"name": "paper"}))
         scen.setdefault("name", "paper")
         plant = dict(data.get("plant", {}))
@@ -88,10 +84,7 @@ def build_plant(robot: Robot, spec: dict[str, Any], sample_time_s: float) -> Pla
     name = options.pop("name", "analytic")
     if name not in PLANTS:
         raise ConfigError(f"unknown plant {name!r}; known: {list(PLANTS)}")
-    allowed = list(PLANT_OPTIONS[name])
-    unknown = sorted(set(options) - set(allowed))
-    if unknown:
-        raise ConfigError(f"unknown option(s) {unknown} for plant {name!r}; allowed: {allowed}")
+    reject_unknown("option", options, PLANT_OPTIONS[name], f" for plant {name!r}")
     for key in MISMATCH:
         options.pop(key, None)
     if name == "mujoco":
@@ -107,10 +100,7 @@ def true_robot(nominal: Robot, spec: dict[str, Any]) -> Robot:
 
 
 def build_sensor(spec: dict[str, Any]) -> SensorConfig:
-    allowed = list(SensorConfig.__dataclass_fields__)
-    unknown = sorted(set(spec) - set(allowed))
-    if unknown:
-        raise ConfigError(f"unknown sensor option(s) {unknown}; allowed: {allowed}")
+    reject_unknown("sensor option", spec, SensorConfig.__dataclass_fields__)
     return SensorConfig(**spec)
 
 

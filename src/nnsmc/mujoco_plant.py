@@ -13,7 +13,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ._validation import state_vector
+from ._validation import integer, state_vector
 from .errors import ConfigError
 from .mjcf import to_mjcf
 from .plant import Plant
@@ -27,9 +27,7 @@ class MuJoCoPlant(Plant):
 
     def __init__(self, robot: Robot, *, substeps: int = 2, sample_time_s: float = 0.002,
                  coulomb: bool = True) -> None:
-        if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
-            raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")
-        self.substeps = substeps
+        self.substeps = substeps = integer("substeps", substeps, low=1)
         self._robot = robot
         xml = to_mjcf(robot, timestep_s=sample_time_s / substeps, include_frictionloss=coulomb)
         try:

@@ -10,8 +10,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ._validation import state_vector
-from .errors import ConfigError
+from ._validation import integer, state_vector
 from .integrators import _integrate_held
 from .robot import Payload, Robot
 
@@ -49,10 +48,8 @@ class AnalyticPlant(Plant):
     name = "analytic"
 
     def __init__(self, robot: Robot, *, substeps: int = 2) -> None:
-        if not isinstance(substeps, int) or substeps < 1:
-            raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")
         self._robot = robot
-        self.substeps = substeps
+        self.substeps = integer("substeps", substeps, low=1)
         self._q = np.zeros(3)
         self._qd = np.zeros(3)
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ._validation import as_tuple, finite_float, positive_float, vector
+from ._validation import as_tuple, finite_float, integer, positive_float, reject_unknown, vector
 from .errors import ConfigError
 from .robot import Payload, Robot, default_robot
 from .trajectory import PTPMove, TipCircle, Trajectory, ptp_duration
@@ -132,10 +132,7 @@ def scenario(name: str, **options: object) -> Scenario:
     if name not in _REGISTRY:
         raise ConfigError(f"unknown scenario {name!r}; known: {scenario_names()}")
     factory = _REGISTRY[name]
-    allowed = [p for p in inspect.signature(factory).parameters]
-    unknown = sorted(set(options) - set(allowed))
-    if unknown:
-        raise ConfigError(f"unknown option(s) {unknown} for scenario {name!r}; allowed: {sorted(allowed)}")
+    reject_unknown("option", options, inspect.signature(factory).parameters, f" for scenario {name!r}")
     return factory(**options)
 
 
@@ -205,8 +202,7 @@ def _paper(*, goal_rad: float = 1.0, move_duration_s: float | None = 1.0, speed_
     and taken off n_changes times. The payload mass defaults to load_fraction (80 %) of the most
     loaded motor's maximal torque at the goal pose (payload_for_load_fraction)."""
     goal = vector("goal_rad", goal_rad, 3)
-    if not isinstance(n_changes, int) or n_changes < 1:
-        raise ConfigError(f"n_changes must be an integer >= 1, got {n_changes!r}")
+    n_changes = integer("n_changes", n_changes, low=1)
     change_interval_s = positive_float("change_interval_s", change_interval_s)
     mass = (payload_for_load_fraction(default_robot(), goal, load_fraction) if payload_kg is None
             else positive_float("payload_kg", payload_kg))

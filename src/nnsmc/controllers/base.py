@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .._validation import positive_float
+from .._validation import integer, positive_float, reject_unknown
 from ..errors import ConfigError
 from ..robot import Robot, default_robot
 from ..scenarios import DEFAULT_SAMPLE_TIME_S
@@ -31,9 +31,7 @@ class Controller(ABC):
                  sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> None:
         self.robot = robot
         self.options = options
-        if not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
-        self.seed = int(seed)
+        self.seed = integer("seed", seed, low=0)
         self.sample_time_s = positive_float("sample_time_s", sample_time_s)
 
     @abstractmethod
@@ -92,10 +90,7 @@ def _controller_class(name: str) -> type[Controller]:
 
 def build_options(options_type: type, given: dict[str, Any], *, what: str) -> Any:
     """Instantiate an Options dataclass, rejecting unknown keys with the list of allowed ones."""
-    allowed = [f.name for f in dataclasses.fields(options_type)]
-    unknown = sorted(set(given) - set(allowed))
-    if unknown:
-        raise ConfigError(f"unknown option(s) {unknown} for {what}; allowed: {sorted(allowed)}")
+    reject_unknown("option", given, [f.name for f in dataclasses.fields(options_type)], f" for {what}")
     return options_type(**given)
 
 

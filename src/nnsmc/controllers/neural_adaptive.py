@@ -18,8 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_tuple, finite_float, positive_float, vector
-from ..errors import ConfigError
+from .._validation import as_tuple, finite_float, integer, positive_float, vector
 from .base import Controller, register_controller
 
 N_INPUTS = 16   # bias, e, e_dot, q_ref, qd_ref, qdd_ref
@@ -42,8 +41,7 @@ class NeuralAdaptiveOptions:
     def __post_init__(self) -> None:
         object.__setattr__(self, "lam", as_tuple(vector("lam", self.lam, 3, positive=True)))
         object.__setattr__(self, "kv", as_tuple(vector("kv", self.kv, 3, positive=True)))
-        if isinstance(self.hidden, bool) or not isinstance(self.hidden, int) or self.hidden < 1:
-            raise ConfigError(f"hidden must be an integer >= 1, got {self.hidden!r}")
+        object.__setattr__(self, "hidden", integer("hidden", self.hidden, low=1))
         object.__setattr__(self, "f", positive_float("f", self.f))
         object.__setattr__(self, "g", positive_float("g", self.g))
         object.__setattr__(self, "kappa", finite_float("kappa", self.kappa, low=0.0))

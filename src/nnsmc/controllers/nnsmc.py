@@ -26,7 +26,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .._validation import as_tuple, finite_float, positive_float, vector
+from .._validation import as_tuple, finite_float, integer, positive_float, vector
 from ..dynamics import mass_matrix
 from ..errors import ConfigError
 from ..estimators import _filtered_difference, lowpass_gain
@@ -102,9 +102,7 @@ def resolve_options(options: NNSMCOptions, controller: str) -> NNSMCOptions:
             values[name] = base[name]
     for name in GAIN_FIELDS:
         values[name] = as_tuple(vector(name, values[name], 3, positive=True))
-    hidden = values["hidden"]
-    if isinstance(hidden, bool) or not isinstance(hidden, (int, np.integer)) or hidden < 1:
-        raise ConfigError(f"hidden must be an integer >= 1, got {hidden!r}")
+    values["hidden"] = integer("hidden", values["hidden"], low=1)
     if values["output_activation"] not in OUTPUT_ACTIVATIONS:
         raise ConfigError(f"output_activation must be one of {list(OUTPUT_ACTIVATIONS)}, "
                           f"got {values['output_activation']!r}")

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import read_toml
+from .._validation import integer, read_toml, reject_unknown
 from ..errors import ConfigError
 from ..experiment import ExperimentConfig, Prepared
 from ..robot import Robot
@@ -113,9 +113,7 @@ class Sweep:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "sweep") -> Sweep:
-        unknown = sorted(set(data) - set(SWEEP_KEYS))
-        if unknown:
-            raise ConfigError(f"unknown key(s) {unknown} in {source}; allowed: {list(SWEEP_KEYS)}")
+        reject_unknown("key", data, SWEEP_KEYS, f" in {source}")
         if not isinstance(data.get("base"), dict):
             raise ConfigError(f"{source} needs a [base] table: the experiment the axes vary")
         ExperimentConfig.from_dict(data["base"], source=f"[base] of {source}")
@@ -131,14 +129,9 @@ class Sweep:
         random = data.get("random", {})
         if not isinstance(random, dict):
             raise ConfigError(f"[random] in {source} must be a table")
-        unknown = sorted(set(random) - set(RANDOM_KEYS))
-        if unknown:
-            raise ConfigError(f"unknown key(s) {unknown} in [random]; allowed: {list(RANDOM_KEYS)}")
-        samples = random.get("samples", 0)
-        seed = random.get("seed", 0)
-        for key, value in (("samples", samples), ("seed", seed)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ConfigError(f"[random] {key} must be a non-negative integer, got {value!r}")
+        reject_unknown("key", random, RANDOM_KEYS, " in [random]")
+        samples = integer("[random] samples", random.get("samples", 0), low=0)
+        seed = integer("[random] seed", random.get("seed", 0), low=0)
         axes = random.get("axes", {})
         if not isinstance(axes, dict):
             raise ConfigError("[random.axes] must be a table of axis = {distribution = [...]}")
@@ -149,9 +142,7 @@ class Sweep:
             _check_distribution(name, spec)
         if axes and samples == 0:
             raise ConfigError("[random.axes] are given but [random] samples is 0")
-        max_runs = data.get("max_runs", DEFAULT_MAX_RUNS)
-        if isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 1:
-            raise ConfigError(f"max_runs must be a positive integer, got {max_runs!r}")
+        max_runs = integer("max_runs", data.get("max_runs", DEFAULT_MAX_RUNS), low=1)
         return cls(base=data["base"], grid=dict(grid), random_axes=dict(axes), samples=samples if axes else 0,
                    random_seed=seed, max_runs=max_runs)
 
