@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import nnsmc
-from nnsmc.integrators import _integrate_held, _rk4_step, state_derivative
+from nnsmc.integrators import _integrate_held, state_derivative
 
 TS = 0.002
 STATE_TOL_RAD = 1e-7
@@ -89,7 +89,7 @@ def test_single_rk4_step_against_taylor_expansion():
     tau = np.array([20.0, 10.0, 5.0])
     qdd0 = nnsmc.forward_dynamics(robot, q0, np.zeros(3), tau)
     h = 1e-4
-    q1, qd1 = _rk4_step(robot.arrays, q0, np.zeros(3), tau, h)
+    q1, qd1 = _integrate_held(robot.arrays, q0, np.zeros(3), tau, h, 1)   # one RK4 step of size h
     np.testing.assert_allclose(q1 - q0, 0.5 * qdd0 * h ** 2, rtol=1e-3)
     np.testing.assert_allclose(qd1, qdd0 * h, rtol=1e-3)
 

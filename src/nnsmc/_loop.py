@@ -14,7 +14,7 @@ import numpy as np
 from ._jit import kernel
 from .controllers._nnsmc_kernel import nnsmc_step
 from .controllers.nnsmc import CONTROLLER_NNSMC
-from .controllers.pd import CONTROLLER_PD, pd_step
+from .controllers.pd import pd_step
 from . import _vec3 as v3
 from .dynamics import _model
 from .integrators import _integrate_tuples
@@ -26,13 +26,6 @@ STATUS_NON_FINITE_STATE = 1
 STATUS_JOINT_LIMIT = 2
 STATUS_TIP_ERROR = 3
 STATUS_NON_FINITE_TORQUE = 4
-
-
-@kernel
-def _store(row, v) -> None:
-    row[0] = v[0]
-    row[1] = v[1]
-    row[2] = v[2]
 
 
 @kernel
@@ -70,8 +63,8 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
     model_index = -1
     arm = _model(plant)
     for k in range(n):
-        _store(rec_q[k], q)
-        _store(rec_qd[k], qd)
+        v3.store(rec_q[k], q)
+        v3.store(rec_qd[k], qd)
         for j in range(3):
             if not (np.isfinite(q[j]) and np.isfinite(qd[j])):
                 return k, STATUS_NON_FINITE_STATE, -1
@@ -92,15 +85,15 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
                 qd_est = v3.add(qd_est, v3.scale(v3.sub(raw, qd_est), velocity_gain))
             q_prev_meas = q_meas
             qd_meas = qd_est
-        _store(rec_q_meas[k], q_meas)
-        _store(rec_qd_meas[k], qd_meas)
+        v3.store(rec_q_meas[k], q_meas)
+        v3.store(rec_qd_meas[k], qd_meas)
         tau_cmd = rec_tau_cmd[k]
         if controller_kind == CONTROLLER_NNSMC:
             nnsmc_step(ctrl_mem, rec_q_meas[k], rec_qd_meas[k], q_ref[k], qd_ref[k], qdd_ref[k], tau_cmd)
         else:
-            _store(tau_cmd, pd_step(ctrl_par, nominal, rec_q_meas[k], rec_qd_meas[k], q_ref[k], qd_ref[k]))
+            v3.store(tau_cmd, pd_step(ctrl_par, nominal, rec_q_meas[k], rec_qd_meas[k], q_ref[k], qd_ref[k]))
         tau = (_clip(tau_cmd[0], limit[0]), _clip(tau_cmd[1], limit[1]), _clip(tau_cmd[2], limit[2]))
-        _store(rec_tau[k], tau)
+        v3.store(rec_tau[k], tau)
         for j in range(3):
             if not np.isfinite(tau_cmd[j]):
                 return k, STATUS_NON_FINITE_TORQUE, -1
@@ -113,13 +106,3 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
             model_index = i
         q, qd = _integrate_tuples(arm, q, qd, v3.add(tau, v3.of(external[k])), ts, substeps)
     return n - 1, STATUS_COMPLETED, -1
-
-
-@kernel
-def tip_batch(joint_pos, joint_axis, tip, q):
-    """Tip positions (N, 3) of joint angles (N, 3); NaN rows stay NaN."""
-    out = np.full((q.shape[0], 3), np.nan)
-    for k in range(q.shape[0]):
-        if np.isfinite(q[k, 0]) and np.isfinite(q[k, 1]) and np.isfinite(q[k, 2]):
-            _store(out[k], _tip_point(joint_pos, joint_axis, tip, q[k]))
-    return out

@@ -34,6 +34,14 @@ def to_array(a):
 
 
 @kernel
+def store(row, a) -> None:
+    """Write a vector tuple into an array row of length 3."""
+    row[0] = a[0]
+    row[1] = a[1]
+    row[2] = a[2]
+
+
+@kernel
 def add(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 

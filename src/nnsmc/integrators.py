@@ -29,13 +29,6 @@ def _rk4_tuples(arm: ArmModel, q, qd, tau, h: float):
 
 
 @kernel
-def _rk4_step(a: RobotArrays, q, qd, tau, h: float):
-    """One RK4 step on arrays (3,): (q_next, qd_next)."""
-    q_next, qd_next = _rk4_tuples(_model(a), v3.of(q), v3.of(qd), v3.of(tau), h)
-    return v3.to_array(q_next), v3.to_array(qd_next)
-
-
-@kernel
 def _integrate_tuples(arm: ArmModel, q, qd, tau, duration: float, substeps: int):
     """Advance (q, qd) (tuples) by `duration` s under constant torque tau with `substeps` RK4 steps."""
     h = duration / substeps

@@ -47,6 +47,16 @@ def _tip_position(joint_pos, joint_axis, tip, q) -> np.ndarray:
 
 
 @kernel
+def _tip_batch(joint_pos, joint_axis, tip, q) -> np.ndarray:
+    """Tip positions (N, 3) of joint angles (N, 3); rows with a non-finite angle are NaN."""
+    out = np.full((q.shape[0], 3), np.nan)
+    for k in range(q.shape[0]):
+        if np.isfinite(q[k, 0]) and np.isfinite(q[k, 1]) and np.isfinite(q[k, 2]):
+            v3.store(out[k], _tip_point(joint_pos, joint_axis, tip, q[k]))
+    return out
+
+
+@kernel
 def _tip_jacobian(joint_pos, joint_axis, tip, q) -> np.ndarray:
     """(3, 3) d(tip position)/dq: column i is (axis_i in base) x (tip - origin_i)."""
     rot, origin = _chain(joint_pos, joint_axis, q)
@@ -68,8 +78,7 @@ def tip_position(robot: Robot, q: object) -> np.ndarray:
 def tip_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
     """Tip positions (N, 3) in metres for a batch of joint angles (N, 3)."""
     a = robot.arrays
-    q = np.asarray(q, dtype=np.float64)
-    return np.array([_tip_position(a.joint_pos, a.joint_axis, a.tip, qi) for qi in q]).reshape(-1, 3)
+    return _tip_batch(a.joint_pos, a.joint_axis, a.tip, np.asarray(q, dtype=np.float64).reshape(-1, 3))
 
 
 def tip_jacobian(robot: Robot, q: object) -> np.ndarray:

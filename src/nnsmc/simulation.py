@@ -22,7 +22,7 @@ from ._validation import positive_float
 from .controllers.base import Controller
 from .errors import ConfigError
 from .estimators import lowpass_gain
-from .kinematics import _tip_position
+from .kinematics import _tip_position, tip_positions
 from .plant import AnalyticPlant, Plant
 from .result import Result
 from .robot import Robot
@@ -192,9 +192,8 @@ def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant:
 def _record(robot, controller, scenario, plant, sensor_config, seed, run: _Run, last: int, message: str,
             step_ns, engine: str) -> Result:
     keep = slice(0, last + 1)
-    a = robot.arrays
-    tip_ref = _loop.tip_batch(a.joint_pos, a.joint_axis, a.tip, run.q_ref[keep])
-    tip = _loop.tip_batch(a.joint_pos, a.joint_axis, a.tip, run.rec["q"][keep])
+    tip_ref = tip_positions(robot, run.q_ref[keep])
+    tip = tip_positions(robot, run.rec["q"][keep])
     payload_kg = np.array([p.mass_kg for p in run.payloads])[run.plant_index[keep]]
     meta = {
         "status": "aborted" if message else "completed",
