@@ -51,9 +51,9 @@ def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progre
     if not validated:
         validate(sweep, runs, max_runs=max_runs, yes=yes)
     store = SweepStore(out, sweep)
-    finished = store.finished()
-    todo = [run for run in runs if run.index not in finished]
-    failed = sum(1 for row in store.rows() if row.get("error"))
+    earlier = {row["run"]: row for row in store.rows()}      # the last record of a run wins
+    todo = [run for run in runs if run.index not in earlier]
+    failed = sum(1 for row in earlier.values() if row.get("error"))
     ran = 0
     interrupted = False
     try:
@@ -66,7 +66,7 @@ def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progre
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        table = store.write_tables() if (ran or finished) else pd.DataFrame()
+        table = store.write_tables() if (ran or earlier) else pd.DataFrame()
     report = None
     if not interrupted and len(table):
         report = write_report(table, sweep.axes, out, title)

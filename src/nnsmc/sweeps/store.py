@@ -50,9 +50,6 @@ class SweepStore:
                 continue
         return rows
 
-    def finished(self) -> set[int]:
-        return {row["run"] for row in self.rows()}
-
     def append(self, row: dict[str, Any]) -> None:
         with self.rows_path.open("a+b") as f:
             f.seek(0, os.SEEK_END)
