@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import nnsmc
-from nnsmc.nn import forward
 
 NN_CONTROLLERS = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 

@@ -26,7 +26,6 @@ def _full_inertia(inertia: np.ndarray) -> str:
 def to_mjcf(robot: Robot, *, timestep_s: float = 0.0005, include_damping: bool = True,
             include_frictionloss: bool = True) -> str:
     """MJCF XML text of `robot`, including its current payload as the body named "payload"."""
-    g = robot.geometry
     joint_pos = robot.arrays.joint_pos
     axes = robot.arrays.joint_axis
     names = ("waist", "shoulder", "elbow")
