@@ -72,12 +72,17 @@ def _state_problem(robot: Robot, q: np.ndarray, qd: np.ndarray, q_ref: np.ndarra
     outside = np.nonzero((q < limits[:, 0]) | (q > limits[:, 1]))[0]
     if outside.size:
         return _limit_message(robot, int(outside[0]), q)
-    a = robot.arrays
-    error = np.linalg.norm(_tip_position(a.joint_pos, a.joint_axis, a.tip, q)
-                           - _tip_position(a.joint_pos, a.joint_axis, a.tip, q_ref))
+    error = _tip_error(robot, q, q_ref)
     if error > max_tip_error_m:
         return _tip_message(error, max_tip_error_m)
     return None
+
+
+def _tip_error(robot: Robot, q: np.ndarray, q_ref: np.ndarray) -> float:
+    """Distance (m) between the tip at q and at q_ref (Eq. 40)."""
+    a = robot.arrays
+    return float(np.linalg.norm(_tip_position(a.joint_pos, a.joint_axis, a.tip, q)
+                                - _tip_position(a.joint_pos, a.joint_axis, a.tip, q_ref)))
 
 
 def _limit_message(robot: Robot, j: int, q: np.ndarray) -> str:
@@ -147,10 +152,7 @@ def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_conf
     if status == _loop.STATUS_JOINT_LIMIT:
         return last, at + _limit_message(robot, joint, rec["q"][last]), None
     if status == _loop.STATUS_TIP_ERROR:
-        a = robot.arrays
-        error = np.linalg.norm(_tip_position(a.joint_pos, a.joint_axis, a.tip, rec["q"][last])
-                               - _tip_position(a.joint_pos, a.joint_axis, a.tip, run.q_ref[last]))
-        return last, at + _tip_message(error, max_tip_error_m), None
+        return last, at + _tip_message(_tip_error(robot, rec["q"][last], run.q_ref[last]), max_tip_error_m), None
     if status == _loop.STATUS_NON_FINITE_TORQUE:
         return last, at + "the controller returned a non-finite torque", None
     return last, "", None
