@@ -47,8 +47,8 @@ def _spread(values: pd.Series) -> str:
 
 def report_markdown(frame: pd.DataFrame, axes: list[str], title: str) -> str:
     """Per controller: runs, failures, share reaching the aim and median (10th-90th percentile) of
-    each key metric over completed runs; then the share reaching the aim per value of each axis."""
-    frame = with_derived(frame)
+    each key metric over completed runs; then the share reaching the aim per value of each axis.
+    `frame`: the table with_derived."""
     lines = [f"# {title}", "", f"{len(frame)} runs. Spread: median (10th-90th percentile) over the runs "
              f"that completed; aim: steady-state tip error at most {AIM_MM:g} mm.", "",
              "| controller | runs | failed or diverged | reached aim | " + " | ".join(KEY_METRICS.values()) + " |",
@@ -70,8 +70,7 @@ def report_markdown(frame: pd.DataFrame, axes: list[str], title: str) -> str:
 
 
 def plot_distributions(frame: pd.DataFrame, path: Path) -> Path:
-    """Box plots of the key metrics per controller (completed runs), log scale."""
-    frame = with_derived(frame)
+    """Box plots of the key metrics per controller (completed runs), log scale; `frame` with_derived."""
     done = frame[frame["completed"]]
     names = list(dict.fromkeys(frame["controller"]))
     fig, axes = plt.subplots(2, 2, figsize=(10, 7))
@@ -89,8 +88,8 @@ def plot_distributions(frame: pd.DataFrame, path: Path) -> Path:
 
 
 def plot_against_axis(frame: pd.DataFrame, axis: str, path: Path) -> Path:
-    """Median steady-state error and share reaching the aim against one axis, a line per controller."""
-    frame = with_derived(frame)
+    """Median steady-state error and share reaching the aim against one axis, a line per controller;
+    `frame` with_derived."""
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for name, group in frame.groupby("controller", sort=False):
         by_value = group.groupby(axis)
@@ -113,6 +112,7 @@ def plot_against_axis(frame: pd.DataFrame, axis: str, path: Path) -> Path:
 
 def write_report(frame: pd.DataFrame, axes: list[str], out: Path, title: str) -> Path:
     """report.md and the figures into `out`; returns the report's path."""
+    frame = with_derived(frame)
     path = out / "report.md"
     path.write_text(report_markdown(frame, axes, title))
     with FigureQueue() as figures:
