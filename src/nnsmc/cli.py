@@ -46,6 +46,23 @@ def demo(out: Path | None, duration: float | None) -> None:
     click.echo(f"wrote {out}")
 
 
+def _controller_list(text: str | None) -> list[str] | None:
+    """The names given to --controllers (None if the option was not given); an empty list or an
+    unknown name is a usage error (exit status 2)."""
+    if text is None:
+        return None
+    from .controllers import controller_names
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise click.BadParameter("give at least one controller", param_hint="--controllers")
+    unknown = [n for n in names if n not in controller_names()]
+    if unknown:
+        raise click.BadParameter(f"unknown controller(s) {unknown}; known: {controller_names()}",
+                                 param_hint="--controllers")
+    return names
+
+
 def _progress_bar(total: int):
     """A tqdm bar over all samples of all runs, labelled with the running controller."""
     from tqdm import tqdm
@@ -96,17 +113,10 @@ def _run_and_report(configs, out: Path) -> None:
 def reproduce(controllers: str, duration: float | None, preset: str, seed: int, plant: str, mismatch: str,
               out: Path | None) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
-    from .controllers import controller_names
     from .controllers.nnsmc import NNSMCOptions
     from .experiment import ExperimentConfig
 
-    names = [n.strip() for n in controllers.split(",") if n.strip()]
-    if not names:
-        raise click.BadParameter("give at least one controller", param_hint="--controllers")
-    unknown = [n for n in names if n not in controller_names()]
-    if unknown:
-        raise click.BadParameter(f"unknown controller(s) {unknown}; known: {controller_names()}",
-                                 param_hint="--controllers")
+    names = _controller_list(controllers)
     scen = {"name": "paper"} if duration is None else {"name": "paper", "duration_s": duration}
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
     configs = [ExperimentConfig(n, seed=seed, scenario=scen, plant=plant_spec,
@@ -154,11 +164,7 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, out: 
     from .experiment import COMPARE_SCENARIOS, run_comparison
     from .scenarios import scenario
 
-    names = controller_names() if controllers is None else [n.strip() for n in controllers.split(",") if n.strip()]
-    unknown = [n for n in names if n not in controller_names()]
-    if unknown or not names:
-        raise click.BadParameter(f"unknown controller(s) {unknown}; known: {controller_names()}",
-                                 param_hint="--controllers")
+    names = _controller_list(controllers) or controller_names()
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
     out = out if out is not None else _default_out("compare")
     total = len(names) * sum(scenario(s).n_samples for s in COMPARE_SCENARIOS)
@@ -248,15 +254,9 @@ def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no
           no_startup: bool) -> None:
     """Measure step times, whole-scenario speed on both plants, memory and start-up (docs/PERFORMANCE.md)."""
     from .bench import format_report, run_benchmarks
-    from .controllers import controller_names
-    from .errors import ConfigError
     from .experiment import write_json
 
-    names = None if controllers is None else [n.strip() for n in controllers.split(",") if n.strip()]
-    unknown = sorted(set(names or []) - set(controller_names()))
-    if unknown:
-        raise ConfigError(f"unknown controller(s) {unknown}; known: {controller_names()}")
-    report = run_benchmarks(repeats=repeats, controllers=names, runs=runs, mujoco=not no_mujoco,
+    report = run_benchmarks(repeats=repeats, controllers=_controller_list(controllers), runs=runs, mujoco=not no_mujoco,
                             startup=not no_startup)
     click.echo(format_report(report))
     if out is not None:
