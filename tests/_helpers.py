@@ -8,6 +8,9 @@ from hypothesis import strategies as st
 import nnsmc
 
 ROBOT = nnsmc.default_robot()
+# PD gains by the bandwidth design rule, the start of pd's tuning: tests of the loop and the plant that
+# size their bounds by the PD stiffness use these, not the tuned defaults
+DESIGN_PD = {"kp": (2500.0, 2500.0, 900.0), "kd": (120.0, 100.0, 30.0)}
 Q_LIMITS = ROBOT.position_limits_rad
 QD_LIMITS = ROBOT.speed_limits_rad_s
 
@@ -91,3 +94,21 @@ def hold_scenario(q0=(0.3, 0.6, 1.2), duration_s: float = 1.0, **kwargs) -> nnsm
     """Hold still at q0 (the arm starts there at rest)."""
     return nnsmc.Scenario(name="hold", duration_s=duration_s, trajectory=nnsmc.Trajectory(tuple(q0)),
                           **kwargs)
+
+
+class Serial:
+    """An executor (nnsmc.sweeps.executors) that runs in this process, in reverse order (what uses it
+    must not depend on the order); it counts the runs it executed."""
+
+    description = "serial"
+
+    def __init__(self) -> None:
+        self.executed = 0
+
+    def results(self, fn, base, runs):
+        for run in reversed(runs):
+            self.executed += 1
+            yield fn(base, run)
+
+    def close(self):
+        pass

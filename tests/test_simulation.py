@@ -11,7 +11,7 @@ import pytest
 import nnsmc
 from nnsmc.controllers.base import Controller
 from nnsmc.result import SERIES
-from _helpers import ROBOT, hold_scenario
+from _helpers import DESIGN_PD, ROBOT, hold_scenario
 
 TS = 0.002
 
@@ -19,7 +19,7 @@ TS = 0.002
 @pytest.fixture(scope="module")
 def ptp_run(robot):
     scen = nnsmc.scenario("ptp", duration_s=4.0, payload_time_s=3.0)
-    return scen, nnsmc.simulate(robot, nnsmc.make_controller("pd", robot), scen)
+    return scen, nnsmc.simulate(robot, nnsmc.make_controller("pd", robot, **DESIGN_PD), scen)
 
 
 # --- tiny custom controllers (not registered) --------------------------------------------------
@@ -137,7 +137,7 @@ def test_payload_step_raises_tip_error_by_the_physical_amount(robot, ptp_run):
     assert res.tip_error[k3:].max() > 5e-3
     q_end = res.q[-1]
     assert np.max(np.abs(res.qd[-1])) < 1e-2   # settled again
-    kp = np.array(nnsmc.make_controller("pd", robot).options.kp)
+    kp = np.array(DESIGN_PD["kp"])
     carried = kp * (res.q_ref[-1] - q_end)
     payload_gravity = nnsmc.gravity_torque(robot.with_payload(5.0), q_end) - nnsmc.gravity_torque(robot, q_end)
     np.testing.assert_allclose(carried, payload_gravity, rtol=0, atol=0.5)
@@ -145,7 +145,7 @@ def test_payload_step_raises_tip_error_by_the_physical_amount(robot, ptp_run):
 
 def test_same_seed_same_result_bit_for_bit(robot, ptp_run):
     scen, res = ptp_run
-    again = nnsmc.simulate(robot, nnsmc.make_controller("pd", robot), scen, seed=0)
+    again = nnsmc.simulate(robot, nnsmc.make_controller("pd", robot, **DESIGN_PD), scen, seed=0)
     for name in SERIES:
         np.testing.assert_array_equal(getattr(again, name), getattr(res, name), err_msg=name)
     assert _deterministic_meta(again.meta) == _deterministic_meta(res.meta)

@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
+from _helpers import Serial
 from nnsmc.cli import main
 from nnsmc.errors import ConfigError
 from nnsmc.sweeps.executors import WORKER_DIED, DaskCluster, LocalPool
@@ -29,19 +30,6 @@ def _short(grid: dict, **extra) -> Sweep:
 
 def _same_apart_from_wall_time(a: pd.DataFrame, b: pd.DataFrame) -> None:
     pd.testing.assert_frame_equal(a.drop(columns="wall_s"), b.drop(columns="wall_s"))
-
-
-class _Serial:
-    """Runs in this process, in reverse order (the table must not depend on the order)."""
-
-    description = "serial"
-
-    def results(self, fn, base, runs):
-        for run in reversed(runs):
-            yield fn(base, run)
-
-    def close(self):
-        pass
 
 
 def test_plan_is_the_grid_product_times_the_random_draws_and_reproducible():
@@ -84,7 +72,7 @@ def test_bad_sweep_files_are_named(data, match):
 def test_every_run_is_validated_before_any_work(tmp_path, grid, match):
     sweep = _short(grid)
     with pytest.raises(ConfigError, match=match):
-        run_sweep(sweep, tmp_path / "out", _Serial())
+        run_sweep(sweep, tmp_path / "out", Serial())
     assert not (tmp_path / "out").exists()
 
 
@@ -97,7 +85,7 @@ def test_gain_scale_multiplies_the_controllers_own_gain():
 
 def test_a_run_that_fails_is_a_row_with_its_error_and_the_sweep_goes_on(tmp_path):
     sweep = _short({"sensor.noise_counts": [0.0, 1e5]})   # 1e5 counts: about one radian of noise
-    outcome = run_sweep(sweep, tmp_path, _Serial())
+    outcome = run_sweep(sweep, tmp_path, Serial())
     table = outcome.table.set_index("sensor.noise_counts")
     assert table.loc[0.0, "error"] == "" and table.loc[0.0, "diverged"] == False  # noqa: E712
     assert "stopped at t =" in table.loc[1e5, "error"] and table.loc[1e5, "diverged"] == True  # noqa: E712
@@ -106,7 +94,7 @@ def test_a_run_that_fails_is_a_row_with_its_error_and_the_sweep_goes_on(tmp_path
 
 def test_local_pool_and_serial_give_the_same_table_and_a_rerun_completes_only_what_is_missing(tmp_path):
     sweep = _short({"controller": ["dnnsmc", "sdnnsmc"], "seed": [0, 1, 2]})
-    serial = run_sweep(sweep, tmp_path / "serial", _Serial()).table
+    serial = run_sweep(sweep, tmp_path / "serial", Serial()).table
     pool = LocalPool(2)
     try:
         pooled = run_sweep(sweep, tmp_path / "pool", pool)
@@ -124,16 +112,16 @@ def test_local_pool_and_serial_give_the_same_table_and_a_rerun_completes_only_wh
     # an interrupted sweep: two rows lost and the last line cut in half by a crash
     rows = (tmp_path / "pool" / "rows.jsonl").read_text().splitlines()
     (tmp_path / "pool" / "rows.jsonl").write_text("\n".join(rows[:3]) + "\n" + rows[3][:20])
-    again = run_sweep(sweep, tmp_path / "pool", _Serial())
+    again = run_sweep(sweep, tmp_path / "pool", Serial())
     assert again.ran == 3
     _same_apart_from_wall_time(serial, again.table)
-    assert run_sweep(sweep, tmp_path / "pool", _Serial()).ran == 0
+    assert run_sweep(sweep, tmp_path / "pool", Serial()).ran == 0
 
 
 def test_an_output_folder_belongs_to_one_plan(tmp_path):
-    run_sweep(_short({"seed": [0]}), tmp_path, _Serial())
+    run_sweep(_short({"seed": [0]}), tmp_path, Serial())
     with pytest.raises(ConfigError, match="another sweep plan"):
-        run_sweep(_short({"seed": [1]}), tmp_path, _Serial())
+        run_sweep(_short({"seed": [1]}), tmp_path, Serial())
 
 
 def _crash_on_run_1(base, run):
@@ -177,7 +165,7 @@ def test_dask_local_cluster_gives_the_same_table(tmp_path):
     from distributed import LocalCluster
 
     sweep = _short({"controller": ["dnnsmc", "sdnnsmc"], "seed": [0, 1]})
-    serial = run_sweep(sweep, tmp_path / "serial", _Serial()).table
+    serial = run_sweep(sweep, tmp_path / "serial", Serial()).table
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         executor = DaskCluster(cluster.scheduler_address)
         try:

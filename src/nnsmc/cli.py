@@ -241,6 +241,62 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
 
 
 @main.command()
+@click.option("--controllers", default=None, help="Comma-separated controller names (default: all registered).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("results/tuning"),
+              show_default=True, help="Output folder; rerunning into it resumes an interrupted tuning.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Local worker processes (default: one per core).")
+@click.option("--seeds", default="0,1,2", show_default=True, help="Comma-separated weight seeds of the score.")
+@click.option("--samples", type=click.IntRange(min=0), default=30, show_default=True,
+              help="Random candidates before the descents.")
+@click.option("--starts", type=click.IntRange(min=1), default=2, show_default=True,
+              help="Coordinate descents, from the best candidates so far.")
+@click.option("--budget", type=click.IntRange(min=1), default=80, show_default=True,
+              help="Most candidates one descent asks for.")
+@click.option("--check", type=click.IntRange(min=0), default=20, show_default=True,
+              help="Score the start and the result on this many seeds after the tuning seeds (0: none).")
+def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, samples: int, starts: int,
+         budget: int, check: int) -> None:
+    """Search each controller's gains from its defaults by the one procedure of docs/TUNING.md."""
+    from tqdm import tqdm
+
+    from .controllers import controller_names
+    from .sweeps.executors import LocalPool
+    from .tuning import SCORED_SCENARIOS, Procedure, runs_per_controller, write_results
+    from .tuning import check as check_result
+    from .tuning import tune as tune_controller
+
+    try:
+        seed_list = tuple(int(s) for s in seeds.split(","))
+    except ValueError:
+        raise click.BadParameter(f"not a comma-separated list of integers: {seeds!r}", param_hint="--seeds")
+    procedure = Procedure(seeds=seed_list, samples=samples, starts=starts, budget=budget)
+    names = _controller_list(controllers) or controller_names()
+    check_seeds = list(range(max(procedure.seeds) + 1, max(procedure.seeds) + 1 + check))
+    executor = LocalPool(workers)
+    results = []
+    try:
+        for name in names:
+            with tqdm(total=runs_per_controller(procedure), desc=name, unit="run", dynamic_ncols=True) as bar:
+                result = tune_controller(name, executor, procedure, log=out / f"{name}.jsonl", progress=bar.update)
+                bar.total = bar.n
+            if check_seeds:
+                with tqdm(total=2 * len(check_seeds) * len(SCORED_SCENARIOS), desc=f"{name} held out", unit="run",
+                          dynamic_ncols=True) as bar:
+                    check_result(result, executor, check_seeds, progress=bar.update)
+            results.append(result)
+            click.echo(f"{name}: {result.start_score:.1f} -> {result.score:.1f}")
+    except KeyboardInterrupt:
+        click.echo(f"interrupted: every finished candidate is in {out}; run the same command again to resume",
+                   err=True)
+        sys.exit(130)
+    finally:
+        executor.close()
+    click.echo(write_results(out, results, procedure))
+    click.echo(f"wrote {out}")
+
+
+@main.command()
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the figures as JSON to this file.")
 @click.option("--repeats", type=click.IntRange(min=100), default=20000, show_default=True,

@@ -23,10 +23,10 @@ def _nominal_inverse_dynamics(nominal, q, qd, qdd) -> np.ndarray:
 @dataclass(frozen=True)
 class CTCOptions:
     """Outer-loop gains in acceleration units: kp (1/s^2) and kd (1/s) per joint, > 0. Defaults:
-    scripts/tune_gains.py, the better of two starts: poles at -30 and at -60 rad/s (docs/RESULTS.md)."""
+    `nnsmc tune` (docs/TUNING.md)."""
 
-    kp: tuple[float, float, float] = (7200.0, 7200.0, 14400.0)
-    kd: tuple[float, float, float] = (15.0, 120.0, 960.0)
+    kp: tuple[float, float, float] = (3021.620998047516, 17092.869583160496, 34185.73916632099)
+    kd: tuple[float, float, float] = (24.254766597495834, 97.01906638998334, 776.1525311198667)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kp", as_tuple(vector("kp", self.kp, 3, positive=True)))
@@ -57,11 +57,11 @@ class ComputedTorque(Controller):
 class SMCOptions:
     """lam (1/s): slope of the sliding surface s = (qd - qd_ref) + lam (q - q_ref); kd (N m s/rad):
     linear gain on s; k (N m): switching gain; phi (rad/s): boundary-layer width of sat(s / phi).
-    Defaults: scripts/tune_gains.py from lam = 30, kd = (120, 100, 30), k = (20, 40, 20)."""
+    Defaults: `nnsmc tune` (docs/TUNING.md)."""
 
-    lam: tuple[float, float, float] = (120.0, 240.0, 60.0)
-    kd: tuple[float, float, float] = (240.0, 25.0, 30.0)
-    k: tuple[float, float, float] = (20.0, 40.0, 10.0)
+    lam: tuple[float, float, float] = (29.63231971670096, 118.52927886680384, 59.26463943340192)
+    kd: tuple[float, float, float] = (63.16084604297035, 105.26807673828391, 63.16084604297035)
+    k: tuple[float, float, float] = (4.49595334713548, 17.98381338854192, 0.2809970841959675)
     phi: float = 0.2
 
     def __post_init__(self) -> None:

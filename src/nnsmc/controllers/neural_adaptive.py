@@ -28,13 +28,13 @@ N_INPUTS = 16   # bias, e, e_dot, q_ref, qd_ref, qdd_ref
 class NeuralAdaptiveOptions:
     """lam (1/s) and kv (N m s/rad) per joint, > 0; hidden neurons; learning rates f (output layer)
     and g (hidden layer), > 0; kappa >= 0 (e-modification); init_range of the hidden weights (the
-    output weights start at zero, as in the paper). kv: scripts/tune_gains.py from (100, 80, 25)."""
+    output weights start at zero, as in the paper). kv, f, g: `nnsmc tune` (docs/TUNING.md)."""
 
     lam: tuple[float, float, float] = (20.0, 20.0, 20.0)
-    kv: tuple[float, float, float] = (400.0, 160.0, 50.0)
+    kv: tuple[float, float, float] = (91.99564896381293, 294.3860766842014, 91.99564896381293)
     hidden: int = 10
-    f: float = 50.0
-    g: float = 5.0
+    f: float = 507.102316918095
+    g: float = 0.4827805314214595
     kappa: float = 0.01
     init_range: float = 0.5
 

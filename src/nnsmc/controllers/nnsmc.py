@@ -78,15 +78,22 @@ def _tuned(base: dict[str, Any], d: tuple[float, float, float], eta: tuple[float
 
 # "paper": the published gains of Section 2.1; the paper reports none for the simplified controllers,
 # which take their full counterpart's. "tuned": Kp, Kv and hidden of the paper, D and eta found by
-# scripts/tune_gains.py (docs/CONTROLLERS.md, docs/RESULTS.md).
+# `nnsmc tune`, the one procedure of every controller's defaults (docs/TUNING.md), written to the last
+# digit: a learning controller's runs can change at rounding level (docs/PERFORMANCE.md).
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {"cnnsmc": _PAPER_CENTRALIZED, "scnnsmc": _PAPER_CENTRALIZED,
               "dnnsmc": _PAPER_DECENTRALIZED, "sdnnsmc": _PAPER_DECENTRALIZED},
     "tuned": {
         "cnnsmc": _tuned(_PAPER_CENTRALIZED, (120.0, 92.0, 320.0), (7e-7, 7e-7, 7e-7)),
-        "dnnsmc": _tuned(_PAPER_DECENTRALIZED, (120.0, 92.0, 160.0), (6.4e-6, 2e-6, 5e-7)),
-        "scnnsmc": _tuned(_PAPER_CENTRALIZED, (80.0, 480.0, 64.0), (1e-6, 1e-6, 1.2e-7)),
-        "sdnnsmc": _tuned(_PAPER_DECENTRALIZED, (30.0, 184.0, 80.0), (2.56e-5, 4e-6, 1e-7)),
+        "dnnsmc": _tuned(_PAPER_DECENTRALIZED,
+                          (21.23466268127137, 184.18613413180037, 453.0061372004559),
+                          (9.847154794376248e-06, 2.1759343532803334e-06, 2.7199179416004167e-07)),
+        "scnnsmc": _tuned(_PAPER_CENTRALIZED,
+                          (56.568542494923804, 240.00000000000003, 64.0),
+                          (1e-06, 1.4142135623730952e-06, 1.697056274847714e-07)),
+        "sdnnsmc": _tuned(_PAPER_DECENTRALIZED,
+                          (15.000000000000002, 184.0, 80.0),
+                          (1.28e-05, 5.656854249492381e-06, 1.4142135623730952e-07)),
     },
 }
 

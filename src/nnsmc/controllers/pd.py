@@ -16,10 +16,11 @@ CONTROLLER_PD = 0  # the kind in the compiled loop (_loop.py)
 
 @dataclass(frozen=True)
 class PDOptions:
-    """kp (N m/rad) and kd (N m s/rad) per joint, > 0; gravity_compensation from the nominal model."""
+    """kp (N m/rad) and kd (N m s/rad) per joint, > 0; gravity_compensation from the nominal model.
+    Defaults: `nnsmc tune` (docs/TUNING.md) from the design rule kp = (2500, 2500, 900), kd = (120, 100, 30)."""
 
-    kp: tuple[float, float, float] = (2500.0, 2500.0, 900.0)
-    kd: tuple[float, float, float] = (120.0, 100.0, 30.0)
+    kp: tuple[float, float, float] = (35965.87677868539, 35965.87677868539, 6473.85782016337)
+    kd: tuple[float, float, float] = (39.562189282861596, 372.99589760662917, 55.949384640994374)
     gravity_compensation: bool = True
 
     def __post_init__(self) -> None:
