@@ -253,7 +253,7 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
               help="Coordinate descents, from the best candidates so far.")
 @click.option("--budget", type=click.IntRange(min=1), default=80, show_default=True,
               help="Most candidates one descent asks for.")
-@click.option("--check", type=click.IntRange(min=0), default=20, show_default=True,
+@click.option("--check", type=click.IntRange(min=0), default=100, show_default=True,
               help="Score the start and the result on this many seeds after the tuning seeds (0: none).")
 def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, samples: int, starts: int,
          budget: int, check: int) -> None:
