@@ -36,13 +36,12 @@ from typing import Any, Union
 
 import numpy as np
 
-from . import metrics
 from ._validation import integer
 from .controllers import controller_names, make_controller
 from .errors import ConfigError
 from .experiment import write_json
-from .robot import default_robot
-from .sweeps.spec import Run, prepare
+from .sweeps.runner import summarize
+from .sweeps.spec import Run
 
 Gains = dict[str, Union[float, tuple[float, ...]]]
 
@@ -77,9 +76,8 @@ def run_score(summary: dict[str, Any]) -> float:
 
 def score_run(base: dict[str, Any], run: Run) -> dict[str, Any]:
     """One run of a candidate, in a worker: its score, never an exception."""
-    robot = default_robot()
     try:
-        summary = metrics.summary(prepare(base, run.values, robot).run(), robot.torque_limits_Nm)
+        summary = summarize(base, run)
     except Exception as exc:  # noqa: BLE001 - a failing candidate scores FAILED, the tuning goes on
         return {"run": run.index, "score": FAILED, "error": f"{type(exc).__name__}: {exc}"}
     return {"run": run.index, "score": run_score(summary), "error": summary["message"] if summary["diverged"] else ""}
@@ -124,12 +122,15 @@ class TuningResult:
         return (self.score - self.start_score) / self.start_score
 
     @property
+    def adopts_result(self) -> bool:
+        """Whether the result replaces the start: its mean score on the held-out seeds (check()) is
+        below the start's (a search over three seeds can find a point that fails on others); True
+        when nothing was checked."""
+        return not self.checked or bool(np.mean(self.checked["tuned"]) < np.mean(self.checked["start"]))
+
+    @property
     def adopted(self) -> Gains:
-        """The result if its mean score on the held-out seeds (check()) is below the start's, else the
-        start: a search over three seeds can find a point that fails on others."""
-        if not self.checked:
-            return self.best
-        return self.best if np.mean(self.checked["tuned"]) < np.mean(self.checked["start"]) else self.start
+        return self.best if self.adopts_result else self.start
 
     def as_dict(self) -> dict[str, Any]:
         return {"start": self.start, "start_score": self.start_score, "tuned": self.best, "score": self.score,
@@ -149,8 +150,12 @@ def _plain(value: Any) -> float | tuple[float, ...]:
     return tuple(float(v) for v in value) if isinstance(value, (tuple, list)) else float(value)
 
 
+def _jsonable(gains: Gains) -> dict[str, float | list[float]]:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in gains.items()}
+
+
 def _key(gains: Gains) -> str:
-    return json.dumps({k: list(v) if isinstance(v, tuple) else v for k, v in gains.items()}, sort_keys=True)
+    return json.dumps(_jsonable(gains), sort_keys=True)
 
 
 def _scaled(gains: Gains, option: str, index: int | None, factor: float) -> Gains:
@@ -230,7 +235,7 @@ def seed_scores(controller: str, executor, candidates: Sequence[Gains], seeds: S
     """For each candidate: its score on each seed (the sum over SCORED_SCENARIOS) and the runs' errors."""
     runs, owners = [], []
     for i, gains in enumerate(candidates):
-        options = {f"controller_options.{k}": list(v) if isinstance(v, tuple) else v for k, v in gains.items()}
+        options = {f"controller_options.{k}": v for k, v in _jsonable(gains).items()}
         for j, seed in enumerate(seeds):
             for scenario in SCORED_SCENARIOS:
                 runs.append(Run(len(runs), {"seed": seed, **options, **scenario}))
@@ -272,7 +277,7 @@ def tune(controller: str, executor, procedure: Procedure = Procedure(), *, log: 
     """Run the procedure for one controller from its current defaults on `executor` (a LocalPool or
     DaskCluster); `progress(1)` after every run; `log` (JSONL) makes it resumable."""
     start = start_gains(controller)
-    header = json.loads(json.dumps({"controller": controller, "start": json.loads(_key(start)),
+    header = json.loads(json.dumps({"controller": controller, "start": _jsonable(start),
                                     "procedure": asdict(procedure), "scenarios": SCORED_SCENARIOS}))
     evaluate = _Evaluator(controller, executor, procedure, header, log, progress)
     stage1 = [start, *random_candidates(start, procedure.samples, procedure.draw_seed)]
@@ -295,8 +300,9 @@ def check(result: TuningResult, executor, seeds: Sequence[int],
 def _distinct(pairs: Iterable[tuple[Gains, float]]) -> Iterable[tuple[Gains, float]]:
     seen = set()
     for gains, score in pairs:
-        if _key(gains) not in seen:
-            seen.add(_key(gains))
+        key = _key(gains)
+        if key not in seen:
+            seen.add(key)
             yield gains, score
 
 
@@ -314,7 +320,7 @@ def format_gains(gains: Gains) -> str:
 
 
 def report(results: Sequence[TuningResult], procedure: Procedure) -> str:
-    """A Markdown table of the tunings (with the held-out scores, median / worst, where checked)."""
+    """A Markdown table of the tunings (with the held-out scores, mean / worst, where checked)."""
     lines = [f"Tuning (seeds {list(procedure.seeds)}, {procedure.samples} draws, {procedure.starts} descents of at "
              f"most {procedure.budget} candidates)", "",
              "| controller | start score | tuned score | change | candidates | held-out start | held-out tuned "
@@ -323,7 +329,7 @@ def report(results: Sequence[TuningResult], procedure: Procedure) -> str:
     def spread(scores: list[float] | None) -> str:
         return f"{np.mean(scores):.1f} / {max(scores):.1f}" if scores else "-"
     for r in results:
-        adopted = "tuned" if r.adopted is r.best else "start"
+        adopted = "tuned" if r.adopts_result else "start"
         lines.append(f"| {r.controller} | {r.start_score:.1f} | {r.score:.1f} | {r.change:+.0%} | {len(r.history)} | "
                      f"{spread(r.checked.get('start'))} | {spread(r.checked.get('tuned'))} | {adopted} | "
                      f"{format_gains(r.best)} |")

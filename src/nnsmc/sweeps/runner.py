@@ -43,15 +43,18 @@ def identity_row(base: dict[str, Any], run: Run) -> dict[str, Any]:
             **{name: cell(value) for name, value in run.values.items()}}
 
 
+def summarize(base: dict[str, Any], run: Run) -> dict[str, Any]:
+    """Execute one run and return its summary (metrics.summary); bad input or a failure raises."""
+    robot = default_robot()
+    return metrics.summary(prepare(base, run.values, robot).run(), robot.torque_limits_Nm)
+
+
 def run_one(base: dict[str, Any], run: Run) -> dict[str, Any]:
     """Execute one run and return its row."""
     started = time.perf_counter()
     row = identity_row(base, run)
     try:
-        robot = default_robot()
-        prepared = prepare(base, run.values, robot)
-        result = prepared.run()
-        summary = metrics.summary(result, robot.torque_limits_Nm)
+        summary = summarize(base, run)
         row.update(flatten_summary(summary))
         row["error"] = summary["message"]
     except Exception as exc:  # noqa: BLE001 - a failing run is recorded, the sweep goes on
