@@ -1,7 +1,8 @@
 """The on-line neural network of the controllers (Fig. 1, Eq. 23-24 and 33-34).
 
 A bank of B independent two-layer networks of equal shape: sigmoid hidden layer, output layer with
-activation g (linear by default, or a bipolar sigmoid scaled to +-output_scale), trained on-line.
+activation g scaled per output, N_i = s_i g(net_i): g linear (N_i = s_i net_i) or the bipolar sigmoid
+(N_i = s_i tanh(net_i), bounded by +-s_i), trained on-line.
 Biases are weights on a constant input 1 and learn with the same rule. Weights are plain arrays:
 
     w_hidden (B, H, I + 1)   hidden weights, last column the bias
@@ -12,6 +13,8 @@ delta (B, O) = eta * G^T (D sigma + sigma_dot) split per output,
 
     Delta w_out[i, j]    = delta_i g'(net_i) o_j                              (Eq. 23 / 33)
     Delta w_hidden[j, l] = (sum_i delta_i g'(net_i) w_out[i, j]) o_j (1 - o_j) x_l   (back-propagation)
+
+with g'(net_i) read as dN_i/dnet_i, the output scale s_i included.
 """
 
 from __future__ import annotations
@@ -50,8 +53,9 @@ def _sigmoid(x: np.ndarray) -> np.ndarray:
 
 
 def forward(w_hidden: np.ndarray, w_out: np.ndarray, x: np.ndarray, linear_output: bool,
-            output_scale: float) -> Pass:
-    """Outputs N (B, O) for scaled inputs x (B, I), and the activations needed to learn."""
+            output_scale: np.ndarray) -> Pass:
+    """Outputs N (B, O) for scaled inputs x (B, I) and output scales s (O,), and the activations
+    needed to learn."""
     n_blocks = x.shape[0]
     ones = np.ones((n_blocks, 1))
     x1 = np.concatenate((x, ones), axis=1)
@@ -59,7 +63,7 @@ def forward(w_hidden: np.ndarray, w_out: np.ndarray, x: np.ndarray, linear_outpu
     o1 = np.concatenate((hidden, ones), axis=1)
     net = np.einsum("boh,bh->bo", w_out, o1)
     if linear_output:
-        return Pass(x1, o1, np.ones_like(net), net)
+        return Pass(x1, o1, np.broadcast_to(output_scale, net.shape), output_scale * net)
     t = np.tanh(net)
     return Pass(x1, o1, output_scale * (1.0 - t * t), output_scale * t)
 

@@ -29,8 +29,10 @@ from .._jit import kernel
 P_KP, P_KV, P_D, P_ETA = 0, 3, 6, 9
 P_MHAT = 12                    # 9 values, row-major
 P_XSCALE = 21                  # 3 values: divisors of q, qd, q_ref - q
-P_OUT_SCALE, P_ACCEL_GAIN, P_TS, P_LINEAR, P_LEARNING, P_BLOCKS, P_HIDDEN, P_PER_BLOCK = range(24, 32)
-N_PAR = 32
+P_OUT_SCALE = 24               # 2 values: scale of the position block N_p, of the velocity block N_v
+(P_ACCEL_GAIN, P_TS, P_LINEAR, P_LEARNING, P_LEARN_FIRST, P_BLOCKS, P_HIDDEN,
+ P_PER_BLOCK) = range(26, 34)
+N_PAR = 34
 FILTER_SIZE = 10
 
 
@@ -47,9 +49,42 @@ def mem_layout(n_blocks: int, n_hidden: int, per_block: int) -> tuple[int, int, 
 
 
 @kernel
+def _hidden_and_net(w_hidden, w_out, b, x, o, g, n_in, n_hidden, n_out):
+    """Network pass of block b: o (H + 1) hidden outputs with the constant 1, g (O) the output nets."""
+    # hidden layer, summed over the inputs in order (vectorized across neurons)
+    for h in range(n_hidden):
+        o[h] = 0.0
+    for i in range(n_in + 1):
+        xi = x[i]
+        for h in range(n_hidden):
+            o[h] += w_hidden[b, i, h] * xi
+    for h in range(n_hidden):
+        o[h] = 1.0 / (1.0 + np.exp(-o[h]))
+    o[n_hidden] = 1.0
+    for i in range(n_out):
+        g[i] = 0.0
+    for h in range(n_hidden + 1):
+        oh = o[h]
+        for i in range(n_out):
+            g[i] += w_out[b, h, i] * oh
+
+
+@kernel
+def _output(par, net, i, n, linear):
+    """(N_i, dN_i/dnet_i) of output i of a block with n joints: N_i = s g(net), s the scale of its
+    block (position block for i < n, velocity block otherwise)."""
+    scale = par[P_OUT_SCALE + (1 if i >= n else 0)]
+    if linear:
+        return scale * net, scale
+    t = np.tanh(net)
+    return scale * t, scale * (1.0 - t * t)
+
+
+@kernel
 def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
     """One control period: acceleration estimate, Eq. (22) sigma, network pass, Eq. (19) law,
-    one learning step (Eq. 23-24 / 33-34 and back-propagation). Writes tau (3,), updates mem."""
+    one learning step (Eq. 23-24 / 33-34 and back-propagation), before or after the law's network
+    pass (P_LEARN_FIRST). Writes tau (3,), updates mem."""
     par = mem[:N_PAR]
     n_blocks = int(par[P_BLOCKS])
     n_hidden = int(par[P_HIDDEN])
@@ -87,7 +122,7 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
 
     linear = par[P_LINEAR] > 0.0
     learning = par[P_LEARNING] > 0.0
-    out_scale = par[P_OUT_SCALE]
+    learn_first = learning and par[P_LEARN_FIRST] > 0.0
     w_hidden = mem[N_PAR:w_out_at].reshape((n_blocks, n_in + 1, n_hidden))
     w_out = mem[w_out_at:filt].reshape((n_blocks, n_hidden + 1, n_out))
     for b in range(n_blocks):
@@ -97,30 +132,9 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
             x[n + k] = qd[j] / par[P_XSCALE + 1]
             x[2 * n + k] = (q_ref[j] - q[j]) / par[P_XSCALE + 2]
         x[n_in] = 1.0
-        # hidden layer, summed over the inputs in order (vectorized across neurons)
-        for h in range(n_hidden):
-            o[h] = 0.0
-        for i in range(n_in + 1):
-            xi = x[i]
-            for h in range(n_hidden):
-                o[h] += w_hidden[b, i, h] * xi
-        for h in range(n_hidden):
-            o[h] = 1.0 / (1.0 + np.exp(-o[h]))
-        o[n_hidden] = 1.0
+        _hidden_and_net(w_hidden, w_out, b, x, o, g, n_in, n_hidden, n_out)
         for i in range(n_out):
-            g[i] = 0.0
-        for h in range(n_hidden + 1):
-            oh = o[h]
-            for i in range(n_out):
-                g[i] += w_out[b, h, i] * oh
-        for i in range(n_out):
-            if linear:
-                out = g[i]
-                slope = 1.0
-            else:
-                t = np.tanh(g[i])
-                out = out_scale * t
-                slope = out_scale * (1.0 - t * t)
+            out, slope = _output(par, g[i], i, n, linear)
             j = b * n + i % n
             if i < n:
                 n_p[j] = out
@@ -143,6 +157,14 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
                 oh = o[h]
                 for i in range(n_out):
                     w_out[b, h, i] += g[i] * oh
+        if learn_first:                    # the law uses the weights this sample has just learned
+            _hidden_and_net(w_hidden, w_out, b, x, o, g, n_in, n_hidden, n_out)
+            for i in range(n_out):
+                out, _ = _output(par, g[i], i, n, linear)
+                if i < n:
+                    n_p[b * n + i] = out
+                else:
+                    n_v[b * n + i - n] = out
 
     for j in range(3):
         v[j] = (par[P_KP + j] * (n_p[j] - qd_ref[j]) + par[P_KV + j] * (n_v[j] - qdd_ref[j])

@@ -35,20 +35,34 @@ from . import _nnsmc_kernel as k
 from .base import Controller, register_controller
 
 GAIN_FIELDS = ("kp", "kv", "d", "eta")
+READING_FIELDS = ("output_activation", "output_scale", "input_scale", "learning_order", "acceleration",
+                  "accel_cutoff_hz")
+LEARNING_ORDERS = ("control_first", "learn_first")
+ACCELERATION_ESTIMATES = ("filtered", "raw")
 CONTROLLER_NNSMC = 1  # the kind in the compiled loop (_loop.py)
 
 
 @dataclass(frozen=True)
 class NNSMCOptions:
-    """Options of the four controllers. Gains left as None come from `preset` ("tuned" or "paper").
+    """Options of the four controllers (docs/CONTROLLERS.md). Values left as None come from `preset`
+    ("tuned", "paper" or "paper-si"), then from the defaults below; an option given explicitly that
+    has no effect in the resulting configuration is a ConfigError.
 
-    kp, kv, d (3,) > 0: G = [Kp Kv] and D of Eq. (20) / (30); eta (3,) > 0: learning rate per joint;
-    hidden: hidden neurons per network (CNNSMC 60 in Eq. 23-24, 80 in Section 2.2; DNNSMC 5);
-    output_activation "linear" (g' = 1) or "tanh" (bipolar sigmoid, +-output_scale);
-    input_scale (3,): divisors of the inputs (q in rad, qd in rad/s, q_ref - q in rad);
-    accel_cutoff_hz: low-pass cutoff of the acceleration estimate (None: raw difference);
-    nominal_pose_rad (3,): the pose whose M(q) gives the constant Mhat / Jhat_k;
-    learning: False freezes the initial random weights; init_range: weights uniform in +-init_range.
+    Gains: kp, kv, d (3,) > 0: G = [Kp Kv] and D of Eq. (20) / (30); eta (3,) > 0: learning rate per
+    joint; hidden: hidden neurons per network (CNNSMC 60 in Eq. 23-24, 80 in Section 2.2; DNNSMC 5).
+    The reading of what the paper leaves open (its units and scalings):
+      output_activation "linear" or "tanh": N = s net or N = s tanh(net) (g of Eq. 23, 33);
+      output_scale (s_p, s_v) > 0 (a number: both): the scale of the position block N_p and of the
+        velocity block N_v (default (1, 1); (1000, 1000) with tanh);
+      input_scale (3,) > 0: divisors of the network inputs, angle q [rad], velocity qd [rad/s] and
+        position error q_ref - q [rad] (default (1, 1, 1): SI units);
+      learning_order "control_first" (u from the sample's network pass, then one learning step) or
+        "learn_first" (the learning step, then u from the updated weights) (Fig. 1);
+      acceleration "filtered" (backward difference of the estimated velocity, first-order low-pass
+        at accel_cutoff_hz, default 40 Hz) or "raw" (the backward difference alone), for sigma_dot.
+    nominal_pose_rad (3,): the pose whose M(q) gives the constant Mhat / Jhat_k (default 0.5 rad each;
+    full controllers only); learning: False freezes the initial random weights; init_range: weights
+    uniform in +-init_range.
     """
 
     preset: str = "tuned"
@@ -57,11 +71,13 @@ class NNSMCOptions:
     d: tuple[float, float, float] | None = None
     eta: tuple[float, float, float] | None = None
     hidden: int | None = None
-    output_activation: str = "linear"
-    output_scale: float = 1000.0
-    input_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    accel_cutoff_hz: float | None = 40.0
-    nominal_pose_rad: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    output_activation: str | None = None
+    output_scale: float | tuple[float, float] | None = None
+    input_scale: tuple[float, float, float] | None = None
+    learning_order: str | None = None
+    acceleration: str | None = None
+    accel_cutoff_hz: float | None = None
+    nominal_pose_rad: tuple[float, float, float] | None = None
     learning: bool = True
     init_range: float = 1.0
 
@@ -71,54 +87,98 @@ _PAPER_CENTRALIZED = {"kp": (100.0, 100.0, 100.0), "kv": (60.0, 60.0, 60.0), "d"
 _PAPER_DECENTRALIZED = {"kp": (115.0, 150.0, 180.0), "kv": (25.0, 40.0, 20.0), "d": (15.0, 23.0, 20.0),
                         "eta": (4e-7, 6e-6, 6e-6), "hidden": 5}
 
+# The reading in SI units: inputs in rad, rad/s, rad, linear unscaled outputs, control then learning,
+# the acceleration filtered at 40 Hz: the defaults of every option left open.
+SI_READING: dict[str, Any] = {"output_activation": "linear", "input_scale": (1.0, 1.0, 1.0),
+                              "learning_order": "control_first", "acceleration": "filtered",
+                              "accel_cutoff_hz": 40.0}
+_DEFAULT_OUTPUT_SCALE = {"linear": (1.0, 1.0), "tanh": (1000.0, 1000.0)}
+# The reading under which the published gains are used ("paper"), chosen by the reading search
+# (examples/study-readings.toml, docs/RESULTS.md): inputs normalised, linear outputs scaled per block.
+PAPER_READING: dict[str, Any] = {"output_activation": "linear", "output_scale": (10.0, 1000.0),
+                                 "input_scale": (1.0, 3.0, 0.01), "learning_order": "learn_first",
+                                 "acceleration": "raw"}
 
-def _tuned(base: dict[str, Any], d: tuple[float, float, float], eta: tuple[float, float, float]) -> dict:
-    return dict(base, d=d, eta=eta)
+
+def _preset(gains: dict[str, Any], reading: dict[str, Any], **tuned: Any) -> dict[str, Any]:
+    return {**gains, **reading, **tuned}
 
 
-# "paper": the published gains of Section 2.1; the paper reports none for the simplified controllers,
-# which take their full counterpart's. "tuned": Kp, Kv and hidden of the paper, D and eta found by
+# "paper": the published gains of Section 2.1 under the reading PAPER_READING; the paper reports none
+# for the simplified controllers, which take their full counterpart's. "paper-si": the same gains in
+# SI units, unscaled (SI_READING). "tuned": Kp, Kv and hidden of the paper, D and eta found by
 # `nnsmc tune`, the one procedure of every controller's defaults (docs/TUNING.md), written to the last
 # digit: a learning controller's runs can change at rounding level (docs/PERFORMANCE.md).
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    "paper": {"cnnsmc": _PAPER_CENTRALIZED, "scnnsmc": _PAPER_CENTRALIZED,
-              "dnnsmc": _PAPER_DECENTRALIZED, "sdnnsmc": _PAPER_DECENTRALIZED},
+    "paper": {"cnnsmc": _preset(_PAPER_CENTRALIZED, PAPER_READING),
+              "scnnsmc": _preset(_PAPER_CENTRALIZED, PAPER_READING),
+              "dnnsmc": _preset(_PAPER_DECENTRALIZED, PAPER_READING),
+              "sdnnsmc": _preset(_PAPER_DECENTRALIZED, PAPER_READING)},
+    "paper-si": {"cnnsmc": _preset(_PAPER_CENTRALIZED, SI_READING),
+                 "scnnsmc": _preset(_PAPER_CENTRALIZED, SI_READING),
+                 "dnnsmc": _preset(_PAPER_DECENTRALIZED, SI_READING),
+                 "sdnnsmc": _preset(_PAPER_DECENTRALIZED, SI_READING)},
     "tuned": {
-        "cnnsmc": _tuned(_PAPER_CENTRALIZED, (120.0, 92.0, 320.0), (7e-7, 7e-7, 7e-7)),
-        "dnnsmc": _tuned(_PAPER_DECENTRALIZED,
-                          (21.23466268127137, 184.18613413180037, 453.0061372004559),
-                          (9.847154794376248e-06, 2.1759343532803334e-06, 2.7199179416004167e-07)),
-        "scnnsmc": _tuned(_PAPER_CENTRALIZED, (80.0, 480.0, 64.0), (1e-6, 1e-6, 1.2e-7)),
-        "sdnnsmc": _tuned(_PAPER_DECENTRALIZED,
-                          (15.000000000000002, 184.0, 80.0),
-                          (1.28e-05, 5.656854249492381e-06, 1.4142135623730952e-07)),
+        "cnnsmc": _preset(_PAPER_CENTRALIZED, SI_READING, d=(120.0, 92.0, 320.0), eta=(7e-7, 7e-7, 7e-7)),
+        "dnnsmc": _preset(_PAPER_DECENTRALIZED, SI_READING,
+                          d=(21.23466268127137, 184.18613413180037, 453.0061372004559),
+                          eta=(9.847154794376248e-06, 2.1759343532803334e-06, 2.7199179416004167e-07)),
+        "scnnsmc": _preset(_PAPER_CENTRALIZED, SI_READING, d=(80.0, 480.0, 64.0), eta=(1e-6, 1e-6, 1.2e-7)),
+        "sdnnsmc": _preset(_PAPER_DECENTRALIZED, SI_READING,
+                           d=(15.000000000000002, 184.0, 80.0),
+                           eta=(1.28e-05, 5.656854249492381e-06, 1.4142135623730952e-07)),
     },
 }
 
 
-def resolve_options(options: NNSMCOptions, controller: str) -> NNSMCOptions:
-    """Fill gains left as None from the controller's preset and validate every value."""
+def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise ConfigError(f"{name} must be one of {list(allowed)}, got {value!r}")
+    return value
+
+
+def _reject_without_effect(given: dict[str, Any], values: dict[str, Any], simplified: bool) -> None:
+    """ConfigError for an option given explicitly that the resolved configuration does not use."""
+    unused = []
+    if not values["learning"]:
+        unused += [(n, "learning = false") for n in ("eta", "learning_order", "acceleration", "accel_cutoff_hz")]
+    if values["acceleration"] == "raw":
+        unused.append(("accel_cutoff_hz", "acceleration = 'raw'"))
+    if simplified:
+        unused.append(("nominal_pose_rad", "a simplified controller (its input matrix is the identity)"))
+    for name, why in unused:
+        if given.get(name) is not None:
+            raise ConfigError(f"option {name!r} has no effect with {why}; remove it")
+
+
+def resolve_options(options: NNSMCOptions, controller: str, *, simplified: bool = False) -> NNSMCOptions:
+    """Fill values left as None from the controller's preset, then the defaults, and validate them."""
     if options.preset not in PRESETS:
         raise ConfigError(f"preset must be one of {sorted(PRESETS)}, got {options.preset!r}")
     base = PRESETS[options.preset][controller]
-    values = {f.name: getattr(options, f.name) for f in fields(options)}
-    for name in (*GAIN_FIELDS, "hidden"):
-        if values[name] is None:
-            values[name] = base[name]
+    given = {f.name: getattr(options, f.name) for f in fields(options)}
+    values = {name: base.get(name) if value is None else value for name, value in given.items()}
     for name in GAIN_FIELDS:
         values[name] = as_tuple(vector(name, values[name], 3, positive=True))
     values["hidden"] = integer("hidden", values["hidden"], low=1)
-    if values["output_activation"] not in OUTPUT_ACTIVATIONS:
-        raise ConfigError(f"output_activation must be one of {list(OUTPUT_ACTIVATIONS)}, "
-                          f"got {values['output_activation']!r}")
-    values["output_scale"] = positive_float("output_scale", values["output_scale"])
-    values["input_scale"] = as_tuple(vector("input_scale", values["input_scale"], 3, positive=True))
-    if values["accel_cutoff_hz"] is not None:
-        values["accel_cutoff_hz"] = positive_float("accel_cutoff_hz", values["accel_cutoff_hz"])
-    values["nominal_pose_rad"] = as_tuple(vector("nominal_pose_rad", values["nominal_pose_rad"], 3))
-    values["init_range"] = finite_float("init_range", values["init_range"], low=0.0)
     if not isinstance(values["learning"], bool):
         raise ConfigError(f"learning must be true or false, got {values['learning']!r}")
+    values["output_activation"] = _choice("output_activation", values["output_activation"], OUTPUT_ACTIVATIONS)
+    if values["output_scale"] is None:
+        values["output_scale"] = _DEFAULT_OUTPUT_SCALE[values["output_activation"]]
+    values["output_scale"] = as_tuple(vector("output_scale", values["output_scale"], 2, positive=True))
+    values["input_scale"] = as_tuple(vector("input_scale", values["input_scale"], 3, positive=True))
+    values["learning_order"] = _choice("learning_order", values["learning_order"], LEARNING_ORDERS)
+    values["acceleration"] = _choice("acceleration", values["acceleration"], ACCELERATION_ESTIMATES)
+    if values["acceleration"] == "raw":
+        values["accel_cutoff_hz"] = None
+    else:
+        values["accel_cutoff_hz"] = positive_float("accel_cutoff_hz", values["accel_cutoff_hz"]
+                                                   if values["accel_cutoff_hz"] is not None else 40.0)
+    values["nominal_pose_rad"] = as_tuple(vector("nominal_pose_rad", values["nominal_pose_rad"]
+                                                 if values["nominal_pose_rad"] is not None else 0.5, 3))
+    values["init_range"] = finite_float("init_range", values["init_range"], low=0.0)
+    _reject_without_effect(given, values, simplified)
     return NNSMCOptions(**values)
 
 
@@ -134,7 +194,7 @@ class NNSMCController(Controller):
     Options = NNSMCOptions
 
     def __init__(self, robot, options: NNSMCOptions, **kwargs) -> None:
-        super().__init__(robot, resolve_options(options, self.name), **kwargs)
+        super().__init__(robot, resolve_options(options, self.name, simplified=self.simplified), **kwargs)
         o = self.options
         self.kp, self.kv, self.d, self.eta = (np.array(getattr(o, n)) for n in GAIN_FIELDS)
         self.m_hat = self._input_matrix()
@@ -142,6 +202,7 @@ class NNSMCController(Controller):
         self.blocks = np.array([[0, 1, 2]]) if self.centralized else np.array([[0], [1], [2]])
         n_blocks, per_block = self.blocks.shape
         self._x_scale = np.repeat(np.array(o.input_scale), per_block)
+        self._out_scale = np.repeat(np.array(o.output_scale), per_block)
         w_out_at, filter_at, work_at, size = k.mem_layout(n_blocks, o.hidden, per_block)
         self.mem = np.zeros(size)
         self.par = self.mem[:k.N_PAR]
@@ -169,11 +230,12 @@ class NNSMCController(Controller):
         par[k.P_ETA:k.P_ETA + 3] = self.eta
         par[k.P_MHAT:k.P_MHAT + 9] = self.m_hat.ravel()
         par[k.P_XSCALE:k.P_XSCALE + 3] = o.input_scale
-        par[k.P_OUT_SCALE] = o.output_scale
+        par[k.P_OUT_SCALE:k.P_OUT_SCALE + 2] = o.output_scale
         par[k.P_ACCEL_GAIN] = lowpass_gain(o.accel_cutoff_hz, self.sample_time_s)
         par[k.P_TS] = self.sample_time_s
         par[k.P_LINEAR] = float(o.output_activation == "linear")
         par[k.P_LEARNING] = float(o.learning)
+        par[k.P_LEARN_FIRST] = float(o.learning_order == "learn_first")
         par[k.P_BLOCKS], par[k.P_HIDDEN], par[k.P_PER_BLOCK] = n_blocks, o.hidden, per_block
         return par
 
@@ -196,7 +258,7 @@ class NNSMCController(Controller):
         """Network pass (NumPy) and N = [N_p (3); N_v (3)] assembled in joint order."""
         p = forward(self.w_hidden if w_hidden is None else w_hidden, self.w_out if w_out is None else w_out,
                     self.network_inputs(q, qd, q_ref), self.options.output_activation == "linear",
-                    self.options.output_scale)
+                    self._out_scale)
         n_per = self.blocks.shape[1]
         n_p = np.empty(3)
         n_v = np.empty(3)
@@ -229,12 +291,13 @@ class NNSMCController(Controller):
         sigma = self.kp * (q - q_ref) + self.kv * (qd - qd_ref)
         sigma_dot = self.kp * (qd - qd_ref) + self.kv * (qdd_hat - qdd_ref)
         p, n_p, n_v = self.estimate(q, qd, q_ref)
-        v = self.kp * (n_p - qd_ref) + self.kv * (n_v - qdd_ref) + self.d * sigma
-        u = -self.m_hat @ (v / self.kv)
         f[7:10] = self.d * sigma + sigma_dot
         if self.options.learning:
             learn(self.w_hidden, self.w_out, p, self.output_deltas(f[7:10]))
-        return u
+            if self.options.learning_order == "learn_first":
+                _, n_p, n_v = self.estimate(q, qd, q_ref)
+        v = self.kp * (n_p - qd_ref) + self.kv * (n_v - qdd_ref) + self.d * sigma
+        return -self.m_hat @ (v / self.kv)
 
 
 @register_controller

@@ -1,0 +1,161 @@
+"""The reading options of the four controllers (docs/CONTROLLERS.md): output scaling per block, input
+normalisation, the order of learning and control, the acceleration estimate; each option's effect,
+and options without effect refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import nnsmc
+from nnsmc.controllers import _nnsmc_kernel as k
+
+NN_CONTROLLERS = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
+
+
+def _inputs(seed: int, n: int = 1):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-1, 1, (n, 3))
+    return (q, rng.uniform(-2, 2, (n, 3)), q + rng.uniform(-0.05, 0.05, (n, 3)),
+            rng.uniform(-1, 1, (n, 3)), rng.uniform(-3, 3, (n, 3)))
+
+
+def _energy(ctrl, w_hidden, w_out, x, n0_p, n0_v, signal):
+    """E(w) = 1/2 || s0 + G (N0 - N(w)) ||^2: Eq. (14) with Z frozen at its current value."""
+    _, n_p, n_v = ctrl.estimate(*x, w_hidden=w_hidden, w_out=w_out)
+    s = signal + ctrl.kp * (n0_p - n_p) + ctrl.kv * (n0_v - n_v)
+    return 0.5 * float(s @ s)
+
+
+def _fd_gradient(ctrl, weights, which, w_hidden0, w_out0, x, n0_p, n0_v, signal, h=1e-6):
+    grad = np.zeros_like(weights)
+    for idx in np.ndindex(weights.shape):
+        plus, minus = weights.copy(), weights.copy()
+        plus[idx] += h
+        minus[idx] -= h
+        wp = (w_hidden0, plus) if which == "out" else (plus, w_out0)
+        wm = (w_hidden0, minus) if which == "out" else (minus, w_out0)
+        grad[idx] = (_energy(ctrl, *wp, x, n0_p, n0_v, signal) - _energy(ctrl, *wm, x, n0_p, n0_v, signal)) / (2 * h)
+    return grad
+
+
+@pytest.mark.parametrize("name", ["cnnsmc", "sdnnsmc"])
+@pytest.mark.parametrize("order", ["control_first", "learn_first"])
+@pytest.mark.parametrize("path", ["compiled", "reference"])
+def test_one_control_period_learns_by_the_gradient_of_the_learning_signal(name, order, path):
+    """A whole step (compiled kernel or NumPy reference), in either order, moves the weights by
+    -eta dE/dw, checked against finite differences, with per-block scales and normalised inputs."""
+    eta = 1e-7
+    ctrl = nnsmc.make_controller(name, seed=2, eta=eta, hidden=7, learning_order=order,
+                                 output_scale=(3.0, 40.0), input_scale=(1.0, 2.0, 0.1))
+    q, qd, q_ref, qd_ref, qdd_ref = (a[0] for a in _inputs(5))
+    _, n0_p, n0_v = ctrl.estimate(q, qd, q_ref)
+    w_hidden0, w_out0 = ctrl.w_hidden.copy(), ctrl.w_out.copy()
+    (ctrl.step if path == "compiled" else ctrl.reference_step)(q, qd, q_ref, qd_ref, qdd_ref)
+    signal = ctrl._filter[7:10].copy()          # D sigma + sigma_dot of this sample
+    for weights, step, which in ((w_out0, ctrl.w_out - w_out0, "out"),
+                                 (w_hidden0, ctrl.w_hidden - w_hidden0, "hidden")):
+        grad = _fd_gradient(ctrl, weights, which, w_hidden0, w_out0, (q, qd, q_ref), n0_p, n0_v, signal)
+        np.testing.assert_allclose(step, -eta * grad, rtol=1e-5, atol=1e-9 * eta * np.abs(grad).max(),
+                                   err_msg=f"{which} layer")
+        assert np.abs(step).max() > 0
+
+
+@pytest.mark.parametrize("name", NN_CONTROLLERS)
+@pytest.mark.parametrize("activation", ["linear", "tanh"])
+def test_scaling_a_block_changes_exactly_that_blocks_outputs_and_output_learning(name, activation):
+    q, qd, q_ref, _, _ = (a[0] for a in _inputs(3))
+    signal = np.array([2.0, -1.0, 0.5])
+    steps, outputs = {}, {}
+    for s_v in (1.0, 7.0):
+        ctrl = nnsmc.make_controller(name, seed=1, output_activation=activation, output_scale=(2.0, s_v))
+        p, n_p, n_v = ctrl.estimate(q, qd, q_ref)
+        outputs[s_v] = (n_p, n_v)
+        w_out0 = ctrl.w_out.copy()
+        nnsmc.nn.learn(ctrl.w_hidden, ctrl.w_out, p, ctrl.output_deltas(signal))
+        steps[s_v] = ctrl.w_out - w_out0
+    n = 3 if name in ("cnnsmc", "scnnsmc") else 1           # joints per block: position rows [:n]
+    np.testing.assert_array_equal(outputs[7.0][0], outputs[1.0][0])
+    np.testing.assert_allclose(outputs[7.0][1], 7.0 * outputs[1.0][1], rtol=1e-14)
+    np.testing.assert_array_equal(steps[7.0][:, :n], steps[1.0][:, :n])
+    np.testing.assert_allclose(steps[7.0][:, n:], 7.0 * steps[1.0][:, n:], rtol=1e-9)   # dN/dnet has s_v; rtol: w1 - w0 cancels
+
+
+@pytest.mark.parametrize("name", NN_CONTROLLERS)
+def test_the_two_learning_orders_differ_by_one_sample_of_adaptation(name):
+    """Fed the same measurements, both orders learn the same weights; learn-first computes sample k's
+    torque with the weights that control-first reaches one sample later (after learning sample k)."""
+    options = dict(seed=4, output_scale=(5.0, 50.0), eta=2e-6)
+    first = nnsmc.make_controller(name, learning_order="learn_first", **options)
+    after = nnsmc.make_controller(name, learning_order="control_first", **options)
+    for q, qd, q_ref, qd_ref, qdd_ref in zip(*_inputs(8, n=30)):
+        u_first = first.step(q, qd, q_ref, qd_ref, qdd_ref)
+        u_after = after.step(q, qd, q_ref, qd_ref, qdd_ref)
+        learned = slice(k.N_PAR, None)                          # weights and filter (parameters differ)
+        np.testing.assert_allclose(first.state[learned], after.state[learned], rtol=0,
+                                   atol=1e-13 * np.abs(after.state[learned]).max())
+        _, n_p, n_v = after.estimate(q, qd, q_ref)            # the weights after learning sample k
+        sigma = after.kp * (q - q_ref) + after.kv * (qd - qd_ref)
+        v = after.kp * (n_p - qd_ref) + after.kv * (n_v - qdd_ref) + after.d * sigma
+        np.testing.assert_allclose(u_first, -after.m_hat @ (v / after.kv), rtol=1e-9, atol=1e-9)
+    assert not np.allclose(u_first, u_after)
+
+
+@pytest.mark.parametrize("order", ["control_first", "learn_first"])
+def test_compiled_step_equals_the_reference_under_the_paper_reading(order):
+    robot = nnsmc.default_robot()
+    scen = nnsmc.scenario("ptp", duration_s=1.5, payload_time_s=1.2)
+    opts = dict(preset="paper", learning_order=order)
+    compiled = nnsmc.make_controller("dnnsmc", robot, seed=3, **opts)
+    reference = nnsmc.make_controller("dnnsmc", robot, seed=3, **opts)
+    reference.step = reference.reference_step
+    a = nnsmc.simulate(robot, compiled, scen, sensor=nnsmc.SensorConfig(mode="ideal"))
+    b = nnsmc.simulate(robot, reference, scen, sensor=nnsmc.SensorConfig(mode="ideal"))
+    assert np.abs(a.tau_cmd - b.tau_cmd).max() <= 1e-10 * np.abs(b.tau_cmd).max()
+
+
+def test_input_normalisation_divides_each_input_kind():
+    q, qd, q_ref, _, _ = (a[0] for a in _inputs(6))
+    ctrl = nnsmc.make_controller("cnnsmc", input_scale=(2.0, 4.0, 0.5))
+    np.testing.assert_allclose(ctrl.network_inputs(q, qd, q_ref)[0],
+                               np.concatenate((q / 2.0, qd / 4.0, (q_ref - q) / 0.5)))
+
+
+@pytest.mark.parametrize("acceleration, expected", [("raw", 1.0), ("filtered", None)])
+def test_acceleration_estimate_raw_or_filtered(acceleration, expected):
+    ts = 0.002
+    ctrl = nnsmc.make_controller("dnnsmc", acceleration=acceleration, sample_time_s=ts)
+    gain = ctrl.par[k.P_ACCEL_GAIN]
+    assert gain == (expected if expected is not None else nnsmc.estimators.lowpass_gain(40.0, ts))
+    q = np.zeros(3)
+    ctrl.step(q, np.zeros(3), q, q, q)
+    ctrl.step(q, np.array([0.01, 0.02, -0.03]), q, q, q)
+    np.testing.assert_allclose(ctrl._filter[3:6], gain * np.array([0.01, 0.02, -0.03]) / ts)
+
+
+@pytest.mark.parametrize("name, options, match", [
+    ("cnnsmc", {"learning": False, "eta": 1e-6}, "'eta' has no effect with learning = false"),
+    ("cnnsmc", {"learning": False, "learning_order": "learn_first"}, "'learning_order' has no effect"),
+    ("dnnsmc", {"acceleration": "raw", "accel_cutoff_hz": 20.0}, "'accel_cutoff_hz' has no effect with acceleration = 'raw'"),
+    ("scnnsmc", {"nominal_pose_rad": (0.1, 0.2, 0.3)}, "'nominal_pose_rad' has no effect with a simplified"),
+    ("cnnsmc", {"learning_order": "later"}, "learning_order must be one of"),
+    ("cnnsmc", {"acceleration": "exact"}, "acceleration must be one of"),
+    ("cnnsmc", {"output_scale": (1.0, 2.0, 3.0)}, "output_scale must have 2 elements"),
+    ("cnnsmc", {"output_scale": 0.0}, "output_scale must be > 0"),
+    ("cnnsmc", {"input_scale": (1.0, -1.0, 1.0)}, "input_scale must be > 0"),
+])
+def test_options_without_effect_or_out_of_range_are_refused(name, options, match):
+    with pytest.raises(nnsmc.ConfigError, match=match):
+        nnsmc.make_controller(name, **options)
+
+
+def test_presets_carry_their_reading():
+    si = nnsmc.make_controller("cnnsmc", preset="paper-si").options
+    assert (si.output_scale, si.input_scale, si.learning_order, si.acceleration, si.accel_cutoff_hz) == \
+        ((1.0, 1.0), (1.0, 1.0, 1.0), "control_first", "filtered", 40.0)
+    paper = nnsmc.make_controller("cnnsmc", preset="paper").options
+    reading = nnsmc.controllers.nnsmc.PAPER_READING
+    assert all(getattr(paper, name) == (tuple(v) if isinstance(v, tuple) else v) for name, v in reading.items())
+    assert paper.eta == si.eta == (1e-8,) * 3
+    tanh = nnsmc.make_controller("cnnsmc", output_activation="tanh").options
+    assert tanh.output_scale == (1000.0, 1000.0)
