@@ -148,15 +148,16 @@ def test_gravity_torque_is_gradient_of_potential_energy(q, payload):
 
 
 def test_gravity_torque_known_poses():
-    """Hand computations. Stretched horizontally (q = 0) the shoulder must push up (G2 > 0, joint 2
+    """Hand computations on the Puma560-derived arm (diagonal link inertias). Stretched horizontally (q = 0) the shoulder must push up (G2 > 0, joint 2
     about -y) and the elbow must hold the forearm up (G3 < 0, joint 3 about +y). Pointing straight up
     (q2 = pi/2, q3 = 0) only the upper arm's small COM offset z = 0.006 m is off the vertical."""
-    g = nnsmc.gravity_torque(ROBOT, np.zeros(3))
+    puma = nnsmc.builtin_robot("puma560")
+    g = nnsmc.gravity_torque(puma, np.zeros(3))
     assert g[0] == pytest.approx(0.0, abs=1e-12)
     # upper arm 17.4 kg at com x = 0.068; forearm 4.8 kg at com x = a2 + 0.070
     assert g[1] == pytest.approx(9.81 * (17.4 * 0.068 + 4.8 * (0.4318 + 0.070)), rel=1e-12)
     assert g[2] == pytest.approx(-9.81 * 4.8 * 0.070, rel=1e-12)
-    g_up = nnsmc.gravity_torque(ROBOT, np.array([0.0, np.pi / 2, 0.0]))
+    g_up = nnsmc.gravity_torque(puma, np.array([0.0, np.pi / 2, 0.0]))
     np.testing.assert_allclose(g_up, [0.0, -9.81 * 17.4 * 0.006, 0.0], rtol=1e-12, atol=1e-12)
 
 

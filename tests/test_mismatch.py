@@ -32,7 +32,7 @@ def test_payload_scale_scales_every_payload():
 
 
 def test_the_controller_keeps_the_nominal_model_while_the_plant_changes():
-    prep = Prepared(ExperimentConfig("cnnsmc", plant={"name": "analytic", "mass_scale": 1.3}), ROBOT)
+    prep = Prepared(ExperimentConfig("cnnsmc", plant={"name": "analytic", "mass_scale": 1.3}))
     np.testing.assert_allclose(prep.controller.m_hat, nnsmc.mass_matrix(ROBOT, [0.5, 0.5, 0.5]))
     assert prep.plant_robot.links[1].mass_kg == pytest.approx(1.3 * ROBOT.links[1].mass_kg)
     result = prep.run()
@@ -50,4 +50,4 @@ def test_bad_mismatch_exits_2(value, tmp_path):
 
 def test_bad_mismatch_in_a_config_is_named():
     with pytest.raises(nnsmc.ConfigError, match="mass_scale"):
-        Prepared(ExperimentConfig("pd", plant={"name": "analytic", "mass_scale": 0.0}), ROBOT)
+        Prepared(ExperimentConfig("pd", plant={"name": "analytic", "mass_scale": 0.0}))

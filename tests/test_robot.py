@@ -79,10 +79,10 @@ def test_config_error_is_a_value_error():
     assert issubclass(ConfigError, nnsmc.NnsmcError)
 
 
-def test_default_robot_is_valid_and_documented_values():
-    r = nnsmc.default_robot()
+@pytest.mark.parametrize("name", nnsmc.robot_names())
+def test_builtin_robots_are_valid_and_documented_values(name):
+    r = nnsmc.builtin_robot(name)
     np.testing.assert_array_equal(r.torque_limits_Nm, [220.0, 160.0, 60.0])
-    np.testing.assert_array_equal(r.arrays.mass, [10.0, 17.4, 4.8])
     assert r.payload.mass_kg == 0.0
     np.testing.assert_array_equal(r.arrays.gravity, [0.0, 0.0, -9.81])
     np.testing.assert_array_equal(r.tip_offset_m, [0.4318, 0.0, 0.0203])
@@ -130,8 +130,9 @@ def _tensor(v):
 def test_with_payload_accepts_a_float_and_keeps_the_original():
     loaded = ROBOT.with_payload(5.0)
     assert loaded.payload == Payload(5.0)
-    assert loaded.arrays.mass[2] == pytest.approx(9.8)
-    assert ROBOT.payload.mass_kg == 0.0 and ROBOT.arrays.mass[2] == 4.8
+    forearm = ROBOT.links[2].mass_kg
+    assert loaded.arrays.mass[2] == pytest.approx(forearm + 5.0)
+    assert ROBOT.payload.mass_kg == 0.0 and ROBOT.arrays.mass[2] == forearm
     unloaded = loaded.with_payload(0.0)
     for x, y in zip(unloaded.arrays, ROBOT.arrays):
         np.testing.assert_array_equal(x, y)

@@ -8,7 +8,8 @@ from .kinematics import inverse_kinematics, tip_jacobian, tip_position
 from .mjcf import to_mjcf
 from .plant import AnalyticPlant, Plant
 from .result import Result
-from .robot import Geometry, Joint, Payload, RigidBody, Robot, default_robot
+from .robot import Geometry, Joint, Payload, RigidBody, Robot
+from .robots import builtin_robot, default_robot, robot_names
 from .scenarios import Disturbance, PayloadChange, Scenario, register_scenario, scenario, scenario_names
 from .sensors import SensorConfig
 from .simulation import simulate
@@ -19,9 +20,9 @@ __version__ = "0.1.0"
 __all__ = [
     "AnalyticPlant", "ConfigError", "Controller", "Disturbance", "Geometry", "Joint", "NnsmcError",
     "PTPMove", "Payload", "PayloadChange", "Plant", "Result", "RigidBody", "Robot", "Scenario",
-    "SensorConfig", "Trajectory", "bias_torque", "controller_names",
+    "SensorConfig", "Trajectory", "bias_torque", "builtin_robot", "controller_names",
     "default_robot", "forward_dynamics", "friction_torque", "gravity_torque", "inverse_dynamics",
     "inverse_kinematics", "make_controller", "mass_matrix", "register_controller",
-    "register_scenario", "scenario", "scenario_names", "simulate", "tip_jacobian", "tip_position",
+    "register_scenario", "robot_names", "scenario", "scenario_names", "simulate", "tip_jacobian", "tip_position",
     "to_mjcf",
 ]

@@ -30,7 +30,7 @@ from .controllers import controller_names, make_controller
 from .controllers._nnsmc_kernel import nnsmc_step
 from .plant import AnalyticPlant
 from .result import SERIES
-from .robot import default_robot
+from .robots import default_robot
 from .scenarios import scenario
 from .simulation import simulate
 

@@ -9,6 +9,9 @@ from pathlib import Path
 import click
 
 from .errors import NnsmcError
+from .robots import DEFAULT_ROBOT, robot_names
+
+ROBOT_NAMES = robot_names()
 
 
 def _default_out(kind: str) -> Path:
@@ -80,10 +83,8 @@ def _progress_bar(total: int):
 
 def _run_and_report(configs, out: Path) -> None:
     from .experiment import Prepared, run_experiments
-    from .robot import default_robot
 
-    robot = default_robot()
-    total = sum(Prepared(c, robot).scenario.n_samples for c in configs)
+    total = sum(Prepared(c).scenario.n_samples for c in configs)
     bar, update = _progress_bar(total)
     try:
         summary = run_experiments(configs, out, progress=update)
@@ -100,8 +101,10 @@ def _run_and_report(configs, out: Path) -> None:
 @click.option("--controllers", default="cnnsmc,dnnsmc,scnnsmc,sdnnsmc", show_default=True,
               help="Comma-separated controller names.")
 @click.option("--duration", type=float, default=None, help="Simulated seconds (default: the scenario's).")
-@click.option("--preset", type=click.Choice(["tuned", "paper"]), default="tuned", show_default=True,
-              help="Gain preset of the neural-network controllers.")
+@click.option("--preset", type=click.Choice(["tuned", "paper", "paper-si"]), default="tuned", show_default=True,
+              help="Gain preset of the neural-network controllers (docs/CONTROLLERS.md).")
+@click.option("--robot", type=click.Choice(ROBOT_NAMES), default=DEFAULT_ROBOT, show_default=True,
+              help="The built-in arm (docs/ROBOT.md).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the initial weights (and sensor noise).")
 @click.option("--plant", type=click.Choice(["analytic", "mujoco"]), default="analytic", show_default=True,
@@ -110,8 +113,8 @@ def _run_and_report(configs, out: Path) -> None:
               help="Scale the plant's masses, friction and payloads against the controllers' nominal model.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/reproduce-TIMESTAMP).")
-def reproduce(controllers: str, duration: float | None, preset: str, seed: int, plant: str, mismatch: str,
-              out: Path | None) -> None:
+def reproduce(controllers: str, duration: float | None, preset: str, robot: str, seed: int, plant: str,
+              mismatch: str, out: Path | None) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
     from .controllers.nnsmc import NNSMCOptions
     from .experiment import ExperimentConfig
@@ -119,7 +122,7 @@ def reproduce(controllers: str, duration: float | None, preset: str, seed: int, 
     names = _controller_list(controllers)
     scen = {"name": "paper"} if duration is None else {"name": "paper", "duration_s": duration}
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
-    configs = [ExperimentConfig(n, seed=seed, scenario=scen, plant=plant_spec,
+    configs = [ExperimentConfig(n, seed=seed, robot={"name": robot}, scenario=scen, plant=plant_spec,
                                 controller_options={"preset": preset} if _takes_preset(n, NNSMCOptions) else {})
                for n in names]
     _run_and_report(configs, out if out is not None else _default_out("reproduce"))
@@ -156,21 +159,24 @@ def _takes_preset(name: str, options_type: type) -> bool:
 @click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F",
               help="Scale the plant's masses, friction and payloads against the controllers' nominal model.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of every run.")
+@click.option("--robot", type=click.Choice(ROBOT_NAMES), default=DEFAULT_ROBOT, show_default=True,
+              help="The built-in arm (docs/ROBOT.md).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/compare-TIMESTAMP).")
-def compare(controllers: str | None, plant: str, mismatch: str, seed: int, out: Path | None) -> None:
+def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot: str, out: Path | None) -> None:
     """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
     from .controllers import controller_names
     from .experiment import COMPARE_SCENARIOS, run_comparison
+    from .robots import builtin_robot
     from .scenarios import scenario
 
     names = _controller_list(controllers) or controller_names()
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
     out = out if out is not None else _default_out("compare")
-    total = len(names) * sum(scenario(s).n_samples for s in COMPARE_SCENARIOS)
+    total = len(names) * sum(scenario(s, builtin_robot(robot)).n_samples for s in COMPARE_SCENARIOS)
     bar, update = _progress_bar(total)
     try:
-        run_comparison(names, out, plant=plant_spec, seed=seed, progress=update)
+        run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=update)
     finally:
         bar.close()
     click.echo((out / "compare.md").read_text())

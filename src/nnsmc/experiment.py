@@ -21,7 +21,8 @@ from .errors import ConfigError
 from .plant import AnalyticPlant, Plant
 from .plotting import FigureQueue, plot_joints, plot_tip_error
 from .result import Result
-from .robot import Robot, default_robot
+from .robot import Robot
+from .robots import DEFAULT_ROBOT, builtin_robot
 from .scenarios import scenario, with_payload_scale
 from .sensors import SensorConfig
 from .simulation import simulate
@@ -29,7 +30,8 @@ from .simulation import simulate
 MISMATCH = ("mass_scale", "friction_scale", "payload_scale")
 PLANT_OPTIONS = {"analytic": ("substeps", *MISMATCH), "mujoco": ("substeps", "coulomb", *MISMATCH)}
 PLANTS = tuple(PLANT_OPTIONS)
-CONFIG_KEYS = ("controller", "seed", "controller_options", "scenario", "plant", "sensor")
+CONFIG_KEYS = ("controller", "seed", "robot", "controller_options", "scenario", "plant", "sensor")
+ROBOT_KEYS = ("name",)
 
 # Section 2.2 of the paper, as reported (strings: the paper gives ranges and words, not only numbers)
 PAPER_REPORTED: dict[str, dict[str, str]] = {
@@ -46,10 +48,12 @@ PAPER_REPORTED: dict[str, dict[str, str]] = {
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """One run: controller and its options, seed, scenario (name and options), plant, sensor."""
+    """One run: controller and its options, seed, robot (a built-in name), scenario (name and
+    options), plant, sensor."""
 
     controller: str
     seed: int = 0
+    robot: dict[str, Any] = field(default_factory=lambda: {"name": DEFAULT_ROBOT})
     controller_options: dict[str, Any] = field(default_factory=dict)
     scenario: dict[str, Any] = field(default_factory=lambda: {"name": "paper"})
     plant: dict[str, Any] = field(default_factory=lambda: {"name": "analytic"})
@@ -60,7 +64,7 @@ class ExperimentConfig:
         reject_unknown("key", data, CONFIG_KEYS, f" in {source}")
         if "controller" not in data:
             raise ConfigError(f"{source} must name a controller (one of {controller_names()})")
-        for table in ("controller_options", "scenario", "plant", "sensor"):
+        for table in ("robot", "controller_options", "scenario", "plant", "sensor"):
             if table in data and not isinstance(data[table], dict):
                 raise ConfigError(f"[{table}] in {source} must be a table, got {data[table]!r}")
         seed = integer("seed", data.get("seed", 0), low=0)
@@ -68,7 +72,10 @@ class ExperimentConfig:
         scen.setdefault("name", "paper")
         plant = dict(data.get("plant", {}))
         plant.setdefault("name", "analytic")
-        return cls(controller=str(data["controller"]), seed=seed,
+        robot = dict(data.get("robot", {}))
+        reject_unknown("key", robot, ROBOT_KEYS, f" in [robot] of {source}")
+        robot.setdefault("name", DEFAULT_ROBOT)
+        return cls(controller=str(data["controller"]), seed=seed, robot=robot,
                    controller_options=dict(data.get("controller_options", {})),
                    scenario=scen, plant=plant, sensor=dict(data.get("sensor", {})))
 
@@ -104,16 +111,21 @@ def build_sensor(spec: dict[str, Any]) -> SensorConfig:
     return SensorConfig(**spec)
 
 
+def build_robot(spec: dict[str, Any]) -> Robot:
+    """The nominal arm of an experiment's [robot] table (a built-in name; docs/ROBOT.md)."""
+    return builtin_robot(spec.get("name", DEFAULT_ROBOT))
+
+
 @dataclass
 class Prepared:
     """A validated experiment, ready to run (everything built before any run starts)."""
 
     config: ExperimentConfig
-    robot: Robot
 
     def __post_init__(self) -> None:
+        self.robot = build_robot(self.config.robot)
         scen_options = dict(self.config.scenario)
-        self.scenario = with_payload_scale(scenario(scen_options.pop("name"), **scen_options),
+        self.scenario = with_payload_scale(scenario(scen_options.pop("name"), robot=self.robot, **scen_options),
                                            self.config.plant.get("payload_scale", 1.0))
         self.plant_robot = true_robot(self.robot, self.config.plant)
         self.controller = make_controller(self.config.controller, self.robot, seed=self.config.seed,
@@ -162,14 +174,14 @@ def write_json(path: Path, data: Any) -> Path:
 def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
                     progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
     """Run each configuration (validated all first), write every output into `out`, return the summary."""
-    robot = default_robot()
-    prepared = [Prepared(c, robot) for c in configs]
+    prepared = [Prepared(c) for c in configs]
     names = [p.config.controller for p in prepared]
     if len(set(names)) != len(names):
         raise ConfigError(f"each controller may appear once, got {names}")
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, Result] = {}
     summary: dict[str, Any] = {"scenario": prepared[0].scenario.name,
+                               "robot": prepared[0].config.robot.get("name", DEFAULT_ROBOT),
                                "plant": prepared[0].config.plant.get("name", "analytic"),
                                "controllers": {}}
     with FigureQueue() as figures:
@@ -179,11 +191,12 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
             result = prep.run(callback)
             result.save(out / f"{name}.npz")
             results[name] = result
-            entry = metrics.summary(result, robot.torque_limits_Nm)
+            entry = metrics.summary(result, prep.robot.torque_limits_Nm)
             timing = step_timing(prep.controller, result)
             entry["step_time_us"] = timing["median_us"]
             entry["step_time_p99_us"] = timing["p99_us"]
-            entry["config"] = {"seed": prep.config.seed, "controller": prep.controller.describe(),
+            entry["config"] = {"seed": prep.config.seed, "robot": prep.config.robot,
+                               "controller": prep.controller.describe(),
                                "scenario": prep.config.scenario, "plant": prep.config.plant,
                                "sensor": vars(prep.sensor)}
             summary["controllers"][name] = entry
@@ -191,7 +204,8 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
             figures.draw(plot_tip_error, {name: result}, out / f"{name}_tip_error.png",
                          title=f"{name.upper()}: tip error, {prep.scenario.name} scenario")
             figures.draw(plot_joints, result, out / f"{name}_joints.png",
-                         title=f"{name.upper()}: joint errors and torques", torque_limits_Nm=robot.torque_limits_Nm)
+                         title=f"{name.upper()}: joint errors and torques",
+                         torque_limits_Nm=prep.robot.torque_limits_Nm)
         (out / "summary.md").write_text(summary_markdown(summary))
         if len(results) > 1:
             figures.draw(plot_tip_error, results, out / "all_tip_error.png", title="tip error of every controller")
@@ -216,7 +230,8 @@ def summary_markdown(summary: dict[str, Any]) -> str:
             ("load-change settling time [s]", "load_settling_time_s", "load_settle"),
             ("steady-state error [mm]", "steady_state_error_mm", "steady"),
             ("controller step [us]", "step_time_us", "step")]
-    lines = [f"# Results: scenario `{summary['scenario']}`, plant `{summary['plant']}`", "",
+    lines = [f"# Results: scenario `{summary['scenario']}`, robot `{summary['robot']}`, plant `{summary['plant']}`",
+             "",
              "Measured here / reported by the paper (Section 2.2). Settling: the tip error stays within "
              "0.1 mm for the rest of the phase (docs/METRICS.md).", ""]
     names = list(summary["controllers"])
@@ -312,17 +327,18 @@ def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]
 
 
 def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, Any], seed: int = 0,
+                   robot: str = DEFAULT_ROBOT,
                    progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
     """Each controller (its default preset) through each comparison scenario; each scenario's outputs
     in out/SCENARIO/ as for reproduce, and out/compare.md."""
     summaries = {}
-    configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, scenario={"name": scen}, plant=plant)
+    configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, robot={"name": robot}, scenario={"name": scen},
+                                                   plant=plant)
                                   for n in controllers]
                            for scen in COMPARE_SCENARIOS}
-    robot = default_robot()
     for configs in configs_by_scenario.values():     # validate everything before the first run
         for c in configs:
-            Prepared(c, robot)
+            Prepared(c)
     for scen, configs in configs_by_scenario.items():
         summaries[scen] = run_experiments(configs, out / scen, progress=progress)
     (out / "compare.md").write_text(compare_markdown(summaries, plant))

@@ -258,26 +258,3 @@ class Robot:
 def _shifted(inertia_com: np.ndarray, mass: float, offset: np.ndarray) -> np.ndarray:
     """Inertia about a point displaced by -offset from the centre of mass (parallel-axis theorem)."""
     return inertia_com + mass * (offset @ offset * np.eye(3) - np.outer(offset, offset))
-
-
-def default_robot() -> Robot:
-    """The documented default arm (docs/ROBOT.md): Puma560 links 1-3 (Corke & Armstrong-Helouvry 1994)
-    re-expressed in this package's frames, with direct-drive rotors and Dynaserv motor limits."""
-    rev = 2.0 * np.pi
-    return Robot(
-        geometry=Geometry(),
-        links=(
-            # Waist column: Puma560 gives only I_zz = 0.35; a 10 kg aluminium column on the axis.
-            RigidBody(10.0, (0.0, 0.0, 0.3), (0.25, 0.25, 0.35, 0.0, 0.0, 0.0)),
-            # Upper arm: Puma560 link 2, m = 17.4 kg, r = (-0.3638, 0.006, 0.2275) from the elbow.
-            RigidBody(17.4, (0.068, 0.2275, 0.006), (0.13, 0.539, 0.524, 0.0, 0.0, 0.0)),
-            # Forearm: Puma560 link 3, m = 4.8 kg, r = (-0.0203, -0.0141, 0.070) in DH frame 3; its
-            # published I_yy = 0.086 breaks the triangle inequality, so 0.076 is used (docs/ROBOT.md).
-            RigidBody(4.8, (0.070, -0.0141, 0.0), (0.0125, 0.076, 0.066, 0.0, 0.0, 0.0)),
-        ),
-        joints=(
-            Joint(0.10, 2.0, 3.0, 220.0, 1.0 * rev, (-2.8, 2.8)),
-            Joint(0.06, 1.5, 2.0, 160.0, 1.5 * rev, (-1.6, 2.6)),
-            Joint(0.02, 0.5, 1.0, 60.0, 2.0 * rev, (-2.6, 2.6)),
-        ),
-    )

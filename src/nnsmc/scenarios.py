@@ -1,7 +1,8 @@
 """Scenarios: what happens during a run (reference trajectory, payload changes, disturbances, duration).
 
-Scenarios are registered by name; `scenario(name, **options)` builds one, rejecting unknown options.
-Events take effect at the first control sample at or after their time.
+Scenarios are registered by name; `scenario(name, robot=None, **options)` builds one for `robot` (the
+default arm if None), which sizes what depends on the arm (speeds, payloads, the circle), rejecting
+unknown options. Events take effect at the first control sample at or after their time.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ import numpy as np
 
 from ._validation import as_tuple, finite_float, integer, positive_float, reject_unknown, vector
 from .errors import ConfigError
-from .robot import Payload, Robot, default_robot
+from .robot import Payload, Robot
+from .robots import default_robot
 from .trajectory import PTPMove, TipCircle, Trajectory, ptp_duration
 
 DEFAULT_SAMPLE_TIME_S = 0.002
@@ -116,7 +118,8 @@ _REGISTRY: dict[str, ScenarioFactory] = {}
 
 
 def register_scenario(name: str) -> Callable[[ScenarioFactory], ScenarioFactory]:
-    """Decorator: register a factory taking keyword-only options and returning a Scenario."""
+    """Decorator: register a factory `factory(robot, *, **options) -> Scenario` (the robot it is
+    built for, then keyword-only options)."""
     def decorate(factory: ScenarioFactory) -> ScenarioFactory:
         _REGISTRY[name] = factory
         return factory
@@ -127,39 +130,55 @@ def scenario_names() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def scenario(name: str, **options: object) -> Scenario:
-    """Build the registered scenario `name` with the given options."""
+def scenario(name: str, robot: Robot | None = None, **options: object) -> Scenario:
+    """Build the registered scenario `name` for `robot` (default_robot() if None) with the options."""
     if name not in _REGISTRY:
         raise ConfigError(f"unknown scenario {name!r}; known: {scenario_names()}")
     factory = _REGISTRY[name]
-    reject_unknown("option", options, inspect.signature(factory).parameters, f" for scenario {name!r}")
-    return factory(**options)
+    allowed = [p for p in inspect.signature(factory).parameters if p != "robot"]
+    reject_unknown("option", options, allowed, f" for scenario {name!r}")
+    return factory(robot if robot is not None else default_robot(), **options)
 
 
-def _move(goal: np.ndarray, move_duration_s: float | None, speed_fraction: float) -> PTPMove:
+def _move(robot: Robot, goal: np.ndarray, move_duration_s: float | None, speed_fraction: float) -> PTPMove:
     """The PTP move from rest at 0 to goal: over move_duration_s, or, if None, as fast as
-    speed_fraction of the default arm's joint speed limits allows."""
+    speed_fraction of the robot's joint speed limits allows."""
     if move_duration_s is None:
         fraction = finite_float("speed_fraction", speed_fraction, low=0.0, low_inclusive=False, high=1.0)
-        move_duration_s = ptp_duration(np.zeros(3), goal, fraction * default_robot().speed_limits_rad_s)
+        move_duration_s = ptp_duration(np.zeros(3), goal, fraction * robot.speed_limits_rad_s)
     return PTPMove(0.0, move_duration_s, as_tuple(goal))
 
 
-def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float) -> float:
-    """Tip point mass (kg) whose own gravity torque at pose q equals `fraction` of the motor's maximal
-    torque at the joint where that ratio is highest (the "most loaded joint")."""
+LOAD_TORQUES = ("payload", "total")
+
+
+def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float, load_torque: str = "payload") -> float:
+    """Tip point mass (kg) that loads the most loaded joint at pose q to `fraction` of its motor's
+    maximal torque. load_torque "payload": the payload's own gravity torque is that fraction;
+    "total": the payload's plus the arm's own gravity torque is (the paper's "80 % of the maximal
+    torque on the robot tip" read either way, READING-NOTES 10)."""
     from .dynamics import gravity_torque
 
     fraction = finite_float("load_fraction", fraction, low=0.0, high=1.0)
-    per_kg = np.abs(gravity_torque(robot.with_payload(1.0), q) - gravity_torque(robot.with_payload(0.0), q))
-    ratio = per_kg / robot.torque_limits_Nm
-    if np.max(ratio) <= 0.0:
+    if load_torque not in LOAD_TORQUES:
+        raise ConfigError(f"load_torque must be one of {list(LOAD_TORQUES)}, got {load_torque!r}")
+    arm = gravity_torque(robot.with_payload(0.0), q)
+    per_kg = gravity_torque(robot.with_payload(1.0), q) - arm
+    loaded = np.abs(per_kg) > 0.0
+    if not np.any(loaded):
         raise ConfigError(f"a tip payload exerts no gravity torque at q = {q.tolist()}")
-    return float(fraction / np.max(ratio))
+    own = np.sign(per_kg) * arm if load_torque == "total" else np.zeros(3)
+    # s_j (G_arm_j + m g_j) = fraction * limit_j, s_j = sign(g_j): the smallest m over the joints
+    masses = (fraction * robot.torque_limits_Nm - own)[loaded] / np.abs(per_kg[loaded])
+    mass = float(np.min(masses))
+    if mass < 0.0:
+        raise ConfigError(f"the arm's own gravity at q = {q.tolist()} already exceeds {fraction:g} of a motor's "
+                          f"maximal torque: no payload gives load_fraction = {fraction:g} with load_torque = 'total'")
+    return mass
 
 
 @register_scenario("ptp")
-def _ptp(*, goal_rad: float = 1.0, move_duration_s: float | None = 1.0, speed_fraction: float = 1.0,
+def _ptp(robot: Robot, *, goal_rad: float = 1.0, move_duration_s: float | None = 1.0, speed_fraction: float = 1.0,
          payload_kg: float = 5.0,
          payload_time_s: float = 3.0, duration_s: float = 6.0,
          sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
@@ -168,14 +187,14 @@ def _ptp(*, goal_rad: float = 1.0, move_duration_s: float | None = 1.0, speed_fr
     return Scenario(
         name="ptp",
         duration_s=duration_s,
-        trajectory=Trajectory((0.0, 0.0, 0.0), (_move(goal, move_duration_s, speed_fraction),)),
+        trajectory=Trajectory((0.0, 0.0, 0.0), (_move(robot, goal, move_duration_s, speed_fraction),)),
         payload_changes=(PayloadChange(payload_time_s, Payload(payload_kg)),),
         sample_time_s=sample_time_s,
     )
 
 
 @register_scenario("hold")
-def _hold(*, q_rad: float = 1.0, payload_kg: float = 0.0, payload_time_s: float = 0.0,
+def _hold(robot: Robot, *, q_rad: float = 1.0, payload_kg: float = 0.0, payload_time_s: float = 0.0,
           duration_s: float = 2.0, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """Hold the start pose q_rad (no motion); the payload is put on at payload_time_s (0: from the start)."""
     q = as_tuple(vector("q_rad", q_rad, 3))
@@ -193,38 +212,37 @@ def _hold(*, q_rad: float = 1.0, payload_kg: float = 0.0, payload_time_s: float 
 
 
 @register_scenario("paper")
-def _paper(*, goal_rad: float = 1.0, move_duration_s: float | None = 1.0, speed_fraction: float = 1.0,
-           load_fraction: float = 0.8,
+def _paper(robot: Robot, *, goal_rad: float = 1.0, move_duration_s: float | None = 1.0,
+           speed_fraction: float = 1.0, load_fraction: float = 0.8, load_torque: str = "payload",
            payload_kg: float | None = None, first_change_s: float = 5.0, change_interval_s: float = 5.0,
            n_changes: int = 4, duration_s: float = 25.0,
            sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """Section 2 of the paper: PTP of all joints from 0 to 1 rad, then at rest the payload is put on
     and taken off n_changes times. The payload mass defaults to load_fraction (80 %) of the most
-    loaded motor's maximal torque at the goal pose (payload_for_load_fraction)."""
+    loaded motor's maximal torque at the goal pose, read as load_torque (payload_for_load_fraction)."""
     goal = vector("goal_rad", goal_rad, 3)
     n_changes = integer("n_changes", n_changes, low=1)
     change_interval_s = positive_float("change_interval_s", change_interval_s)
-    mass = (payload_for_load_fraction(default_robot(), goal, load_fraction) if payload_kg is None
+    mass = (payload_for_load_fraction(robot, goal, load_fraction, load_torque) if payload_kg is None
             else positive_float("payload_kg", payload_kg))
     changes = tuple(PayloadChange(first_change_s + i * change_interval_s, Payload(mass if i % 2 == 0 else 0.0))
                     for i in range(n_changes))
     return Scenario(
         name="paper",
         duration_s=duration_s,
-        trajectory=Trajectory((0.0, 0.0, 0.0), (_move(goal, move_duration_s, speed_fraction),)),
+        trajectory=Trajectory((0.0, 0.0, 0.0), (_move(robot, goal, move_duration_s, speed_fraction),)),
         payload_changes=changes,
         sample_time_s=sample_time_s,
     )
 
 
 @register_scenario("circle")
-def _circle(*, radius_m: float = 0.1, period_s: float = 2.0, laps: float = 2.0,
+def _circle(robot: Robot, *, radius_m: float = 0.1, period_s: float = 2.0, laps: float = 2.0,
             centre_q_rad: tuple[float, float, float] = (1.0, 1.0, 1.5),
             payload_kg: float = 0.0, duration_s: float = 7.0, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """Tracking: the tip follows a vertical circle of radius_m, centred on the tip at joint angles
     centre_q_rad, in the vertical plane through the waist axis and that centre, from rest, for `laps`
     turns of period_s, with a constant tip payload (0 by default)."""
-    robot = default_robot()
     q_c = vector("centre_q_rad", centre_q_rad, 3)
     from .kinematics import tip_position
 

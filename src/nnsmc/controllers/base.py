@@ -17,7 +17,8 @@ import numpy as np
 
 from .._validation import integer, positive_float, reject_unknown
 from ..errors import ConfigError
-from ..robot import Robot, default_robot
+from ..robot import Robot
+from ..robots import default_robot
 from ..scenarios import DEFAULT_SAMPLE_TIME_S
 
 

@@ -10,7 +10,6 @@ from pathlib import Path
 import pandas as pd
 
 from ..errors import ConfigError
-from ..robot import default_robot
 from .report import write_report
 from .runner import run_one
 from .spec import Run, Sweep, prepare
@@ -36,10 +35,9 @@ def validate(sweep: Sweep, runs: list[Run], *, max_runs: int | None = None, yes:
     if len(runs) > limit and not yes:
         raise ConfigError(f"the sweep has {len(runs)} runs, more than the maximum {limit}; pass --yes to run "
                           f"it anyway, or raise --max-runs / max_runs")
-    robot = default_robot()
     for run in runs:
         try:
-            prepare(sweep.base, run.values, robot)
+            prepare(sweep.base, run.values)
         except ConfigError as exc:
             raise ConfigError(f"run {run.index} ({run.values}): {exc}") from None
 

@@ -9,7 +9,6 @@ import time
 from typing import Any
 
 from .. import metrics
-from ..robot import default_robot
 from .spec import Run, prepare
 
 # the summary's nested per-phase records are left out: their values are in the flattened lists
@@ -45,8 +44,8 @@ def identity_row(base: dict[str, Any], run: Run) -> dict[str, Any]:
 
 def summarize(base: dict[str, Any], run: Run) -> dict[str, Any]:
     """Execute one run and return its summary (metrics.summary); bad input or a failure raises."""
-    robot = default_robot()
-    return metrics.summary(prepare(base, run.values, robot).run(), robot.torque_limits_Nm)
+    prepared = prepare(base, run.values)
+    return metrics.summary(prepared.run(), prepared.robot.torque_limits_Nm)
 
 
 def run_one(base: dict[str, Any], run: Run) -> dict[str, Any]:

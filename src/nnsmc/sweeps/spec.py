@@ -38,9 +38,8 @@ import numpy as np
 from .._validation import integer, read_toml, reject_unknown
 from ..errors import ConfigError
 from ..experiment import ExperimentConfig, Prepared
-from ..robot import Robot
 
-TABLES = ("controller_options", "scenario", "plant", "sensor")
+TABLES = ("robot", "controller_options", "scenario", "plant", "sensor")
 SWEEP_KEYS = ("max_runs", "base", "grid", "random")
 RANDOM_KEYS = ("samples", "seed", "axes")
 DISTRIBUTIONS = ("uniform", "loguniform", "integers", "choice")
@@ -181,10 +180,10 @@ def experiment_for(base: dict[str, Any], values: dict[str, Any]) -> tuple[Experi
     return ExperimentConfig.from_dict(data, source="sweep run"), scales
 
 
-def prepare(base: dict[str, Any], values: dict[str, Any], robot: Robot) -> Prepared:
+def prepare(base: dict[str, Any], values: dict[str, Any]) -> Prepared:
     """The run, validated and built; gain_scale factors multiply the controller's resolved option."""
     config, scales = experiment_for(base, values)
-    prepared = Prepared(config, robot)
+    prepared = Prepared(config)
     if not scales:
         return prepared
     options = dict(config.controller_options)
@@ -200,5 +199,5 @@ def prepare(base: dict[str, Any], values: dict[str, Any], robot: Robot) -> Prepa
                               f"option {option!r}")
         scaled = np.asarray(current) * factor
         options[option] = float(scaled) if scaled.ndim == 0 else tuple(float(v) for v in scaled)
-    return Prepared(ExperimentConfig(config.controller, config.seed, options, config.scenario, config.plant,
-                                     config.sensor), robot)
+    return Prepared(ExperimentConfig(config.controller, config.seed, config.robot, options, config.scenario,
+                                     config.plant, config.sensor))

@@ -1,0 +1,148 @@
+"""The built-in arms (robots.py): the solids the direct-drive arm is assembled from, checked against
+MuJoCo's own inertia computation, and every built-in arm's dynamics checked against MuJoCo, for
+symmetry, positive definiteness and energy conservation."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+import pytest
+
+import nnsmc
+from nnsmc.dynamics import kinetic_energy, potential_energy
+from nnsmc.integrators import _integrate_held
+from nnsmc.robots import DirectDriveMotor, Solid, aluminium_tube, hollow_cylinder, rigid_body
+from _helpers import close_rel, mujoco_forward, mujoco_model
+
+ROBOTS = nnsmc.robot_names()
+
+
+def _mujoco_cylinder_inertia(mass: float, radius: float, length: float, axis: str) -> np.ndarray:
+    """Principal inertia MuJoCo computes from a solid cylinder geom along `axis`."""
+    fromto = {"x": f"{-length / 2} 0 0 {length / 2} 0 0", "y": f"0 {-length / 2} 0 0 {length / 2} 0",
+              "z": f"0 0 {-length / 2} 0 0 {length / 2}"}[axis]
+    model = mujoco.MjModel.from_xml_string(
+        f'<mujoco><worldbody><body><freejoint/><geom type="cylinder" fromto="{fromto}" size="{radius}" '
+        f'mass="{mass}"/></body></worldbody></mujoco>')
+    quat = model.body_iquat[1]
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    rot = rot.reshape(3, 3)
+    return rot @ np.diag(model.body_inertia[1]) @ rot.T
+
+
+@pytest.mark.parametrize("axis", ["x", "y", "z"])
+def test_solid_cylinder_inertia_equals_mujocos(axis):
+    ours = hollow_cylinder(3.0, 0.07, 0.0, 0.4, (0.0, 0.0, 0.0), axis).inertia_kgm2
+    np.testing.assert_allclose(ours, _mujoco_cylinder_inertia(3.0, 0.07, 0.4, axis), rtol=1e-9, atol=1e-12)
+
+
+def test_hollow_cylinder_is_the_outer_solid_less_the_core():
+    ro, ri, length, density = 0.05, 0.04, 0.3, 2700.0
+    solid = lambda r: hollow_cylinder(density * np.pi * r * r * length, r, 0.0, length, (0, 0, 0), "x")
+    hollow = aluminium_tube(2 * ro, ro - ri, (-length / 2, 0.0, 0.0), "x", length)
+    np.testing.assert_allclose(hollow.mass_kg, solid(ro).mass_kg - solid(ri).mass_kg, rtol=1e-12)
+    np.testing.assert_allclose(hollow.inertia_kgm2, solid(ro).inertia_kgm2 - solid(ri).inertia_kgm2, rtol=1e-9)
+    np.testing.assert_allclose(hollow.com_m, 0.0, atol=1e-15)
+
+
+def test_rigid_body_merges_solids_by_the_parallel_axis_theorem():
+    a = Solid(2.0, np.array([0.1, 0.0, 0.0]), np.diag([0.01, 0.02, 0.03]))
+    b = Solid(1.0, np.array([0.4, 0.2, 0.0]), np.diag([0.005, 0.005, 0.005]))
+    body = rigid_body([a, b])
+    com = (2.0 * a.com_m + 1.0 * b.com_m) / 3.0
+    assert body.mass_kg == pytest.approx(3.0)
+    np.testing.assert_allclose(body.com_m, com, rtol=1e-14)
+    # inertia about the origin is additive: I_o = sum(I_c + m (|r|^2 1 - r r^T)) with r from the origin
+    about_origin = lambda m, c, i: i + m * (c @ c * np.eye(3) - np.outer(c, c))
+    np.testing.assert_allclose(about_origin(3.0, com, body.inertia_matrix),
+                               about_origin(2.0, a.com_m, a.inertia_kgm2) + about_origin(1.0, b.com_m, b.inertia_kgm2),
+                               rtol=1e-12)
+
+
+def test_motor_sizing_follows_its_rule():
+    m = DirectDriveMotor(160.0)
+    assert m.mass_kg == pytest.approx(160.0 / DirectDriveMotor.TORQUE_PER_KG)
+    assert m.diameter_m == pytest.approx(0.16 * (160.0 / 60.0) ** (1 / 3))
+    rotor = m.rotor((0.0, 0.0, 0.0), "y")
+    assert rotor.inertia_kgm2[1, 1] == pytest.approx(m.rotor_inertia_kgm2)
+    assert rotor.mass_kg + m.stator((0, 0, 0), "y").mass_kg == pytest.approx(m.mass_kg)
+
+
+def test_direct_drive_arm_carries_each_motor_at_its_joint():
+    dd, puma = nnsmc.builtin_robot("direct-drive"), nnsmc.builtin_robot("puma560")
+    assert all(j.rotor_inertia_kgm2 == 0.0 for j in dd.joints)      # rotors are solids of their links
+    elbow_stator = DirectDriveMotor(60.0).stator((0, 0, 0), "y").mass_kg
+    upper = dd.links[1]
+    # the elbow stator rides at the end of the upper arm: the upper arm's centre is pulled outwards
+    assert upper.mass_kg > elbow_stator and upper.com_m[0] > 0.4 * dd.geometry.upper_arm_m
+    # no counterweight: the unloaded forearm is heavier about the elbow than the Puma-derived one,
+    # so the paper's payload multiplies the elbow inertia far less
+    q = np.ones(3)
+    payload = nnsmc.scenarios.payload_for_load_fraction(dd, q, 0.8)
+    ratio = lambda r: nnsmc.mass_matrix(r.with_payload(payload), q)[2, 2] / nnsmc.mass_matrix(r, q)[2, 2]
+    assert ratio(dd) < 10.0 < 18.0 < ratio(puma)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_every_builtin_arm_agrees_with_mujoco_and_is_physical(name):
+    rng = np.random.default_rng(0)
+    for payload in (0.0, 7.5):
+        robot = nnsmc.builtin_robot(name).with_payload(payload)
+        model, data = mujoco_model(robot)
+        for _ in range(20):
+            q, qd = rng.uniform(-2.5, 2.5, 3), rng.uniform(-4, 4, 3)
+            mujoco_forward(model, data, q, qd)
+            m_ref, bias_ref = np.zeros((3, 3)), np.zeros(3)
+            mujoco.mj_fullM(model, data, m_ref)
+            mujoco.mj_rne(model, data, 0, bias_ref)
+            m = nnsmc.mass_matrix(robot, q)
+            np.testing.assert_array_equal(m, m.T)
+            assert np.linalg.eigvalsh(m).min() > 0
+            assert close_rel(m, m_ref, 1e-9), (m, m_ref)
+            assert close_rel(nnsmc.bias_torque(robot, q, qd), bias_ref, 1e-9)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_every_builtin_arm_conserves_energy_unforced_and_frictionless(name):
+    robot = nnsmc.builtin_robot(name).without_friction().with_payload(3.0)
+    energy = lambda q, qd: kinetic_energy(robot, q, qd) + potential_energy(robot, q)
+    q, qd = np.array([0.3, 0.9, -0.4]), np.array([1.0, -2.0, 3.0])
+    e0, drift = energy(q, qd), 0.0
+    for _ in range(500):                                  # 10 s in 20 ms chunks
+        q, qd = _integrate_held(robot.arrays, q, qd, np.zeros(3), 0.02, 40)
+        drift = max(drift, abs(energy(q, qd) - e0))
+    assert drift <= 1e-6 * abs(e0)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("load_torque", ["payload", "total"])
+def test_paper_payload_loads_the_most_loaded_motor_to_the_fraction(name, load_torque):
+    """Eq. reading of "80 % of the maximal torque on the robot tip": the payload's own gravity torque,
+    or the payload's plus the arm's, is 80 % of the motor limit at the most loaded joint, at most
+    80 % at the others."""
+    robot = nnsmc.builtin_robot(name)
+    q = np.ones(3)
+    mass = nnsmc.scenarios.payload_for_load_fraction(robot, q, 0.8, load_torque)
+    arm = nnsmc.gravity_torque(robot, q)
+    payload_torque = nnsmc.gravity_torque(robot.with_payload(mass), q) - arm
+    load = np.abs(payload_torque + (arm if load_torque == "total" else 0.0)) / robot.torque_limits_Nm
+    assert load.max() == pytest.approx(0.8, rel=1e-12)
+    scen = nnsmc.scenario("paper", robot=robot, load_torque=load_torque)
+    assert scen.payload_changes[0].payload.mass_kg == pytest.approx(mass)
+
+
+def test_scenarios_are_sized_from_the_robot_they_are_built_for():
+    dd, puma = nnsmc.builtin_robot("direct-drive"), nnsmc.builtin_robot("puma560")
+    mass = lambda r: nnsmc.scenario("paper", robot=r).payload_changes[0].payload.mass_kg
+    assert mass(dd) == pytest.approx(nnsmc.scenarios.payload_for_load_fraction(dd, np.ones(3), 0.8))
+    # the direct-drive forearm's own gravity counts in the "total" reading: a lighter payload
+    assert nnsmc.scenario("paper", robot=dd, load_torque="total").payload_changes[0].payload.mass_kg < mass(dd)
+    slow = dd.scaled(mass=1.0)
+    slow = replace(slow, joints=tuple(replace(j, speed_limit_rad_s=0.5) for j in slow.joints))
+    assert nnsmc.scenario("ptp", robot=slow, move_duration_s=None).trajectory.end_s > \
+        nnsmc.scenario("ptp", robot=puma, move_duration_s=None).trajectory.end_s
+    with pytest.raises(nnsmc.ConfigError, match="load_torque must be one of"):
+        nnsmc.scenario("paper", robot=dd, load_torque="arm")
