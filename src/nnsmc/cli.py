@@ -261,8 +261,10 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
               help="Most candidates one descent asks for.")
 @click.option("--check", type=click.IntRange(min=0), default=100, show_default=True,
               help="Score the start and the result on this many seeds after the tuning seeds (0: none).")
+@click.option("--robot", type=click.Choice(ROBOT_NAMES), default=DEFAULT_ROBOT, show_default=True,
+              help="The built-in arm the runs are scored on (docs/ROBOT.md).")
 def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, samples: int, starts: int,
-         budget: int, check: int) -> None:
+         budget: int, check: int, robot: str) -> None:
     """Search each controller's gains from its defaults by the one procedure of docs/TUNING.md."""
     from tqdm import tqdm
 
@@ -284,7 +286,8 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     try:
         for name in names:
             with tqdm(total=runs_per_controller(procedure), desc=name, unit="run", dynamic_ncols=True) as bar:
-                result = tune_controller(name, executor, procedure, log=out / f"{name}.jsonl", progress=bar.update)
+                result = tune_controller(name, executor, procedure, robot=robot, log=out / f"{name}.jsonl",
+                                         progress=bar.update)
                 bar.total = bar.n
             if check_seeds:
                 with tqdm(total=2 * len(check_seeds) * len(SCORED_SCENARIOS), desc=f"{name} held out", unit="run",

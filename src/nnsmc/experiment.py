@@ -18,6 +18,7 @@ from . import metrics
 from ._validation import integer, read_toml, reject_unknown
 from .controllers import controller_names, make_controller
 from .errors import ConfigError
+from .paper import PAPER_REPORTED, paper_distance
 from .plant import AnalyticPlant, Plant
 from .plotting import FigureQueue, plot_joints, plot_tip_error
 from .result import Result
@@ -32,19 +33,6 @@ PLANT_OPTIONS = {"analytic": ("substeps", *MISMATCH), "mujoco": ("substeps", "co
 PLANTS = tuple(PLANT_OPTIONS)
 CONFIG_KEYS = ("controller", "seed", "robot", "controller_options", "scenario", "plant", "sensor")
 ROBOT_KEYS = ("name",)
-
-# Section 2.2 of the paper, as reported (strings: the paper gives ranges and words, not only numbers)
-PAPER_REPORTED: dict[str, dict[str, str]] = {
-    "cnnsmc": {"ptp_peak": "4", "ptp_settle": "2", "load_peak": "4-5", "load_settle": "1",
-               "steady": "practically zero", "step": "1750 (with kinematics, interpolation)"},
-    "dnnsmc": {"ptp_peak": "16", "ptp_settle": "longer than CNNSMC", "load_peak": "4-5", "load_settle": "2",
-               "steady": "almost zero", "step": "1050 (all three axes)"},
-    "scnnsmc": {"ptp_peak": "32", "ptp_settle": "about 5", "load_peak": "66 falling to 5",
-                "load_settle": "2", "steady": "falls over the experiment", "step": "not given"},
-    "sdnnsmc": {"ptp_peak": "18", "ptp_settle": "not given", "load_peak": "10-17", "load_settle": "5",
-                "steady": "0.5-1", "step": "not given"},
-}
-
 
 @dataclass(frozen=True)
 class ExperimentConfig:
@@ -192,6 +180,8 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
             result.save(out / f"{name}.npz")
             results[name] = result
             entry = metrics.summary(result, prep.robot.torque_limits_Nm)
+            if prep.scenario.name == "paper":
+                entry["paper_distance"] = paper_distance(name, entry)
             timing = step_timing(prep.controller, result)
             entry["step_time_us"] = timing["median_us"]
             entry["step_time_p99_us"] = timing["p99_us"]
@@ -247,6 +237,9 @@ def summary_markdown(summary: dict[str, Any]) -> str:
             reported = PAPER_REPORTED.get(n, {}).get(paper_key, "-")
             cells.append(f"{measured} / {reported}")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    if any("paper_distance" in summary["controllers"][n] for n in names):
+        lines.append("| distance to the paper's figures [decades] | " + " | ".join(
+            _fmt(summary["controllers"][n].get("paper_distance"), 2) + " / 0" for n in names) + " |")
     lines.append("| max torque [N m] | " + " | ".join(
         _fmt(summary["controllers"][n]["max_abs_torque_Nm"]) for n in names) + " |")
     lines.append("| saturation time [s] | " + " | ".join(

@@ -40,6 +40,7 @@ from ._validation import integer
 from .controllers import controller_names, make_controller
 from .errors import ConfigError
 from .experiment import write_json
+from .robots import DEFAULT_ROBOT
 from .sweeps.runner import summarize
 from .sweeps.spec import Run
 
@@ -114,6 +115,7 @@ class TuningResult:
     best: Gains
     score: float
     history: list[dict[str, Any]] = field(default_factory=list)
+    robot: str = DEFAULT_ROBOT
     checked: dict[str, list[float]] = field(default_factory=dict)   # held-out seed scores (check())
     check_seeds: list[int] = field(default_factory=list)
 
@@ -133,7 +135,8 @@ class TuningResult:
         return self.best if self.adopts_result else self.start
 
     def as_dict(self) -> dict[str, Any]:
-        return {"start": self.start, "start_score": self.start_score, "tuned": self.best, "score": self.score,
+        return {"robot": self.robot, "start": self.start, "start_score": self.start_score, "tuned": self.best,
+                "score": self.score,
                 "candidates": len(self.history), "check_seeds": self.check_seeds, "held_out": self.checked,
                 "adopted": self.adopted}
 
@@ -190,9 +193,9 @@ class _Evaluator:
     """Scores candidates on an executor (sweeps.executors), remembering every score; the log is one
     JSON line per candidate after a header line, and a log of the same tuning is read back first."""
 
-    def __init__(self, controller: str, executor, procedure: Procedure, header: dict[str, Any],
+    def __init__(self, base: dict[str, Any], executor, procedure: Procedure, header: dict[str, Any],
                  log: Path | None, progress: Callable[[int], None] | None) -> None:
-        self.controller, self.executor, self.procedure = controller, executor, procedure
+        self.base, self.executor, self.procedure = base, executor, procedure
         self.log, self.progress = log, progress
         self.scores: dict[str, float] = {}
         self.history: list[dict[str, Any]] = []
@@ -218,7 +221,7 @@ class _Evaluator:
 
     def __call__(self, candidates: Sequence[Gains], stage: str) -> list[float]:
         new = {_key(g): g for g in candidates if _key(g) not in self.scores}
-        scored = seed_scores(self.controller, self.executor, list(new.values()), self.procedure.seeds, self.progress)
+        scored = seed_scores(self.base, self.executor, list(new.values()), self.procedure.seeds, self.progress)
         for key, (per_seed, errors) in zip(new, scored):
             self.scores[key] = max(per_seed)
             record = {"stage": stage, "gains": json.loads(key), "score": self.scores[key],
@@ -230,9 +233,15 @@ class _Evaluator:
         return [self.scores[_key(g)] for g in candidates]
 
 
-def seed_scores(controller: str, executor, candidates: Sequence[Gains], seeds: Sequence[int],
+def base_experiment(controller: str, robot: str) -> dict[str, Any]:
+    """The experiment every scored run varies: the controller on the robot."""
+    return {"controller": controller, "robot": {"name": robot}}
+
+
+def seed_scores(base: dict[str, Any], executor, candidates: Sequence[Gains], seeds: Sequence[int],
                 progress: Callable[[int], None] | None = None) -> list[tuple[list[float], list[str]]]:
-    """For each candidate: its score on each seed (the sum over SCORED_SCENARIOS) and the runs' errors."""
+    """For each candidate: its score on each seed (the sum over SCORED_SCENARIOS) and the runs' errors;
+    `base` is base_experiment()."""
     runs, owners = [], []
     for i, gains in enumerate(candidates):
         options = {f"controller_options.{k}": v for k, v in _jsonable(gains).items()}
@@ -241,7 +250,7 @@ def seed_scores(controller: str, executor, candidates: Sequence[Gains], seeds: S
                 runs.append(Run(len(runs), {"seed": seed, **options, **scenario}))
                 owners.append((i, j))
     out = [([0.0] * len(seeds), []) for _ in candidates]
-    for row in executor.results(score_run, {"controller": controller}, runs):
+    for row in executor.results(score_run, base, runs):
         i, j = owners[row["run"]]
         out[i][0][j] += row.get("score", FAILED)
         if row.get("error"):
@@ -272,14 +281,15 @@ def _descend(evaluate: _Evaluator, gains: Gains, score: float, budget: int, stag
             factors = FINE
 
 
-def tune(controller: str, executor, procedure: Procedure = Procedure(), *, log: Path | None = None,
-         progress: Callable[[int], None] | None = None) -> TuningResult:
-    """Run the procedure for one controller from its current defaults on `executor` (a LocalPool or
-    DaskCluster); `progress(1)` after every run; `log` (JSONL) makes it resumable."""
+def tune(controller: str, executor, procedure: Procedure = Procedure(), *, robot: str = DEFAULT_ROBOT,
+         log: Path | None = None, progress: Callable[[int], None] | None = None) -> TuningResult:
+    """Run the procedure for one controller on a built-in robot from its current defaults on
+    `executor` (a LocalPool or DaskCluster); `progress(1)` after every run; `log` (JSONL) makes it
+    resumable."""
     start = start_gains(controller)
-    header = json.loads(json.dumps({"controller": controller, "start": _jsonable(start),
+    header = json.loads(json.dumps({"controller": controller, "robot": robot, "start": _jsonable(start),
                                     "procedure": asdict(procedure), "scenarios": SCORED_SCENARIOS}))
-    evaluate = _Evaluator(controller, executor, procedure, header, log, progress)
+    evaluate = _Evaluator(base_experiment(controller, robot), executor, procedure, header, log, progress)
     stage1 = [start, *random_candidates(start, procedure.samples, procedure.draw_seed)]
     scores = evaluate(stage1, "random")
     start_score = scores[0]
@@ -287,13 +297,14 @@ def tune(controller: str, executor, procedure: Procedure = Procedure(), *, log: 
     seeds = list(_distinct((stage1[i], scores[i]) for i in order))[:procedure.starts]
     ends = [_descend(evaluate, g, s, procedure.budget, f"descent {k + 1}") for k, (g, s) in enumerate(seeds)]
     best, score = min(ends, key=lambda e: e[1])
-    return TuningResult(controller, start, start_score, best, score, evaluate.history)
+    return TuningResult(controller, start, start_score, best, score, evaluate.history, robot)
 
 
 def check(result: TuningResult, executor, seeds: Sequence[int],
           progress: Callable[[int], None] | None = None) -> None:
     """Score the start and the result on seeds the tuning did not see (result.checked, per seed)."""
-    start, tuned = seed_scores(result.controller, executor, [result.start, result.best], seeds, progress)
+    start, tuned = seed_scores(base_experiment(result.controller, result.robot), executor,
+                               [result.start, result.best], seeds, progress)
     result.check_seeds, result.checked = list(seeds), {"start": start[0], "tuned": tuned[0]}
 
 

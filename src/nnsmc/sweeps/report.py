@@ -1,6 +1,7 @@
 """What a sweep's table says: per controller the spread of each key metric and the share of runs
-that reach the paper's 0.1 mm aim at rest (report.md), box plots of the metric distributions per
-controller, and each metric against each varied numeric axis."""
+that reach the paper's 0.1 mm aim at rest (report.md), the axis combinations closest to the paper's
+figures (for runs of the `paper` scenario), box plots of the metric distributions per controller, and
+each metric against each varied numeric axis."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from ..metrics import SETTLING_TOLERANCE_M
+from ..paper import MISSING_DECADES
 from ..plotting import FigureQueue, plt, save_figure
 
 AIM_MM = 1e3 * SETTLING_TOLERANCE_M
@@ -66,7 +68,36 @@ def report_markdown(frame: pd.DataFrame, axes: list[str], title: str) -> str:
                   "|---|" + "---|" * len(table.columns)]
         for value, row in table.iterrows():
             lines.append(f"| {value:g} | " + " | ".join(f"{v:.0%}" for v in row) + " |")
+    lines += closest_to_paper(frame, axes)
     return "\n".join(lines) + "\n"
+
+
+CLOSEST_SHOWN = 10
+
+
+def closest_to_paper(frame: pd.DataFrame, axes: list[str]) -> list[str]:
+    """Report lines ranking the combinations of the axes other than controller and seed by the mean,
+    over their controllers and seeds, of the distance to the paper's figures (paper.py); none when
+    the table has no `paper_distance` or no such axis."""
+    settings = [a for a in axes if a not in NOT_AXES and a in frame]
+    if "paper_distance" not in frame or not settings or frame["paper_distance"].isna().all():
+        return []
+    scored = frame.assign(paper_distance=frame["paper_distance"].fillna(MISSING_DECADES))  # failed runs
+    table = scored.pivot_table(index=settings, columns="controller", values="paper_distance", aggfunc="mean")
+    table["mean"] = table.mean(axis=1)
+    best = table.sort_values("mean").head(CLOSEST_SHOWN)
+    names = [c for c in table.columns if c != "mean"]
+    lines = ["", "## Closest to the paper's figures", "",
+             f"Mean distance in decades to every figure the paper reports (docs/RESULTS.md), over the "
+             f"controllers and seeds of each combination of {', '.join(f'`{a}`' for a in settings)}; "
+             f"the {len(best)} closest of {len(table)}.", "",
+             "| " + " | ".join(settings) + " | mean | " + " | ".join(map(str, names)) + " |",
+             "|" + "---|" * (len(settings) + 1 + len(names))]
+    for key, row in best.iterrows():
+        key = key if isinstance(key, tuple) else (key,)
+        lines.append("| " + " | ".join(str(v) for v in key) + f" | {row['mean']:.3f} | "
+                     + " | ".join(f"{row[n]:.3f}" for n in names) + " |")
+    return lines
 
 
 def plot_distributions(frame: pd.DataFrame, path: Path) -> Path:

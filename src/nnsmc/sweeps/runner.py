@@ -9,6 +9,7 @@ import time
 from typing import Any
 
 from .. import metrics
+from ..paper import paper_distance
 from .spec import Run, prepare
 
 # the summary's nested per-phase records are left out: their values are in the flattened lists
@@ -43,9 +44,13 @@ def identity_row(base: dict[str, Any], run: Run) -> dict[str, Any]:
 
 
 def summarize(base: dict[str, Any], run: Run) -> dict[str, Any]:
-    """Execute one run and return its summary (metrics.summary); bad input or a failure raises."""
+    """Execute one run and return its summary (metrics.summary, with the distance to the paper's
+    figures for a run of the `paper` scenario); bad input or a failure raises."""
     prepared = prepare(base, run.values)
-    return metrics.summary(prepared.run(), prepared.robot.torque_limits_Nm)
+    summary = metrics.summary(prepared.run(), prepared.robot.torque_limits_Nm)
+    if prepared.scenario.name == "paper":
+        summary["paper_distance"] = paper_distance(prepared.config.controller, summary)
+    return summary
 
 
 def run_one(base: dict[str, Any], run: Run) -> dict[str, Any]:
