@@ -29,6 +29,9 @@ def _invoke(args):
     ({"controller": "cnnsmc", "scenario": {"name": "paper", "duration_s": 10}}, "must be longer than"),
     ({"controller": "cnnsmc", "plant": {"name": "bullet"}}, "unknown plant 'bullet'"),
     ({"controller": "cnnsmc", "sensor": {"mode": "perfect"}}, "sensor mode must be one of"),
+    ({"controller": "cnnsmc", "robot": {"name": "ur5"}}, "unknown robot 'ur5'"),
+    ({"controller": "cnnsmc", "robot": {"file": "arm.urdf"}}, r"unknown key\(s\) \['file'\] in \[robot\]"),
+    ({"controller": "cnnsmc", "robot": "puma560"}, r"\[robot\] in configuration must be a table"),
 ])
 def test_bad_configuration_is_rejected_before_any_run(tmp_path, data, match):
     with pytest.raises(nnsmc.ConfigError, match=match):
@@ -86,3 +89,17 @@ def test_a_diverging_run_is_marked_and_the_others_are_still_written(tmp_path):
     assert set(written["controllers"]) == {"cnnsmc", "pd"}
     assert "diverged" in (tmp_path / "summary.md").read_text()
     assert (tmp_path / "all_tip_error.png").is_file()
+
+
+def test_the_robot_table_selects_the_arm_everything_is_built_for(tmp_path):
+    summary = run_experiments([ExperimentConfig.from_dict({"controller": "pd", "robot": {"name": "puma560"},
+                                                           "scenario": SHORT})], tmp_path)
+    assert summary["robot"] == "puma560"
+    assert summary["controllers"]["pd"]["config"]["robot"] == {"name": "puma560"}
+    puma = nnsmc.builtin_robot("puma560")
+    expected = nnsmc.scenario("paper", robot=puma, **{k: v for k, v in SHORT.items() if k != "name"})
+    loaded = nnsmc.Result.load(tmp_path / "pd.npz")
+    puma_payload = expected.payload_changes[0].payload.mass_kg
+    assert puma_payload != pytest.approx(nnsmc.scenario(
+        "paper", robot=nnsmc.builtin_robot("direct-drive")).payload_changes[0].payload.mass_kg)
+    assert loaded.payload_kg.max() == pytest.approx(puma_payload)     # the puma560's payload was simulated

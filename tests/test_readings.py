@@ -155,7 +155,10 @@ def test_presets_carry_their_reading():
         ((1.0, 1.0), (1.0, 1.0, 1.0), "control_first", "filtered", 40.0)
     paper = nnsmc.make_controller("cnnsmc", preset="paper").options
     reading = nnsmc.controllers.nnsmc.PAPER_READING
-    assert all(getattr(paper, name) == (tuple(v) if isinstance(v, tuple) else v) for name, v in reading.items())
+    assert all(getattr(paper, name) == v for name, v in reading.items())
+    assert paper.output_scale == nnsmc.controllers.nnsmc.PAPER_OUTPUT_SCALE["centralized"]
+    decentralized = nnsmc.make_controller("sdnnsmc", preset="paper").options
+    assert decentralized.output_scale == nnsmc.controllers.nnsmc.PAPER_OUTPUT_SCALE["decentralized"]
     assert paper.eta == si.eta == (1e-8,) * 3
     tanh = nnsmc.make_controller("cnnsmc", output_activation="tanh").options
     assert tanh.output_scale == (1000.0, 1000.0)

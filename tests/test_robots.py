@@ -137,9 +137,10 @@ def test_paper_payload_loads_the_most_loaded_motor_to_the_fraction(name, load_to
 def test_scenarios_are_sized_from_the_robot_they_are_built_for():
     dd, puma = nnsmc.builtin_robot("direct-drive"), nnsmc.builtin_robot("puma560")
     mass = lambda r: nnsmc.scenario("paper", robot=r).payload_changes[0].payload.mass_kg
-    assert mass(dd) == pytest.approx(nnsmc.scenarios.payload_for_load_fraction(dd, np.ones(3), 0.8))
-    # the direct-drive forearm's own gravity counts in the "total" reading: a lighter payload
-    assert nnsmc.scenario("paper", robot=dd, load_torque="total").payload_changes[0].payload.mass_kg < mass(dd)
+    assert mass(dd) == pytest.approx(nnsmc.scenarios.payload_for_load_fraction(dd, np.ones(3), 0.8, "total"))
+    assert mass(dd) != pytest.approx(mass(puma))      # the arms' own gravity differs at the elbow
+    # the arm's own gravity counts in the "total" reading (the default): a lighter payload
+    assert nnsmc.scenario("paper", robot=dd, load_torque="payload").payload_changes[0].payload.mass_kg > mass(dd)
     slow = dd.scaled(mass=1.0)
     slow = replace(slow, joints=tuple(replace(j, speed_limit_rad_s=0.5) for j in slow.joints))
     assert nnsmc.scenario("ptp", robot=slow, move_duration_s=None).trajectory.end_s > \

@@ -213,13 +213,15 @@ def _hold(robot: Robot, *, q_rad: float = 1.0, payload_kg: float = 0.0, payload_
 
 @register_scenario("paper")
 def _paper(robot: Robot, *, goal_rad: float = 1.0, move_duration_s: float | None = 1.0,
-           speed_fraction: float = 1.0, load_fraction: float = 0.8, load_torque: str = "payload",
+           speed_fraction: float = 1.0, load_fraction: float = 0.8, load_torque: str = "total",
            payload_kg: float | None = None, first_change_s: float = 5.0, change_interval_s: float = 5.0,
            n_changes: int = 4, duration_s: float = 25.0,
            sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """Section 2 of the paper: PTP of all joints from 0 to 1 rad, then at rest the payload is put on
     and taken off n_changes times. The payload mass defaults to load_fraction (80 %) of the most
-    loaded motor's maximal torque at the goal pose, read as load_torque (payload_for_load_fraction)."""
+    loaded motor's maximal torque at the goal pose, read as load_torque (payload_for_load_fraction;
+    "total", the payload's and the arm's own gravity together, is the reading the reading search
+    chose, docs/RESULTS.md)."""
     goal = vector("goal_rad", goal_rad, 3)
     n_changes = integer("n_changes", n_changes, low=1)
     change_interval_s = positive_float("change_interval_s", change_interval_s)

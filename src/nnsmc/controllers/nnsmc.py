@@ -94,10 +94,12 @@ SI_READING: dict[str, Any] = {"output_activation": "linear", "input_scale": (1.0
                               "accel_cutoff_hz": 40.0}
 _DEFAULT_OUTPUT_SCALE = {"linear": (1.0, 1.0), "tanh": (1000.0, 1000.0)}
 # The reading under which the published gains are used ("paper"), chosen by the reading search
-# (examples/study-readings.toml, docs/RESULTS.md): inputs normalised, linear outputs scaled per block.
-PAPER_READING: dict[str, Any] = {"output_activation": "linear", "output_scale": (10.0, 1000.0),
-                                 "input_scale": (1.0, 3.0, 0.01), "learning_order": "learn_first",
-                                 "acceleration": "raw"}
+# (examples/study-readings*.toml, docs/RESULTS.md): inputs normalised, learning before control, the
+# raw acceleration, linear outputs scaled per block, with scales per network family (no common scale
+# serves both families' published learning rates).
+PAPER_READING: dict[str, Any] = {"output_activation": "linear", "input_scale": (1.0, 2.0, 0.1),
+                                 "learning_order": "learn_first", "acceleration": "raw"}
+PAPER_OUTPUT_SCALE = {"centralized": (3.0, 50.0), "decentralized": (1.0, 5.0)}
 
 
 def _preset(gains: dict[str, Any], reading: dict[str, Any], **tuned: Any) -> dict[str, Any]:
@@ -110,10 +112,12 @@ def _preset(gains: dict[str, Any], reading: dict[str, Any], **tuned: Any) -> dic
 # `nnsmc tune`, the one procedure of every controller's defaults (docs/TUNING.md), written to the last
 # digit: a learning controller's runs can change at rounding level (docs/PERFORMANCE.md).
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    "paper": {"cnnsmc": _preset(_PAPER_CENTRALIZED, PAPER_READING),
-              "scnnsmc": _preset(_PAPER_CENTRALIZED, PAPER_READING),
-              "dnnsmc": _preset(_PAPER_DECENTRALIZED, PAPER_READING),
-              "sdnnsmc": _preset(_PAPER_DECENTRALIZED, PAPER_READING)},
+    "paper": {"cnnsmc": _preset(_PAPER_CENTRALIZED, PAPER_READING, output_scale=PAPER_OUTPUT_SCALE["centralized"]),
+              "scnnsmc": _preset(_PAPER_CENTRALIZED, PAPER_READING, output_scale=PAPER_OUTPUT_SCALE["centralized"]),
+              "dnnsmc": _preset(_PAPER_DECENTRALIZED, PAPER_READING,
+                                output_scale=PAPER_OUTPUT_SCALE["decentralized"]),
+              "sdnnsmc": _preset(_PAPER_DECENTRALIZED, PAPER_READING,
+                                 output_scale=PAPER_OUTPUT_SCALE["decentralized"])},
     "paper-si": {"cnnsmc": _preset(_PAPER_CENTRALIZED, SI_READING),
                  "scnnsmc": _preset(_PAPER_CENTRALIZED, SI_READING),
                  "dnnsmc": _preset(_PAPER_DECENTRALIZED, SI_READING),
