@@ -42,9 +42,10 @@ def test_readme_sweep_example_is_the_shipped_smoke_sweep_and_every_shipped_sweep
     assert len(Sweep.from_dict(tomllib.loads(block)).runs()) == 8
     from nnsmc.sweeps.run import validate
 
-    sizes = {}
-    for path in (ROOT / "examples").glob("study-*.toml"):
+    studies = sorted((ROOT / "examples").glob("study-*.toml"))
+    assert len(studies) >= 7
+    for path in studies:
         sweep = Sweep.from_toml(path)
         validate(sweep, sweep.runs())          # every run of every shipped study is a valid experiment
-        sizes[path.stem] = len(sweep.runs())
-    assert sizes == {"study-seeds": 400, "study-robustness": 360, "study-sensitivity": 270}
+        stated = re.search(r"\(([\d,]+) runs\)", path.read_text())   # the size its header comment gives
+        assert stated and int(stated.group(1).replace(",", "")) == len(sweep.runs()), path.name
