@@ -318,11 +318,11 @@ def test_scenario_phases_and_samples():
 
 
 def test_paper_payload_loads_the_most_loaded_motor_to_80_percent(robot):
-    scen = nnsmc.scenario("paper")
+    """By default (load_torque "total") the arm's own gravity and the payload's together."""
+    scen = nnsmc.scenario("paper", robot=robot)
     mass = scen.payload_changes[0].payload.mass_kg
-    goal = np.ones(3)
-    extra = np.abs(nnsmc.gravity_torque(robot.with_payload(mass), goal) - nnsmc.gravity_torque(robot, goal))
-    assert np.max(extra / robot.torque_limits_Nm) == pytest.approx(0.8, rel=1e-12)
+    total = np.abs(nnsmc.gravity_torque(robot.with_payload(mass), np.ones(3)))
+    assert np.max(total / robot.torque_limits_Nm) == pytest.approx(0.8, rel=1e-12)
 
 
 def test_sampled_horizon_reaches_past_the_last_event():
