@@ -4,7 +4,8 @@ A controller is built by `make_controller(name, robot=None, seed=0, **options)` 
 robot model (never the plant's), runs at a fixed sampling time, and is called once per sample:
 `step(q, qd, q_ref, qd_ref, qdd_ref) -> tau`, all float64 arrays of shape (3,), tau in N m, with the
 measured position and the estimated velocity. It may keep internal state; `reset()` restores the
-state it had when built (same seed, same weights).
+state it had when built (same seed, same weights). A law that needs the time between samples uses
+`period_s` (the nominal sample time, unless `set_period` gave the period measured in a real-time run).
 """
 
 from __future__ import annotations
@@ -34,6 +35,12 @@ class Controller(ABC):
         self.options = options
         self.seed = integer("seed", seed, low=0)
         self.sample_time_s = positive_float("sample_time_s", sample_time_s)
+        self.period_s = self.sample_time_s
+
+    def set_period(self, period_s: float) -> None:
+        """The time since the previous sample, for the next step: a real-time run passes the measured
+        period (nnsmc.realtime); laws that need no time ignore it. reset() keeps it."""
+        self.period_s = period_s
 
     @abstractmethod
     def reset(self) -> None:

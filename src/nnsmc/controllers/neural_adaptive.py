@@ -76,7 +76,7 @@ class NeuralAdaptive(Controller):
         sigma = np.concatenate(([1.0], z))                     # with the output bias
         slope = np.vstack((np.zeros(o.hidden), np.diag(z * (1.0 - z))))   # d sigma / d(V^T x)
         tau = self.w.T @ sigma + self.kv * r
-        ts = self.sample_time_s
+        ts = self.period_s
         norm_r = float(np.linalg.norm(r))
         w_dot = o.f * (np.outer(sigma, r) - np.outer(slope @ (self.v.T @ x), r) - o.kappa * norm_r * self.w)
         v_dot = o.g * (np.outer(x, slope.T @ (self.w @ r)) - o.kappa * norm_r * self.v)

@@ -276,6 +276,12 @@ class NNSMCController(Controller):
         scaled = self.eta * signal
         return np.concatenate(((self.kp * scaled)[b], (self.kv * scaled)[b]), axis=1)
 
+    def set_period(self, period_s: float) -> None:
+        """The acceleration estimate's difference and low-pass use the given period."""
+        super().set_period(period_s)
+        self.par[k.P_TS] = period_s
+        self.par[k.P_ACCEL_GAIN] = lowpass_gain(self.options.accel_cutoff_hz, period_s)
+
     def step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         tau = np.empty(3)
         k.nnsmc_step(self.mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
@@ -288,7 +294,7 @@ class NNSMCController(Controller):
         """The same step in NumPy, on the same state (the oracle of the compiled kernel)."""
         f = self._filter
         if f[6] > 0.0:
-            f[3:6] = _filtered_difference(qd, f[0:3], f[3:6], self.par[k.P_ACCEL_GAIN], self.sample_time_s)
+            f[3:6] = _filtered_difference(qd, f[0:3], f[3:6], self.par[k.P_ACCEL_GAIN], self.par[k.P_TS])
         f[0:3] = qd
         f[6] = 1.0
         qdd_hat = f[3:6]

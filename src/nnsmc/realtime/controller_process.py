@@ -1,0 +1,165 @@
+"""The controller's process: receives measurements, runs any registered controller, answers with the
+torque. It speaks only the message format (protocol.py), so it runs unchanged against a robot driver
+that speaks it: `python -m nnsmc.realtime.controller_process --help` (docs/REALTIME.md).
+
+On start it builds and warms up the controller (the first call of a compiled step loads it), binds or
+attaches its transport, and prints one line `ready {json}` (its address, process id and the real-time
+settings granted) on standard output; bad input prints `error: ...` on standard error, exit status 2.
+SIGINT or SIGTERM sends a stop message to the plant and ends the process.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+from collections.abc import Callable
+
+import click
+import numpy as np
+
+from ..controllers import Controller, make_controller
+from ..errors import ConfigError, NnsmcError
+from ..robot import default_robot
+from . import protocol, settings
+from .clock import now_ns, period_ns
+from .link import TRANSPORTS, Link, check_transport
+from .shm import ShmLink
+from .udp import LOOPBACK, UdpLink, parse_address
+
+IDLE_POLL_NS = 50_000_000          # how often an idle controller looks at its signals
+PERIODS = ("measured", "nominal")
+
+
+def serve(link: Link, controller: Controller, *, period: str = "measured", idle_timeout_s: float = 5.0,
+          stop_requested: Callable[[], str | None] = lambda: None) -> str:
+    """Answer measurements until the plant stops, a signal asks to stop, or nothing comes for
+    idle_timeout_s. Returns why it ended: "ended", "interrupted", "refused" or "idle".
+
+    period "measured": the law gets the time between the plant's sample timestamps of consecutive
+    measurements (a lost one makes it two periods); "nominal": its sample time.
+    """
+    own_ns = int(round(controller.sample_time_s * 1e9))
+    n_joints = controller.robot.arrays.joint_pos.shape[0]
+    previous_sample: int | None = None
+    expected: int | None = None
+    heard = now_ns()
+    spoken = False
+    while True:
+        if stop_requested():
+            if spoken:
+                link.send(protocol.encode(protocol.Stop(protocol.STOP_INTERRUPTED, n_joints, own_ns)))
+            return "interrupted"
+        if expected is None:
+            data = link.receive(now_ns() + IDLE_POLL_NS)
+        else:
+            data = link.receive(expected + own_ns, wake_ns=expected)
+            expected = expected + own_ns if data is None else expected
+        received = now_ns()
+        if data is None:
+            if received - heard > idle_timeout_s * 1e9:
+                return "idle"
+            if expected is not None and received - heard > IDLE_POLL_NS:
+                expected = None          # the plant has gone quiet: poll slowly
+            continue
+        try:
+            msg = protocol.decode(data)
+        except protocol.ProtocolError:
+            continue
+        heard, spoken = received, True
+        if isinstance(msg, protocol.Stop):
+            return "ended"
+        if not isinstance(msg, protocol.Measurement):
+            continue
+        if msg.n_joints != n_joints or abs(msg.period_ns - own_ns) > 1:
+            link.send(protocol.encode(protocol.Stop(protocol.STOP_REFUSED, n_joints, own_ns, msg.seq)))
+            return "refused"
+        if period == "measured":
+            dt_ns = msg.t_sample_ns - previous_sample if previous_sample is not None else own_ns
+            controller.set_period((dt_ns if dt_ns > 0 else own_ns) / 1e9)
+        previous_sample = msg.t_sample_ns
+        tau = controller.step(msg.q, msg.qd, msg.q_ref, msg.qd_ref, msg.qdd_ref)
+        link.send(protocol.encode(protocol.Torque(msg.seq, received, now_ns(), own_ns, tau)))
+        expected = msg.t_sample_ns + msg.period_ns
+
+
+def warm_up(controller: Controller) -> None:
+    """One step and a reset: a compiled step is loaded (or compiled) now, not in the first period."""
+    n = controller.robot.arrays.joint_pos.shape[0]
+    zeros = np.zeros(n)
+    controller.step(zeros, zeros, zeros, zeros, zeros)
+    controller.reset()
+    protocol.decode(protocol.encode(protocol.Torque(0, 0, 0, 0, zeros)))
+
+
+def open_link(transport: str, address: str | None) -> Link:
+    """The controller's end: UDP bound to HOST:PORT (default: any free port on the loopback address),
+    or the shared-memory segment named `address`."""
+    if check_transport(transport) == "udp":
+        host, port = parse_address(address) if address else (LOOPBACK, 0)
+        return UdpLink(host, port)
+    if not address:
+        raise ConfigError("the shm transport needs the segment's name (--address)")
+    return ShmLink(address)
+
+
+class _Signals:
+    """Remembers the first SIGINT or SIGTERM instead of dying at once."""
+
+    def __init__(self) -> None:
+        self.received: str | None = None
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._note)
+
+    def _note(self, signum, frame) -> None:
+        self.received = self.received or signal.Signals(signum).name
+
+    def __call__(self) -> str | None:
+        return self.received
+
+
+@click.command()
+@click.option("--transport", default="udp", show_default=True, help=f"One of {', '.join(TRANSPORTS)}.")
+@click.option("--address", default=None, help="udp: HOST:PORT to bind (default 127.0.0.1, any free port); "
+              "shm: the segment's name.")
+@click.option("--controller", "controller_name", default="cnnsmc", show_default=True, help="A registered controller.")
+@click.option("--options", default="{}", help="The controller's options as a JSON object.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="The controller's seed.")
+@click.option("--rate", type=float, default=500.0, show_default=True, help="The controller's sample rate, Hz.")
+@click.option("--period", type=click.Choice(PERIODS), default="measured", show_default=True,
+              help="The time step the law uses: the measured period, or the nominal sample time.")
+@click.option("--idle-timeout", type=float, default=5.0, show_default=True,
+              help="End after this many seconds without a message.")
+@click.option("--rt/--no-rt", default=True, show_default=True,
+              help="Ask for CPU pinning, SCHED_FIFO, locked memory, a fine timer slack, no garbage collection.")
+@click.option("--cpu", type=int, default=None, help="The CPU to pin to (default: the highest allowed).")
+def main(transport: str, address: str | None, controller_name: str, options: str, seed: int, rate: float,
+         period: str, idle_timeout: float, rt: bool, cpu: int | None) -> None:
+    """Serve a controller to a plant or robot driver that speaks the nnsmc message format."""
+    signals = _Signals()
+    try:
+        opts = json.loads(options)
+        if not isinstance(opts, dict):
+            raise ConfigError(f"--options must be a JSON object, got {options!r}")
+        controller = make_controller(controller_name, default_robot(), seed, sample_time_s=period_ns(rate) / 1e9,
+                                     **opts)
+        warm_up(controller)
+        link = open_link(transport, address)
+    except (NnsmcError, json.JSONDecodeError) as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    with link:
+        granted = settings.request(cpu if cpu is not None else settings.realtime_cpu(), enabled=rt)
+        click.echo("ready " + json.dumps({"address": link.address, "pid": os.getpid(), "settings": granted}))
+        sys.stdout.flush()
+        with settings.gc_frozen(rt):
+            outcome = serve(link, controller, period=period, idle_timeout_s=idle_timeout, stop_requested=signals)
+    if outcome == "refused":
+        click.echo("error: the plant's period or joint count does not match this controller "
+                   f"({1e3 * controller.sample_time_s:g} ms)", err=True)
+        sys.exit(2)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,214 @@
+"""The plant's process: it owns the clock. Every period Ts, at an absolute deadline on the monotonic
+clock, it samples its sensors, sends the measurement, waits for the torque until the torque deadline,
+applies it (zero-order hold, clipped to the motor limits) and integrates, in the order of the
+in-process loop (simulation.py). A missed deadline holds the last torque; the watchdog stops the run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import finite_float
+from ..plant import Plant
+from ..robot import Robot
+from ..scenarios import Scenario
+from ..sensors import Sensor, SensorConfig
+from ..simulation import _prepare, _Run, _state_problem
+from . import protocol
+from .clock import now_ns, sleep_until
+from .faults import Faults
+from .link import Link
+from .timing import PeriodLog
+from .watchdog import BRAKE_S, DEFAULT_MAX_MISSES, Watchdog, damping_gains, damping_torque
+
+START_DELAY_NS = 20_000_000      # the first period is due this long after the loop starts
+
+
+@dataclass(frozen=True)
+class ClockOptions:
+    """period_ns: the plant's period; deadline_fraction: the torque is due this fraction of a period
+    after the period's start; watchdog_misses: consecutive misses that stop the run; brake_s: how long
+    the damping law acts after a trip."""
+
+    period_ns: int
+    deadline_fraction: float = 0.5
+    watchdog_misses: int = DEFAULT_MAX_MISSES
+    brake_s: float = BRAKE_S
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "deadline_fraction", finite_float("deadline_fraction", self.deadline_fraction,
+                                                                   low=0.0, low_inclusive=False, high=0.95))
+        Watchdog(self.watchdog_misses)
+        object.__setattr__(self, "brake_s", finite_float("brake_s", self.brake_s, low=0.0))
+
+    @property
+    def deadline_ns(self) -> int:
+        return int(round(self.deadline_fraction * self.period_ns))
+
+
+@dataclass
+class PlantRun:
+    """What the loop produced: the record to fill a Result with (simulation._Run), the index of the
+    last sample, the status (completed, aborted, watchdog, interrupted) and its message, timing."""
+
+    run: _Run
+    last: int
+    status: str
+    message: str
+    log: PeriodLog
+    plant_overruns: int                # times the plant woke more than a period late and skipped ahead
+    stop_code: int | None = None       # the controller's stop reason, if it stopped the run
+    controller_period_ns: int | None = None
+
+
+class _Exchange:
+    """One period's talk over the link: send the measurement, take the matching torque by the deadline;
+    replies to earlier periods that come late are logged and dropped."""
+
+    def __init__(self, link: Link, log: PeriodLog, delays_ns: np.ndarray) -> None:
+        self.link, self.log, self.delays_ns = link, log, delays_ns
+
+    def __call__(self, k: int, measurement: protocol.Measurement | None, deadline_ns: int) -> \
+            protocol.Torque | protocol.Stop | None:
+        if measurement is not None:
+            measurement.t_sent_ns = self.log.t_sent_ns[k] = now_ns()
+            self.link.send(protocol.encode(measurement))
+        while True:
+            data = self.link.receive(deadline_ns)
+            if data is None:
+                return None
+            arrived = now_ns()
+            try:
+                msg = protocol.decode(data)
+            except protocol.ProtocolError:
+                continue
+            if isinstance(msg, protocol.Stop):
+                return msg
+            if not isinstance(msg, protocol.Torque) or msg.seq > k or self.log.t_reply_ns[msg.seq] >= 0:
+                continue
+            due = arrived + self.delays_ns[msg.seq]
+            if msg.seq == k and due <= deadline_ns and self.delays_ns[k] > 0:
+                sleep_until(due)
+            self.log.t_reply_ns[msg.seq] = max(now_ns(), due)
+            self.log.ctrl_received_ns[msg.seq], self.log.ctrl_sent_ns[msg.seq] = msg.t_received_ns, msg.t_sent_ns
+            if msg.seq == k:
+                return msg if due <= deadline_ns else None
+
+
+def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock: ClockOptions, *,
+              sensor: SensorConfig, seed: int = 0, faults: Faults = Faults(), max_tip_error_m: float,
+              stop_requested: Callable[[], str | None] = lambda: None,
+              on_period: Callable[[int, int], None] | None = None,
+              peer_state: Callable[[], str] = lambda: "") -> PlantRun:
+    """Run `scenario` on `plant` in real time against the controller at the other end of `link`.
+
+    stop_requested() names a signal that asks the run to end (checked once a period); on_period(k, n)
+    is called after each period; peer_state() describes the controller process for the watchdog's
+    message. The simulated time advances Ts per period whatever the wall clock does.
+    """
+    ts = scenario.sample_time_s
+    n = scenario.n_samples
+    run = _prepare(scenario)
+    rec = run.rec
+    meter = Sensor(sensor, ts, seed=seed)
+    log = PeriodLog.empty(n)
+    log.lost[:] = faults.lost(n)
+    exchange = _Exchange(link, log, faults.reply_delays_ns(n))
+    dog = Watchdog(clock.watchdog_misses)
+    limits = robot.torque_limits_Nm
+    damping = damping_gains(limits, robot.speed_limits_rad_s)
+    brake_periods = int(round(clock.brake_s / ts))
+    held = np.zeros(robot.arrays.joint_pos.shape[0])
+    status, message, stop_code, controller_period, brake_end = "completed", "", None, None, None
+    _warm_up(robot, plant, scenario, meter)
+    plant.reset(scenario.q0_rad, np.zeros(3))
+    start = now_ns() + START_DELAY_NS
+    last = n - 1
+    overruns = 0
+    for k in range(n):
+        target = start + k * clock.period_ns
+        behind = now_ns() - target
+        if behind > clock.period_ns:         # the plant itself overran: keep the rhythm, not the burst
+            skipped = behind // clock.period_ns
+            start += skipped * clock.period_ns
+            target += skipped * clock.period_ns
+            overruns += 1
+        log.t_target_ns[k] = target
+        sleep_until(target)
+        log.t_sample_ns[k] = now_ns()
+        if k == 0 or run.plant_index[k] != run.plant_index[k - 1]:
+            plant.set_payload(run.payloads[run.plant_index[k]])
+        q_true, qd_true = plant.state
+        rec["q"][k], rec["qd"][k] = q_true, qd_true
+        reason = _state_problem(robot, q_true, qd_true, run.q_ref[k], max_tip_error_m)
+        if reason is not None:
+            if brake_end is None:
+                status, message = "aborted", f"stopped at t = {run.t[k]:.3f} s: {reason}"
+            else:
+                message += f"; the brake ended at t = {run.t[k]:.3f} s: {reason}"
+            last = k
+            break
+        q_meas, qd_meas = meter.measure(q_true, qd_true)
+        if brake_end is None:
+            measurement = None if log.lost[k] else protocol.Measurement(
+                k, int(log.t_sample_ns[k]), 0, clock.period_ns, q_meas, qd_meas, run.q_ref[k], run.qd_ref[k],
+                run.qdd_ref[k])
+            reply = exchange(k, measurement, target + clock.deadline_ns)
+            if isinstance(reply, protocol.Stop):
+                stop_code, controller_period = reply.code, reply.period_ns
+                tau_cmd = held
+            elif reply is None:
+                log.missed[k] = True
+                tau_cmd = held
+            else:
+                tau_cmd = reply.tau
+            if dog.update(bool(log.missed[k])):
+                brake_end = k + brake_periods
+                status = "watchdog"
+                message = (f"watchdog: {dog.consecutive} consecutive deadline misses, periods "
+                           f"{k - dog.consecutive + 1}-{k} (t = {run.t[k]:.3f} s){peer_state()}; braked with "
+                           f"the damping law for {clock.brake_s:g} s")
+        if brake_end is not None:
+            tau_cmd = damping_torque(damping, qd_meas)
+        tau = np.clip(tau_cmd, -limits, limits)
+        rec["q_meas"][k], rec["qd_meas"][k], rec["tau_cmd"][k], rec["tau"][k] = q_meas, qd_meas, tau_cmd, tau
+        if not np.all(np.isfinite(tau_cmd)):
+            status = "aborted"
+            message, last = f"stopped at t = {run.t[k]:.3f} s: the controller returned a non-finite torque", k
+            break
+        if stop_code is not None:
+            status, last = "interrupted", k
+            message = (f"the controller stopped the run at t = {run.t[k]:.3f} s "
+                       f"({STOP_REASONS.get(stop_code, f'code {stop_code}')})")
+            break
+        signal = stop_requested()
+        if signal:
+            status, message, last = "interrupted", f"{signal} at t = {run.t[k]:.3f} s ended the run", k
+            break
+        if k == n - 1 or (brake_end is not None and k >= brake_end):
+            last = k
+            break
+        plant.advance(tau, ts, run.external[k])
+        held = tau_cmd
+        if on_period is not None:
+            on_period(k + 1, n)
+    return PlantRun(run, last, status, message, log.first(last + 1), overruns, stop_code, controller_period)
+
+
+def _warm_up(robot: Robot, plant: Plant, scenario: Scenario, meter: Sensor) -> None:
+    """Run each compiled piece of a period once before the clock starts (the first call loads it)."""
+    q0 = scenario.q0_rad
+    plant.reset(q0, np.zeros(3))
+    plant.advance(np.zeros(3), scenario.sample_time_s, np.zeros(3))
+    _state_problem(robot, q0, np.zeros(3), q0, 1.0)
+    meter.measure(q0, np.zeros(3))
+    meter.reset()
+    zeros = np.zeros(3)
+    protocol.decode(protocol.encode(protocol.Measurement(0, 0, 0, 0, zeros, zeros, zeros, zeros, zeros)))
+
+
+STOP_REASONS = {protocol.STOP_ENDED: "it ended", protocol.STOP_INTERRUPTED: "it was interrupted by a signal",
+                protocol.STOP_REFUSED: "it refused the plant's period or joint count"}
