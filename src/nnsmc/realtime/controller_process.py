@@ -33,9 +33,10 @@ PERIODS = ("measured", "nominal")
 
 
 def serve(link: Link, controller: Controller, *, period: str = "measured", idle_timeout_s: float = 5.0,
-          stop_requested: Callable[[], str | None] = lambda: None) -> str:
+          startup_timeout_s: float = 60.0, stop_requested: Callable[[], str | None] = lambda: None) -> str:
     """Answer measurements until the plant stops, a signal asks to stop, or nothing comes for
-    idle_timeout_s. Returns why it ended: "ended", "interrupted", "refused" or "idle".
+    idle_timeout_s (startup_timeout_s before the first message). Returns why it ended: "ended",
+    "interrupted", "refused" or "idle".
 
     period "measured": the law gets the time between the plant's sample timestamps of consecutive
     measurements (a lost one makes it two periods); "nominal": its sample time.
@@ -58,7 +59,7 @@ def serve(link: Link, controller: Controller, *, period: str = "measured", idle_
             expected = expected + own_ns if data is None else expected
         received = now_ns()
         if data is None:
-            if received - heard > idle_timeout_s * 1e9:
+            if received - heard > (idle_timeout_s if spoken else startup_timeout_s) * 1e9:
                 return "idle"
             if expected is not None and received - heard > IDLE_POLL_NS:
                 expected = None          # the plant has gone quiet: poll slowly
@@ -130,7 +131,7 @@ class _Signals:
 @click.option("--period", type=click.Choice(PERIODS), default="measured", show_default=True,
               help="The time step the law uses: the measured period, or the nominal sample time.")
 @click.option("--idle-timeout", type=float, default=5.0, show_default=True,
-              help="End after this many seconds without a message.")
+              help="End after this many seconds without a message (12 times as long before the first).")
 @click.option("--rt/--no-rt", default=True, show_default=True,
               help="Ask for CPU pinning, SCHED_FIFO, locked memory, a fine timer slack, no garbage collection.")
 @click.option("--cpu", type=int, default=None, help="The CPU to pin to (default: the highest allowed).")
@@ -154,7 +155,8 @@ def main(transport: str, address: str | None, controller_name: str, options: str
         click.echo("ready " + json.dumps({"address": link.address, "pid": os.getpid(), "settings": granted}))
         sys.stdout.flush()
         with settings.gc_frozen(rt):
-            outcome = serve(link, controller, period=period, idle_timeout_s=idle_timeout, stop_requested=signals)
+            outcome = serve(link, controller, period=period, idle_timeout_s=idle_timeout,
+                            startup_timeout_s=12 * idle_timeout, stop_requested=signals)
     if outcome == "refused":
         click.echo("error: the plant's period or joint count does not match this controller "
                    f"({1e3 * controller.sample_time_s:g} ms)", err=True)

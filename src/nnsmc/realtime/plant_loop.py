@@ -123,7 +123,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
     brake_periods = int(round(clock.brake_s / ts))
     held = np.zeros(robot.arrays.joint_pos.shape[0])
     status, message, stop_code, controller_period, brake_end = "completed", "", None, None, None
-    _warm_up(robot, plant, scenario, meter)
+    warm_up(robot, plant, scenario)
     plant.reset(scenario.q0_rad, np.zeros(3))
     start = now_ns() + START_DELAY_NS
     last = n - 1
@@ -198,14 +198,14 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
     return PlantRun(run, last, status, message, log.first(last + 1), overruns, stop_code, controller_period)
 
 
-def _warm_up(robot: Robot, plant: Plant, scenario: Scenario, meter: Sensor) -> None:
+def warm_up(robot: Robot, plant: Plant, scenario: Scenario) -> None:
     """Run each compiled piece of a period once before the clock starts (the first call loads it)."""
+    meter = Sensor(SensorConfig(), scenario.sample_time_s)
     q0 = scenario.q0_rad
     plant.reset(q0, np.zeros(3))
     plant.advance(np.zeros(3), scenario.sample_time_s, np.zeros(3))
     _state_problem(robot, q0, np.zeros(3), q0, 1.0)
     meter.measure(q0, np.zeros(3))
-    meter.reset()
     zeros = np.zeros(3)
     protocol.decode(protocol.encode(protocol.Measurement(0, 0, 0, 0, zeros, zeros, zeros, zeros, zeros)))
 

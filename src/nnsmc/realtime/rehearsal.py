@@ -32,7 +32,7 @@ from .faults import Faults
 from .figure import plot_timing
 from .link import Link, check_transport
 from .load import start_load, stop_load
-from .plant_loop import ClockOptions, PlantRun, run_plant
+from .plant_loop import ClockOptions, PlantRun, run_plant, warm_up
 from .shm import ShmLink
 from .timing import timing_summary
 from .udp import LOOPBACK, UdpLink, parse_address
@@ -178,6 +178,7 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
     scen = prepared.scenario
     plant = build_plant(prepared.plant_robot.with_payload(scen.initial_payload), prepared.config.plant,
                         scen.sample_time_s)
+    warm_up(prepared.plant_robot, plant, scen)                 # before the controller waits for it
     cpu = settings.realtime_cpu() if config.realtime or config.load else None
     signals = _Signals()
     load_procs = []
@@ -268,3 +269,31 @@ def _write(config: RehearsalConfig, prepared: Prepared, plant, outcome: PlantRun
 
 def clock_deadline_us(config: RehearsalConfig) -> float:
     return config.deadline_fraction * config.period_ns / 1e3
+
+
+def _us(stats: dict[str, float | None]) -> str:
+    return " / ".join("n/a" if stats[k] is None else f"{stats[k]:.0f}" for k in ("p50", "p99", "p999", "max"))
+
+
+def format_report(timing: dict[str, Any]) -> str:
+    """The printed summary of a rehearsal."""
+    granted = [f"{side}: " + (", ".join(k for k, v in s.items() if v["granted"]) or "none")
+               for side, s in timing["realtime_settings"].items()]
+    rows = [f"{timing['controller']} on {timing['scenario']} over {timing['transport']} at {timing['rate_hz']:g} Hz: "
+            f"{timing['status']}" + (f" ({timing['message']})" if timing["message"] else ""),
+            f"periods {timing['periods']}, deadline misses {timing['deadline_misses']} "
+            f"(longest run {timing['max_consecutive_misses']}), lost packets {timing['lost_packets']}, "
+            f"plant overruns {timing['plant_overruns']}",
+            f"latency [us] p50 / p99 / p99.9 / max: {_us(timing['latency_us'])}",
+            f"period error [us] p50 / p99 / p99.9 / max: {_us(timing['period_error_us'])}",
+            f"real-time settings granted: {'; '.join(granted)}"]
+    m = timing["metrics"]
+    for key, label in (("ptp_peak_error_mm", "PTP peak tip error [mm]"),
+                       ("steady_state_error_mm", "steady-state error [mm]"), ("rms_error_mm", "RMS tip error [mm]")):
+        rehearsed, in_process = m["rehearsed"][key], m["in_process"][key]
+        rows.append(f"{label}: rehearsed {_fmt(rehearsed)}, in-process {_fmt(in_process)}")
+    return "\n".join(rows)
+
+
+def _fmt(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.4g}"
