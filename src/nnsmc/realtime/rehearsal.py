@@ -48,12 +48,14 @@ COMPARED = ("status", "ptp_peak_error_mm", "ptp_settling_time_s", "load_peak_err
 class RehearsalConfig:
     """One rehearsal. rate_hz sets the plant's clock and the controller's sample time (the scenario is
     sampled at it); port: the controller's UDP port (0: any free one); period: what the law's time step
-    is ("measured" or "nominal"); realtime: ask for the settings of settings.py; load: busy the CPUs
+    is ("measured" or "nominal"); deadline_fraction: the torque is due this fraction of a period after
+    the period's start; realtime: ask for the settings of settings.py; load: busy the CPUs
     the rehearsal does not use."""
 
     controller: str = "cnnsmc"
     scenario: str = "paper"
     duration_s: float | None = None
+    scenario_options: dict[str, Any] = field(default_factory=dict)
     rate_hz: float = 500.0
     transport: str = "udp"
     port: int = 0
@@ -80,7 +82,7 @@ class RehearsalConfig:
         return period_ns(self.rate_hz)
 
     def experiment(self) -> ExperimentConfig:
-        scen: dict[str, Any] = {"name": self.scenario, "sample_time_s": self.period_ns / 1e9}
+        scen: dict[str, Any] = {**self.scenario_options, "name": self.scenario, "sample_time_s": self.period_ns / 1e9}
         if self.duration_s is not None:
             scen["duration_s"] = self.duration_s
         return ExperimentConfig(self.controller, seed=self.seed, controller_options=dict(self.controller_options),

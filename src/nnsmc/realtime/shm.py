@@ -23,6 +23,8 @@ from .link import Link
 MAGIC = b"NSMCSHM1"
 HEADER = struct.Struct("<8sII")
 SPIN_GUARD_NS = 300_000     # a reader told when the next message is due starts polling this early
+SPIN_NS = 200_000           # a waiting reader polls without pause this long, then
+NAP_NS = 20_000             # sleeps this long between polls (frees the CPU for the writer)
 
 
 def _slot_bytes(capacity: int) -> int:
@@ -90,15 +92,21 @@ class ShmLink(Link):
         return data
 
     def receive(self, deadline_ns: int, wake_ns: int | None = None) -> bytes | None:
+        """Poll the slot: without pause (yielding the CPU) for SPIN_NS, then every NAP_NS."""
         data = self._read()
         if data is None and wake_ns is not None:
             sleep_until(min(wake_ns - SPIN_GUARD_NS, deadline_ns))
+        spin_until = now_ns() + SPIN_NS
         while data is None:
             data = self._read()
             if data is None:
-                if now_ns() >= deadline_ns:
+                now = now_ns()
+                if now >= deadline_ns:
                     return None
-                os.sched_yield()
+                if now < spin_until:
+                    os.sched_yield()
+                else:
+                    sleep_until(min(now + NAP_NS, deadline_ns))
         return data
 
     def close(self) -> None:

@@ -1,0 +1,290 @@
+"""The real-time rehearsal (nnsmc.realtime): message format, links, faults, watchdog, signals,
+clean-up. Short runs and loose bounds: no timing is asserted as a speed claim."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from hypothesis import given
+from hypothesis import strategies as st
+
+import nnsmc
+from nnsmc.cli import main
+from nnsmc.realtime import protocol
+from nnsmc.realtime.clock import now_ns, period_ns
+from nnsmc.realtime.faults import Faults
+from nnsmc.realtime.load import start_load, stop_load
+from nnsmc.realtime.rehearsal import RehearsalConfig, rehearse
+from nnsmc.realtime.shm import ShmLink
+from nnsmc.realtime.timing import PeriodLog
+from nnsmc.realtime.udp import UdpLink, parse_address
+
+# 250 Hz with the torque due at 90 % of the 4 ms period: room for a machine that is busy with other work
+HOLD = {"scenario": "hold", "duration_s": 0.5, "rate_hz": 250.0, "deadline_fraction": 0.9, "realtime": False}
+
+
+def _children(pid: int | None = None) -> list[int]:
+    """Process ids of the live children of process `pid` (default: this one) that are the rehearsal's
+    (the controller's process, --load's), not multiprocessing's resource tracker."""
+    pids = []
+    for task in Path(f"/proc/{pid or os.getpid()}/task").iterdir():
+        for child in (task / "children").read_text().split():
+            try:
+                cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
+            except FileNotFoundError:
+                continue
+            if b"resource_tracker" not in cmdline:
+                pids.append(int(child))
+    return pids
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def _run(tmp_path: Path, **options):
+    """A rehearsal into tmp_path; returns timing.json, the per-period log and the started process."""
+    started = []
+    timing = rehearse(RehearsalConfig(**{**HOLD, **options}), tmp_path, on_start=started.append)
+    assert _gone(started[0].pid), "the controller process outlived the rehearsal"
+    return timing, PeriodLog.load(tmp_path / "periods.npz"), started[0]
+
+
+# --- message format -------------------------------------------------------------------------------
+
+finite = st.floats(-1e6, 1e6, allow_nan=False)
+
+
+@given(n=st.integers(1, 12), seq=st.integers(0, 2**63), data=st.data())
+def test_every_message_round_trips_exactly(n, seq, data):
+    arrays = [np.array(data.draw(st.lists(finite, min_size=n, max_size=n))) for _ in range(5)]
+    m = protocol.Measurement(seq, 11, 12, 2_000_000, *arrays)
+    back = protocol.decode(protocol.encode(m))
+    assert isinstance(back, protocol.Measurement) and back.n_joints == n
+    assert (back.seq, back.t_sample_ns, back.t_sent_ns, back.period_ns) == (seq, 11, 12, 2_000_000)
+    for name, original in zip(protocol.MEASUREMENT_FIELDS, arrays):
+        np.testing.assert_array_equal(getattr(back, name), original)
+    t = protocol.Torque(seq, 5, 6, 1_000_000, arrays[0])
+    assert len(protocol.encode(t)) == protocol.size(protocol.KIND_TORQUE, n)
+    back_t = protocol.decode(protocol.encode(t))
+    np.testing.assert_array_equal(back_t.tau, arrays[0])
+    assert protocol.decode(protocol.encode(protocol.Stop(protocol.STOP_REFUSED, n, 7, seq))) == \
+        protocol.Stop(protocol.STOP_REFUSED, n, 7, seq)
+
+
+def test_anything_else_is_refused_as_not_a_message():
+    good = protocol.encode(protocol.Torque(1, 0, 0, 0, np.zeros(3)))
+    for bad, match in ((b"", "at least"), (b"XXXX" + good[4:], "magic"), (good[:-8], "bytes"),
+                       (good[:5] + b"\x09" + good[6:], "kind")):
+        with pytest.raises(protocol.ProtocolError, match=match):
+            protocol.decode(bad)
+
+
+def test_a_rate_whose_period_is_not_whole_nanoseconds_is_refused():
+    assert period_ns(500) == 2_000_000 and period_ns(1000.0) == 1_000_000
+    for rate in (700, 0, -5, float("nan"), 2e6):
+        with pytest.raises(nnsmc.ConfigError):
+            period_ns(rate)
+
+
+# --- links ----------------------------------------------------------------------------------------
+
+def test_both_links_carry_messages_in_order_and_time_out_empty():
+    udp_controller = UdpLink()
+    udp_plant = UdpLink(peer=parse_address(udp_controller.address))
+    shm_plant = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, 3))
+    shm_controller = ShmLink(shm_plant.address)
+    for plant, controller in ((udp_plant, udp_controller), (shm_plant, shm_controller)):
+        assert plant.receive(now_ns() + 1_000_000) is None
+        for seq in range(3):
+            plant.send(protocol.encode(protocol.Stop(0, 3, 0, seq)))
+            assert protocol.decode(controller.receive(now_ns() + 10**9)).seq == seq
+            controller.send(protocol.encode(protocol.Torque(seq, 0, 0, 0, np.full(3, seq))))
+            assert protocol.decode(plant.receive(now_ns() + 10**9)).tau[0] == seq
+    for link in (udp_plant, udp_controller, shm_controller, shm_plant):
+        link.close()
+    assert not Path("/dev/shm", shm_plant.address.lstrip("/")).exists()
+
+
+def test_a_busy_udp_port_is_a_config_error():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        with pytest.raises(nnsmc.ConfigError, match="busy"):
+            UdpLink("127.0.0.1", taken.getsockname()[1])
+
+
+# --- rehearsals -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("transport", ["udp", "shm"])
+def test_without_faults_the_rehearsal_is_the_in_process_run_up_to_its_first_missed_period(tmp_path, transport):
+    """With the nominal period the controller computes what it computes in-process, float64 for float64:
+    the records are equal bit for bit until the first period whose torque came late (then the plant
+    held the previous torque, which the in-process loop never does)."""
+    timing, log, _ = _run(tmp_path, transport=transport, scenario="ptp", duration_s=0.8, rate_hz=250.0,
+                          period="nominal", deadline_fraction=0.9,
+                          scenario_options={"move_duration_s": 0.3, "payload_time_s": 0.5})
+    assert timing["status"] == "completed" and timing["periods"] == 201
+    rehearsed = nnsmc.Result.load(tmp_path / "cnnsmc.npz")
+    in_process = nnsmc.Result.load(tmp_path / "cnnsmc_in_process.npz")
+    assert rehearsed.meta["engine"] == "rehearsal" and len(rehearsed.t) == len(in_process.t)
+    first_miss = int(np.argmax(log.missed)) if log.missed.any() else len(log.missed)
+    same = slice(0, first_miss + 1)       # row k's state is before period k's torque is applied
+    for name in ("q", "qd", "q_meas", "qd_meas"):
+        np.testing.assert_array_equal(getattr(rehearsed, name)[same], getattr(in_process, name)[same])
+    np.testing.assert_array_equal(rehearsed.tau[:first_miss], in_process.tau[:first_miss])
+    if first_miss == len(log.missed):
+        assert timing["metrics"]["difference"]["max_tip_error_difference_mm"] == 0.0
+
+
+def test_a_seeded_loss_pattern_is_counted_exactly_and_each_lost_period_holds_the_last_torque(tmp_path):
+    timing, log, _ = _run(tmp_path, transport="udp", faults=Faults(loss=0.2, seed=7), watchdog_misses=50)
+    expected = Faults(loss=0.2, seed=7).lost(126)
+    np.testing.assert_array_equal(log.lost, expected)
+    assert timing["lost_packets"] == int(expected.sum()) > 10
+    assert log.missed[expected].all() and (log.t_sent_ns[expected] == -1).all()
+    result = nnsmc.Result.load(tmp_path / "cnnsmc.npz")
+    lost = np.nonzero(expected[1:-1])[0] + 1
+    np.testing.assert_array_equal(result.tau_cmd[lost], result.tau_cmd[lost - 1])
+
+
+def test_an_injected_delay_adds_to_every_latency(tmp_path):
+    timing, log, _ = _run(tmp_path, transport="shm", faults=Faults(delay_us=400.0, jitter_us=100.0, seed=1),
+                          duration_s=0.3)
+    assert timing["latency_us"]["p50"] >= 300.0
+    assert np.all(log.latency_ns() >= 300_000)
+
+
+@pytest.mark.parametrize("transport", ["udp", "shm"])
+def test_a_killed_controller_trips_the_watchdog_within_k_periods_and_the_record_is_kept(tmp_path, transport):
+    k_misses, kill_at = 20, 100
+    started = []
+
+    def kill(k, n):
+        if k == kill_at:
+            os.kill(started[0].pid, signal.SIGKILL)
+
+    timing = rehearse(RehearsalConfig(**{**HOLD, "duration_s": 1.5}, transport=transport,
+                                      watchdog_misses=k_misses),
+                      tmp_path, on_start=started.append, on_period=kill)
+    assert _gone(started[0].pid)
+    log = PeriodLog.load(tmp_path / "periods.npz")
+    run = np.convolve(log.missed, np.ones(k_misses, int), "valid")
+    tripped_at = int(np.argmax(run == k_misses)) + k_misses - 1
+    assert timing["status"] == "watchdog" and "SIGKILL" in timing["message"]
+    assert tripped_at - kill_at <= k_misses + 1
+    result = nnsmc.Result.load(tmp_path / "cnnsmc.npz")
+    assert result.meta["status"] == "watchdog" and len(result.t) > tripped_at
+    # after the trip the damping law brakes the arm: tau = -D qd_meas
+    after = slice(tripped_at, len(result.t))
+    assert np.all(np.sign(result.tau_cmd[after]) == -np.sign(result.qd_meas[after]))
+
+
+def test_a_signal_to_the_controller_ends_both_with_everything_written(tmp_path):
+    started = []
+
+    def stop(k, n):
+        if k == 100:
+            os.kill(started[0].pid, signal.SIGTERM)
+
+    timing = rehearse(RehearsalConfig(**{**HOLD, "duration_s": 8.0}, transport="udp"), tmp_path,
+                      on_start=started.append, on_period=stop)
+    assert _gone(started[0].pid)
+    assert timing["status"] == "interrupted" and "interrupted by a signal" in timing["message"]
+    assert 100 <= timing["periods"] < 1000
+    assert nnsmc.Result.load(tmp_path / "cnnsmc.npz").meta["status"] == "interrupted"
+    assert (tmp_path / "timing.png").stat().st_size > 10_000
+
+
+def test_sigint_to_the_command_ends_both_processes_with_everything_written(tmp_path):
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "nnsmc", "rehearse", "--scenario", "hold", "--duration", "30", "--no-rt",
+           "--transport", "shm", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    children: list[int] = []
+    while not children and time.monotonic() < deadline:
+        time.sleep(0.2)
+        children = _children(proc.pid)
+    time.sleep(3.0)                       # into the clocked loop
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    timing = json.loads((out / "timing.json").read_text())
+    assert timing["status"] == "interrupted" and "SIGINT" in timing["message"]
+    assert all(_gone(pid) for pid in children)
+    assert nnsmc.Result.load(out / "cnnsmc.npz").meta["status"] == "interrupted"
+    assert "wrote" in stdout
+
+
+def test_no_real_time_setting_is_needed_and_each_is_reported(tmp_path):
+    timing, _, _ = _run(tmp_path, duration_s=0.2, transport="shm")
+    for side in ("plant", "controller"):
+        settings = timing["realtime_settings"][side]
+        assert set(settings) == {"cpu_affinity", "sched_fifo", "memory_locked", "timer_slack", "gc_frozen"}
+        assert not any(s["granted"] for s in settings.values())
+    for key in ("periods", "rate_hz", "transport", "latency_us", "period_error_us", "deadline_misses",
+                "max_consecutive_misses", "lost_packets", "status", "metrics"):
+        assert key in timing
+    assert set(timing["latency_us"]) == {"p50", "p99", "p999", "max"}
+
+
+def test_the_controller_process_refuses_a_plant_at_another_period():
+    proc = subprocess.Popen([sys.executable, "-m", "nnsmc.realtime.controller_process", "--no-rt", "--rate", "500",
+                             "--controller", "pd"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ready = json.loads(proc.stdout.readline().removeprefix("ready "))
+    with UdpLink(peer=parse_address(ready["address"])) as plant:
+        zeros = np.zeros(3)
+        plant.send(protocol.encode(protocol.Measurement(0, now_ns(), now_ns(), 1_000_000, zeros, zeros, zeros,
+                                                        zeros, zeros)))
+        reply = protocol.decode(plant.receive(now_ns() + 10 * 10**9))
+    _, stderr = proc.communicate(timeout=30)
+    assert reply == protocol.Stop(protocol.STOP_REFUSED, 3, 2_000_000, 0)
+    assert proc.returncode == 2 and stderr.startswith("error:")
+
+
+def test_load_processes_start_and_are_all_ended():
+    procs = start_load([0])
+    assert all(p.is_alive() for p in procs)
+    stop_load(procs)
+    assert not any(p.is_alive() for p in procs)
+
+
+# --- the command's bad input ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("args, match", [
+    (["--rate", "700"], "whole number of"),
+    (["--transport", "tcp"], "unknown transport"),
+    (["--loss", "1.5"], "loss"),
+    (["--controller", "nope"], "unknown controller"),
+    (["--transport", "shm", "--port", "5000"], "udp transport only"),
+])
+def test_bad_input_is_one_error_line_and_nothing_is_left_running(tmp_path, args, match):
+    result = CliRunner().invoke(main, ["rehearse", "--out", str(tmp_path / "o"), *args])
+    assert result.exit_code == 2
+    assert result.stderr.startswith("error:") and match in result.stderr and len(result.stderr.splitlines()) == 1
+    assert _children() == []
+
+
+def test_a_busy_port_is_one_error_line_and_nothing_is_left_running(tmp_path):
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        port = taken.getsockname()[1]
+        result = CliRunner().invoke(main, ["rehearse", "--scenario", "hold", "--duration", "0.2", "--no-rt",
+                                           "--port", str(port), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith("error:") and "busy" in result.stderr
+    assert _children() == []
