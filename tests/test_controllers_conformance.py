@@ -109,3 +109,26 @@ def test_short_closed_loop_hold_stays_bounded(name, robot):
     assert np.all(np.abs(res.qd) <= robot.speed_limits_rad_s)
     assert np.max(res.tip_error) < HOLD_TIP_BOUND_M, f"{name}: tip error up to {np.max(res.tip_error):.3g} m"
     assert res.meta["controller"]["name"] == name
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_nominal_period_given_by_set_period_changes_nothing(name):
+    """A real-time run passes the measured period every step: the nominal one gives the nominal law."""
+    samples = _measurements()
+    plain = _run(nnsmc.make_controller(name, seed=2), samples)
+    told = nnsmc.make_controller(name, seed=2)
+    told.set_period(told.sample_time_s)
+    np.testing.assert_array_equal(_run(told, samples), plain)
+
+
+@pytest.mark.parametrize("name", [n for n in NAMES if n.endswith("nnsmc")])
+def test_a_measured_period_reaches_the_compiled_step_as_it_reaches_the_reference(name):
+    fast, reference = nnsmc.make_controller(name, seed=4), nnsmc.make_controller(name, seed=4)
+    for ctrl in (fast, reference):
+        ctrl.set_period(1.3 * ctrl.sample_time_s)
+    samples = _measurements()
+    got = _run(fast, samples)
+    want = np.array([reference.reference_step(*(x.copy() for x in s)) for s in samples])
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
+    nominal = _run(nnsmc.make_controller(name, seed=4), samples)
+    assert not np.allclose(got, nominal, rtol=1e-12, atol=0)     # the period does enter the law
