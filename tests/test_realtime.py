@@ -43,7 +43,7 @@ def _children(pid: int | None = None) -> list[int]:
                 cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
             except FileNotFoundError:
                 continue
-            if b"resource_tracker" not in cmdline:
+            if b"nnsmc.realtime.controller_process" in cmdline or b"multiprocessing.spawn" in cmdline:
                 pids.append(int(child))
     return pids
 

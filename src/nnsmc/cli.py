@@ -306,6 +306,8 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
 
 
 @main.command()
+@click.option("--robot", type=click.Choice(ROBOT_NAMES), default=DEFAULT_ROBOT, show_default=True,
+              help="The built-in arm (docs/ROBOT.md).")
 @click.option("--controller", default="cnnsmc", show_default=True, help="A registered controller.")
 @click.option("--scenario", default="paper", show_default=True, help="A registered scenario.")
 @click.option("--rate", type=float, default=500.0, show_default=True,
@@ -328,7 +330,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
 @click.option("--no-rt", is_flag=True, help="Ask for no real-time setting (pinning, SCHED_FIFO, locked memory).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/rehearse-TIMESTAMP).")
-def rehearse(controller: str, scenario: str, rate: float, transport: str, duration: float | None, delay_us: float,
+def rehearse(robot: str, controller: str, scenario: str, rate: float, transport: str, duration: float | None, delay_us: float,
              jitter_us: float, loss: float, seed: int, period: str, watchdog_misses: int, port: int, load: bool,
              no_rt: bool, out: Path | None) -> None:
     """The controller in its own process, at the plant's clock, over a real link (docs/REALTIME.md)."""
@@ -338,7 +340,7 @@ def rehearse(controller: str, scenario: str, rate: float, transport: str, durati
     from .realtime.rehearsal import RehearsalConfig, format_report
     from .realtime.rehearsal import rehearse as run_rehearsal
 
-    config = RehearsalConfig(controller=controller, scenario=scenario, duration_s=duration, rate_hz=rate,
+    config = RehearsalConfig(controller=controller, robot=robot, scenario=scenario, duration_s=duration, rate_hz=rate,
                              transport=transport, port=port, seed=seed, period=period,
                              faults=Faults(delay_us=delay_us, jitter_us=jitter_us, loss=loss, seed=seed),
                              watchdog_misses=watchdog_misses, realtime=not no_rt, load=load)

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..controllers import Controller, make_controller
 from ..errors import ConfigError, NnsmcError
-from ..robot import default_robot
+from ..robots import DEFAULT_ROBOT, builtin_robot, robot_names
 from . import protocol, settings
 from .clock import now_ns, period_ns
 from .link import TRANSPORTS, Link, check_transport
@@ -42,7 +42,7 @@ def serve(link: Link, controller: Controller, *, period: str = "measured", idle_
     measurements (a lost one makes it two periods); "nominal": its sample time.
     """
     own_ns = int(round(controller.sample_time_s * 1e9))
-    n_joints = controller.robot.arrays.joint_pos.shape[0]
+    n_joints = len(controller.robot.joints)
     previous_sample: int | None = None
     expected: int | None = None
     heard = now_ns()
@@ -87,7 +87,7 @@ def serve(link: Link, controller: Controller, *, period: str = "measured", idle_
 
 def warm_up(controller: Controller) -> None:
     """One step and a reset: a compiled step is loaded (or compiled) now, not in the first period."""
-    n = controller.robot.arrays.joint_pos.shape[0]
+    n = len(controller.robot.joints)
     zeros = np.zeros(n)
     controller.step(zeros, zeros, zeros, zeros, zeros)
     controller.reset()
@@ -124,6 +124,8 @@ class _Signals:
 @click.option("--transport", default="udp", show_default=True, help=f"One of {', '.join(TRANSPORTS)}.")
 @click.option("--address", default=None, help="udp: HOST:PORT to bind (default 127.0.0.1, any free port); "
               "shm: the segment's name.")
+@click.option("--robot", type=click.Choice(robot_names()), default=DEFAULT_ROBOT, show_default=True,
+              help="The built-in arm whose nominal model the controller uses.")
 @click.option("--controller", "controller_name", default="cnnsmc", show_default=True, help="A registered controller.")
 @click.option("--options", default="{}", help="The controller's options as a JSON object.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="The controller's seed.")
@@ -135,7 +137,7 @@ class _Signals:
 @click.option("--rt/--no-rt", default=True, show_default=True,
               help="Ask for CPU pinning, SCHED_FIFO, locked memory, a fine timer slack, no garbage collection.")
 @click.option("--cpu", type=int, default=None, help="The CPU to pin to (default: the highest allowed).")
-def main(transport: str, address: str | None, controller_name: str, options: str, seed: int, rate: float,
+def main(transport: str, address: str | None, robot: str, controller_name: str, options: str, seed: int, rate: float,
          period: str, idle_timeout: float, rt: bool, cpu: int | None) -> None:
     """Serve a controller to a plant or robot driver that speaks the nnsmc message format."""
     signals = _Signals()
@@ -143,7 +145,7 @@ def main(transport: str, address: str | None, controller_name: str, options: str
         opts = json.loads(options)
         if not isinstance(opts, dict):
             raise ConfigError(f"--options must be a JSON object, got {options!r}")
-        controller = make_controller(controller_name, default_robot(), seed, sample_time_s=period_ns(rate) / 1e9,
+        controller = make_controller(controller_name, builtin_robot(robot), seed, sample_time_s=period_ns(rate) / 1e9,
                                      **opts)
         warm_up(controller)
         link = open_link(transport, address)

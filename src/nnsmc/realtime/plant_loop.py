@@ -121,7 +121,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
     limits = robot.torque_limits_Nm
     damping = damping_gains(limits, robot.speed_limits_rad_s)
     brake_periods = int(round(clock.brake_s / ts))
-    held = np.zeros(robot.arrays.joint_pos.shape[0])
+    held = np.zeros(len(robot.joints))
     status, message, stop_code, controller_period, brake_end = "completed", "", None, None, None
     warm_up(robot, plant, scenario)
     plant.reset(scenario.q0_rad, np.zeros(3))

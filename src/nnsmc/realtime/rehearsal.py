@@ -23,7 +23,7 @@ from .. import metrics
 from ..errors import ConfigError
 from ..experiment import ExperimentConfig, Prepared, build_plant, write_json
 from ..result import Result
-from ..robot import default_robot
+from ..robots import DEFAULT_ROBOT
 from ..simulation import MAX_TIP_ERROR_M, _record
 from . import protocol, settings
 from .clock import period_ns
@@ -53,6 +53,7 @@ class RehearsalConfig:
     the rehearsal does not use."""
 
     controller: str = "cnnsmc"
+    robot: str = DEFAULT_ROBOT
     scenario: str = "paper"
     duration_s: float | None = None
     scenario_options: dict[str, Any] = field(default_factory=dict)
@@ -85,8 +86,8 @@ class RehearsalConfig:
         scen: dict[str, Any] = {**self.scenario_options, "name": self.scenario, "sample_time_s": self.period_ns / 1e9}
         if self.duration_s is not None:
             scen["duration_s"] = self.duration_s
-        return ExperimentConfig(self.controller, seed=self.seed, controller_options=dict(self.controller_options),
-                                scenario=scen)
+        return ExperimentConfig(self.controller, seed=self.seed, robot={"name": self.robot},
+                                controller_options=dict(self.controller_options), scenario=scen)
 
 
 class _Signals:
@@ -115,7 +116,7 @@ class ControllerProcess:
 
     def __init__(self, config: RehearsalConfig, address: str, cpu: int | None) -> None:
         args = [sys.executable, "-m", "nnsmc.realtime.controller_process", "--transport", config.transport,
-                "--address", address, "--controller", config.controller,
+                "--address", address, "--robot", config.robot, "--controller", config.controller,
                 "--options", json.dumps(config.controller_options), "--seed", str(config.seed),
                 "--rate", repr(float(config.rate_hz)), "--period", config.period,
                 "--rt" if config.realtime else "--no-rt"]
@@ -174,8 +175,7 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
              on_start: Callable[[ControllerProcess], None] | None = None) -> dict[str, Any]:
     """Run the rehearsal and write its outputs into `out`; returns the content of timing.json.
     on_start(process) is called once the controller process is ready, on_period(k, n) each period."""
-    robot = default_robot()
-    prepared = Prepared(config.experiment(), robot)          # validates controller, scenario, options
+    prepared = Prepared(config.experiment())                 # validates robot, controller, scenario, options
     clock = ClockOptions(config.period_ns, config.deadline_fraction, config.watchdog_misses)
     scen = prepared.scenario
     plant = build_plant(prepared.plant_robot.with_payload(scen.initial_payload), prepared.config.plant,
@@ -185,7 +185,8 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
     signals = _Signals()
     load_procs = []
     # shm: the plant creates the segment the controller attaches to; udp: the controller binds first
-    link: Link | None = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, 3)) \
+    n_joints = len(prepared.robot.joints)
+    link: Link | None = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, n_joints)) \
         if config.transport == "shm" else None
     controller_proc: ControllerProcess | None = None
     try:
@@ -208,7 +209,7 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
             stop_load(load_procs)
             load_procs = []
         code = protocol.STOP_INTERRUPTED if signals() else protocol.STOP_ENDED
-        link.send(protocol.encode(protocol.Stop(code, 3, config.period_ns)))
+        link.send(protocol.encode(protocol.Stop(code, n_joints, config.period_ns)))
     finally:
         stop_load(load_procs)
         exit_code = controller_proc.end() if controller_proc is not None else None
@@ -255,7 +256,8 @@ def _write(config: RehearsalConfig, prepared: Prepared, plant, outcome: PlantRun
               "message": outcome.message, **timing_summary(outcome.log, config.period_ns),
               "plant_overruns": outcome.plant_overruns,
               "deadline_us": clock_deadline_us(config), "watchdog_misses": config.watchdog_misses,
-              "controller": config.controller, "scenario": config.scenario, "seed": config.seed,
+              "robot": config.robot, "controller": config.controller, "scenario": config.scenario,
+              "seed": config.seed,
               "period": config.period, "faults": asdict(config.faults), "load": config.load,
               "realtime_settings": {"plant": granted, "controller": controller_proc.ready["settings"]},
               "controller_process": {"pid": controller_proc.pid, "exit_code": exit_code},
@@ -281,7 +283,7 @@ def format_report(timing: dict[str, Any]) -> str:
     """The printed summary of a rehearsal."""
     granted = [f"{side}: " + (", ".join(k for k, v in s.items() if v["granted"]) or "none")
                for side, s in timing["realtime_settings"].items()]
-    rows = [f"{timing['controller']} on {timing['scenario']} over {timing['transport']} at {timing['rate_hz']:g} Hz: "
+    rows = [f"{timing['controller']} on {timing['robot']}, scenario {timing['scenario']}, over {timing['transport']} at {timing['rate_hz']:g} Hz: "
             f"{timing['status']}" + (f" ({timing['message']})" if timing["message"] else ""),
             f"periods {timing['periods']}, deadline misses {timing['deadline_misses']} "
             f"(longest run {timing['max_consecutive_misses']}), lost packets {timing['lost_packets']}, "
