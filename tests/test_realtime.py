@@ -288,3 +288,35 @@ def test_a_busy_port_is_one_error_line_and_nothing_is_left_running(tmp_path):
     assert result.exit_code == 2, result.output
     assert result.stderr.startswith("error:") and "busy" in result.stderr
     assert _children() == []
+
+
+# --- the docs match the code ----------------------------------------------------------------------
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "REALTIME.md"
+
+
+def test_the_docs_name_every_option_of_the_command():
+    command = main.commands["rehearse"]
+    text = DOC.read_text()
+    for param in command.params:
+        for flag in param.opts:
+            assert f"`{flag}`" in text, flag
+
+
+def test_the_documented_header_is_the_one_on_the_wire():
+    rows = [line.split("|")[1:5] for line in DOC.read_text().splitlines()
+            if line.startswith("| ") and line.split("|")[1].strip().isdigit()]
+    layout = {name.strip(): (int(offset), int(size)) for offset, size, name, _ in rows}
+    assert sum(size for _, size in layout.values()) == protocol.HEADER.size == 48
+    m = protocol.Measurement(0x0102030405, -7, 9, 2_000_000, *np.arange(15.0).reshape(5, 3))
+    data = protocol.encode(m)
+
+    def field(name, fmt):
+        offset, size = layout[name]
+        return int.from_bytes(data[offset:offset + size], "little", signed=fmt == "i") if fmt != "s" \
+            else data[offset:offset + size]
+
+    assert field("magic", "s") == b"NSMC" and field("version", "u") == 1 and field("kind", "u") == 1
+    assert field("n_joints", "u") == 3 and field("seq", "u") == 0x0102030405
+    assert (field("t0_ns", "i"), field("t1_ns", "i"), field("period_ns", "i")) == (-7, 9, 2_000_000)
+    np.testing.assert_array_equal(np.frombuffer(data[48:], "<f8"), np.arange(15.0))

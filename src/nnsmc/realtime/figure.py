@@ -42,7 +42,9 @@ def plot_timing(log: PeriodLog, period_ns: int, deadline_ns: int, path: str | Pa
     if missed.size:
         ax_time.vlines(t_s[missed], 0, 1, transform=ax_time.get_xaxis_transform(), color="r", lw=0.6,
                        alpha=0.6, label=f"missed ({missed.size})")
-    ax_time.set(yscale="log", xlabel="time [s]", ylabel="latency [us]")
+    ax_time.set(xlabel="time [s]", ylabel="latency [us]")
+    if ok.any():
+        ax_time.set_yscale("log")
     ax_time.legend(fontsize=8, loc="upper right")
     for ax in (ax_lat, ax_per, ax_time):
         ax.grid(True, which="both", alpha=0.3)

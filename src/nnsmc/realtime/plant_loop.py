@@ -124,7 +124,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
     held = np.zeros(len(robot.joints))
     status, message, stop_code, controller_period, brake_end = "completed", "", None, None, None
     warm_up(robot, plant, scenario)
-    plant.reset(scenario.q0_rad, np.zeros(3))
+    plant.reset(scenario.q0_rad, np.zeros_like(scenario.q0_rad))
     start = now_ns() + START_DELAY_NS
     last = n - 1
     overruns = 0
@@ -202,11 +202,11 @@ def warm_up(robot: Robot, plant: Plant, scenario: Scenario) -> None:
     """Run each compiled piece of a period once before the clock starts (the first call loads it)."""
     meter = Sensor(SensorConfig(), scenario.sample_time_s)
     q0 = scenario.q0_rad
-    plant.reset(q0, np.zeros(3))
-    plant.advance(np.zeros(3), scenario.sample_time_s, np.zeros(3))
-    _state_problem(robot, q0, np.zeros(3), q0, 1.0)
-    meter.measure(q0, np.zeros(3))
-    zeros = np.zeros(3)
+    zeros = np.zeros_like(q0)
+    plant.reset(q0, zeros)
+    plant.advance(zeros, scenario.sample_time_s, zeros)
+    _state_problem(robot, q0, zeros, q0, 1.0)
+    meter.measure(q0, zeros)
     protocol.decode(protocol.encode(protocol.Measurement(0, 0, 0, 0, zeros, zeros, zeros, zeros, zeros)))
 
 

@@ -32,7 +32,7 @@ from .faults import Faults
 from .figure import plot_timing
 from .link import Link, check_transport
 from .load import start_load, stop_load
-from .plant_loop import ClockOptions, PlantRun, run_plant, warm_up
+from .plant_loop import ClockOptions, PlantRun, run_plant
 from .shm import ShmLink
 from .timing import timing_summary
 from .udp import LOOPBACK, UdpLink, parse_address
@@ -180,7 +180,6 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
     scen = prepared.scenario
     plant = build_plant(prepared.plant_robot.with_payload(scen.initial_payload), prepared.config.plant,
                         scen.sample_time_s)
-    warm_up(prepared.plant_robot, plant, scen)                 # before the controller waits for it
     cpu = settings.realtime_cpu() if config.realtime or config.load else None
     signals = _Signals()
     load_procs = []
@@ -255,7 +254,8 @@ def _write(config: RehearsalConfig, prepared: Prepared, plant, outcome: PlantRun
     timing = {"rate_hz": config.rate_hz, "transport": config.transport, "status": outcome.status,
               "message": outcome.message, **timing_summary(outcome.log, config.period_ns),
               "plant_overruns": outcome.plant_overruns,
-              "deadline_us": clock_deadline_us(config), "watchdog_misses": config.watchdog_misses,
+              "deadline_us": config.deadline_fraction * config.period_ns / 1e3,
+              "watchdog_misses": config.watchdog_misses,
               "robot": config.robot, "controller": config.controller, "scenario": config.scenario,
               "seed": config.seed,
               "period": config.period, "faults": asdict(config.faults), "load": config.load,
@@ -269,10 +269,6 @@ def _write(config: RehearsalConfig, prepared: Prepared, plant, outcome: PlantRun
                 out / "timing.png", title=f"{config.controller} over {config.transport} at {config.rate_hz:g} Hz: "
                                           f"{outcome.log.periods} periods, {outcome.status}")
     return timing
-
-
-def clock_deadline_us(config: RehearsalConfig) -> float:
-    return config.deadline_fraction * config.period_ns / 1e3
 
 
 def _us(stats: dict[str, float | None]) -> str:
