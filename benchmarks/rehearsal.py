@@ -23,7 +23,7 @@ from nnsmc.realtime.rehearsal import RehearsalConfig, rehearse
 
 LATENCY_P99_US, LATENCY_P999_US, MISS_FRACTION = 200.0, 1000.0, 1e-4
 STEADY_MM, PTP_FRACTION = 0.1, 0.10
-TIMING_KEYS = ("periods", "status", "latency_us", "period_error_us", "wake_up_lateness_us", "controller_compute_us",
+TIMING_KEYS = ("periods", "status", "message", "latency_us", "period_error_us", "wake_up_lateness_us", "controller_compute_us",
                "deadline_misses", "deadline_miss_fraction", "max_consecutive_misses", "lost_packets",
                "late_replies", "plant_overruns", "realtime_settings")
 

@@ -125,7 +125,11 @@ class ControllerProcess:
         self._stderr = tempfile.TemporaryFile()
         # its own session: a Ctrl-C at the terminal reaches the plant, which stops it over the link
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=self._stderr, start_new_session=True)
-        self.ready = self._wait_ready()
+        try:
+            self.ready = self._wait_ready()
+        except BaseException:            # a Ctrl-C while it starts must not leave it running
+            self.end()
+            raise
 
     @property
     def pid(self) -> int:
@@ -138,7 +142,6 @@ class ControllerProcess:
                 line = self.proc.stdout.readline().decode()
                 if line.startswith("ready "):
                     return json.loads(line[len("ready "):])
-        self.end()
         raise ConfigError(self.error_text() or "the controller process did not start")
 
     def error_text(self) -> str:
@@ -166,6 +169,7 @@ class ControllerProcess:
             except subprocess.TimeoutExpired:
                 continue
         self.proc.stdout.close()
+        self._stderr.close()
         return code
 
 
