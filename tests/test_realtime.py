@@ -150,22 +150,25 @@ def test_without_faults_the_rehearsal_is_the_in_process_run_up_to_its_first_miss
         assert timing["metrics"]["difference"]["max_tip_error_difference_mm"] == 0.0
 
 
-def test_a_seeded_loss_pattern_is_counted_exactly_and_each_lost_period_holds_the_last_torque(tmp_path):
-    timing, log, _ = _run(tmp_path, transport="udp", faults=Faults(loss=0.2, seed=7), watchdog_misses=50)
-    expected = Faults(loss=0.2, seed=7).lost(126)
+def test_seeded_faults_hit_exactly_the_drawn_periods_with_no_real_time_setting_granted(tmp_path):
+    faults = Faults(delay_us=400.0, jitter_us=100.0, loss=0.2, seed=7)
+    timing, log, _ = _run(tmp_path, transport="udp", faults=faults, watchdog_misses=50)
+    expected = faults.lost(126)
     np.testing.assert_array_equal(log.lost, expected)
     assert timing["lost_packets"] == int(expected.sum()) > 10
     assert log.missed[expected].all() and (log.t_sent_ns[expected] == -1).all()
     result = nnsmc.Result.load(tmp_path / "cnnsmc.npz")
     lost = np.nonzero(expected[1:-1])[0] + 1
-    np.testing.assert_array_equal(result.tau_cmd[lost], result.tau_cmd[lost - 1])
-
-
-def test_an_injected_delay_adds_to_every_latency(tmp_path):
-    timing, log, _ = _run(tmp_path, transport="shm", faults=Faults(delay_us=400.0, jitter_us=100.0, seed=1),
-                          duration_s=0.3)
-    assert timing["latency_us"]["p50"] >= 300.0
-    assert np.all(log.latency_ns() >= 300_000)
+    np.testing.assert_array_equal(result.tau_cmd[lost], result.tau_cmd[lost - 1])   # the last torque held
+    assert timing["latency_us"]["p50"] >= 300.0 and np.all(log.latency_ns() >= 300_000)
+    for side in ("plant", "controller"):
+        settings = timing["realtime_settings"][side]
+        assert set(settings) == {"cpu_affinity", "sched_fifo", "memory_locked", "timer_slack", "gc_frozen"}
+        assert not any(s["granted"] for s in settings.values())
+    for key in ("periods", "rate_hz", "transport", "latency_us", "period_error_us", "deadline_misses",
+                "max_consecutive_misses", "lost_packets", "status", "metrics"):
+        assert key in timing
+    assert set(timing["latency_us"]) == {"p50", "p99", "p999", "max"}
 
 
 @pytest.mark.parametrize("transport", ["udp", "shm"])
@@ -228,18 +231,6 @@ def test_sigint_to_the_command_ends_both_processes_with_everything_written(tmp_p
     assert all(_gone(pid) for pid in children)
     assert nnsmc.Result.load(out / "cnnsmc.npz").meta["status"] == "interrupted"
     assert "wrote" in stdout
-
-
-def test_no_real_time_setting_is_needed_and_each_is_reported(tmp_path):
-    timing, _, _ = _run(tmp_path, duration_s=0.2, transport="shm")
-    for side in ("plant", "controller"):
-        settings = timing["realtime_settings"][side]
-        assert set(settings) == {"cpu_affinity", "sched_fifo", "memory_locked", "timer_slack", "gc_frozen"}
-        assert not any(s["granted"] for s in settings.values())
-    for key in ("periods", "rate_hz", "transport", "latency_us", "period_error_us", "deadline_misses",
-                "max_consecutive_misses", "lost_packets", "status", "metrics"):
-        assert key in timing
-    assert set(timing["latency_us"]) == {"p50", "p99", "p999", "max"}
 
 
 def test_the_controller_process_refuses_a_plant_at_another_period():

@@ -55,8 +55,9 @@ def serve(link: Link, controller: Controller, *, period: str = "measured", idle_
         if expected is None:
             data = link.receive(now_ns() + IDLE_POLL_NS)
         else:
-            data = link.receive(expected + own_ns, wake_ns=expected)
-            expected = expected + own_ns if data is None else expected
+            # the deadline on this process's clock (a driver's clock may be another one); the hint
+            # serves shared memory, where both ends read the same clock
+            data = link.receive(now_ns() + own_ns, wake_ns=expected)
         received = now_ns()
         if data is None:
             if received - heard > (idle_timeout_s if spoken else startup_timeout_s) * 1e9:
@@ -82,7 +83,7 @@ def serve(link: Link, controller: Controller, *, period: str = "measured", idle_
         previous_sample = msg.t_sample_ns
         tau = controller.step(msg.q, msg.qd, msg.q_ref, msg.qd_ref, msg.qdd_ref)
         link.send(protocol.encode(protocol.Torque(msg.seq, received, now_ns(), own_ns, tau)))
-        expected = msg.t_sample_ns + msg.period_ns
+        expected = msg.t_sample_ns + msg.period_ns      # the plant's clock: only a wake-up hint
 
 
 def warm_up(controller: Controller) -> None:

@@ -30,7 +30,7 @@ def plot_timing(log: PeriodLog, period_ns: int, deadline_ns: int, path: str | Pa
                ylabel="periods")
     ax_lat.legend(fontsize=8)
     if len(achieved_us):
-        ax_per.hist(achieved_us, bins=_log_bins(achieved_us, floor_us=0.5 * period_ns / 1e3))
+        ax_per.hist(achieved_us, bins=_log_bins(achieved_us))
     ax_per.axvline(period_ns / 1e3, color="k", lw=0.8, ls=":", label="nominal period")
     ax_per.set(xscale="log", yscale="log", xlabel="achieved period [us]", ylabel="periods")
     ax_per.legend(fontsize=8)
