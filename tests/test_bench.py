@@ -3,12 +3,14 @@ measured by the benchmark, not by tests)."""
 
 from __future__ import annotations
 
-from nnsmc.bench import format_report, run_benchmarks
+from nnsmc.bench import format_report, run_benchmarks, stages
 
 
 def test_bench_reports_step_times_and_real_time_factor():
+    begun = []
     report = run_benchmarks(repeats=200, scenario_name="hold", controllers=["pd", "dnnsmc"], runs=2,
-                            memory=False, startup=False)
+                            memory=False, startup=False, progress=begun.append)
+    assert begun == stages(["pd", "dnnsmc"], memory=False, startup=False) == ["pd", "dnnsmc"]
     assert set(report["controllers"]) == {"pd", "dnnsmc"}
     for entry in report["controllers"].values():
         assert entry["step"]["median_us"] > 0 and entry["step"]["p99_us"] >= entry["step"]["median_us"]

@@ -93,3 +93,17 @@ def test_duration_just_past_the_payload_step_does_not_crash(tmp_path):
     assert not isinstance(result.exception, TypeError)
     if result.exit_code == 2:
         assert result.stderr.startswith("error:")
+
+
+def test_figures_in_the_format_and_resolution_asked(tmp_path):
+    out = tmp_path / "svg"
+    result = CliRunner().invoke(main, ["demo", "--out", str(out), "--duration", "3.5", "--format", "svg"])
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in out.glob("*.svg")) == ["pd_joints.svg", "pd_tip_error.svg"]
+    assert not list(out.glob("*.png"))
+    out = tmp_path / "png"
+    result = CliRunner().invoke(main, ["demo", "--out", str(out), "--duration", "3.5", "--dpi", "50"])
+    assert result.exit_code == 0, result.output
+    from matplotlib.image import imread
+
+    assert imread(out / "pd_tip_error.png").shape[1] == 8 * 50       # 8 in wide at 50 dpi

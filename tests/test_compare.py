@@ -51,3 +51,23 @@ def test_compare_bad_input_exits_2(tmp_path):
         result = runner.invoke(main, ["compare", *args, "--out", str(tmp_path / "x")])
         assert result.exit_code == 2, args
         assert not (tmp_path / "x").exists()
+
+
+def test_compare_progress_names_each_run_by_scenario_and_controller_and_reaches_the_total(tmp_path):
+    from nnsmc.cli import _progress_bar
+    from nnsmc.experiment import COMPARE_SCENARIOS, run_comparison
+    from nnsmc.scenarios import scenario
+
+    calls = []
+    run_comparison(["pd", "ctc"], tmp_path, plant={"name": "analytic"}, progress=lambda *a: calls.append(a))
+    labels = list(dict.fromkeys(label for label, _, _ in calls))
+    assert labels == ["paper/pd", "paper/ctc", "circle/pd", "circle/ctc"]
+    total = 2 * sum(scenario(s).n_samples for s in COMPARE_SCENARIOS)
+    bar, update = _progress_bar(total)
+    for call in calls:
+        update(*call)
+    assert bar.n == total
+    bar.close()
+    circle = (tmp_path / "circle" / "summary.md").read_text()
+    assert "practically zero" not in circle and " / " not in circle      # no paper column for circle
+    assert " / " in (tmp_path / "paper" / "summary.md").read_text()

@@ -1,11 +1,16 @@
-"""The docs match the code: the README's quick start, its example file, CI's command."""
+"""The docs match the code: the README's quick start, its example file, CI's command, every code
+block of the README and docs/, and the README's command table against the commands' options."""
 
 from __future__ import annotations
 
 import re
+import shlex
 import tomllib
 from pathlib import Path
 
+import pytest
+
+from nnsmc.cli import main
 from nnsmc.experiment import ExperimentConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,3 +54,96 @@ def test_readme_sweep_example_is_the_shipped_smoke_sweep_and_every_shipped_sweep
         validate(sweep, sweep.runs())          # every run of every shipped study is a valid experiment
         stated = re.search(r"\(([\d,]+) runs\)", path.read_text())   # the size its header comment gives
         assert stated and int(stated.group(1).replace(",", "")) == len(sweep.runs()), path.name
+
+
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+
+def _all_blocks(lang: str) -> list[tuple[str, str]]:
+    return [(path.name, block) for path in DOCS for block in _blocks(path.read_text(), lang)]
+
+
+@pytest.mark.parametrize("name, code", _all_blocks("python"),
+                         ids=[f"{n}-{i}" for i, (n, _) in enumerate(_all_blocks("python"))])
+def test_every_python_block_of_the_docs_runs(name, code, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)                 # blocks that write files write them here
+    exec(compile(code, f"{name} (code block)", "exec"), {"__name__": "__docs__"})
+
+
+def test_every_toml_block_of_the_docs_is_a_valid_experiment_sweep_or_plugin_declaration():
+    from nnsmc.sweeps.spec import Sweep
+
+    blocks = _all_blocks("toml")
+    assert blocks
+    plugin = tomllib.loads((ROOT / "examples" / "nnsmc-plugin-example" / "pyproject.toml").read_text())
+    for name, block in blocks:
+        data = tomllib.loads(block)
+        if "project" in data:                    # the example plug-in's entry points, as it declares them
+            assert data["project"]["entry-points"] == plugin["project"]["entry-points"]
+        elif "base" in data:
+            Sweep.from_dict(data, source=name)
+        else:
+            ExperimentConfig.from_dict(data, source=name)
+
+
+def _nnsmc_commands(text: str) -> list[list[str]]:
+    """Every `nnsmc ...` invocation in the sh blocks of a text (comments and shell plumbing cut)."""
+    commands = []
+    for block in _blocks(text, "sh"):
+        for line in block.splitlines():
+            for part in re.split(r"&&|;", line.split("#", 1)[0]):
+                words = shlex.split(part)
+                if words and words[0].endswith("nnsmc") and words[0] != "nnsmc.toml":
+                    commands.append(words[1:])
+    return commands
+
+
+def test_every_command_in_the_docs_parses():
+    commands = [c for path in DOCS for c in _nnsmc_commands(path.read_text())]
+    assert ["reproduce"] in commands
+    for args in commands:
+        sub = main.commands[args[0]]
+        sub.make_context(args[0], args[1:])      # raises on an unknown option or a bad value
+
+
+def _table_options(readme: str) -> dict[str, set[str]]:
+    table = readme.split("| command | what it does |", 1)[1].split("\n\n", 1)[0]
+    rows = re.findall(r"^\| `nnsmc (\w+)([^`]*)`", table, flags=re.M)
+    return {command: set(re.findall(r"--[\w-]+", usage)) for command, usage in rows}
+
+
+def test_the_readme_command_table_lists_every_command_and_option():
+    documented = _table_options((ROOT / "README.md").read_text())
+    assert set(documented) == set(main.commands)
+    for name, command in main.commands.items():
+        options = {opt for param in command.params for opt in param.opts if opt.startswith("--")} - {"--help"}
+        assert documented[name] == options, name
+
+
+def test_the_example_experiment_names_every_registered_controller():
+    from nnsmc import controller_names
+
+    first = (ROOT / "examples" / "cnnsmc.toml").read_text().split("controller =", 1)[1].splitlines()[0]
+    assert all(re.search(rf"\b{n}\b", first) for n in controller_names())
+
+
+def test_the_simulation_doc_names_every_registered_scenario():
+    from nnsmc import scenario_names
+
+    text = (ROOT / "docs" / "SIMULATION.md").read_text()
+    assert all(f"| `{n}` |" in text for n in scenario_names())
+
+
+def test_the_first_quick_start_command_needs_no_optional_extra(tmp_path):
+    """`pip install -e .` then `nnsmc reproduce`: nothing that only an extra installs is imported."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "for m in ('scipy', 'dask', 'distributed', 'pyarrow', 'gymnasium', 'xarray', 'selenium', 'pytest'):\n"
+            "    sys.modules[m] = None\n"
+            "from nnsmc.cli import main\n"
+            f"main(['reproduce', '--controllers', 'pd', '--duration', '21', '--out', {str(tmp_path / 'out')!r}])\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "out" / "summary.md").is_file()

@@ -103,3 +103,21 @@ def test_the_robot_table_selects_the_arm_everything_is_built_for(tmp_path):
     assert puma_payload != pytest.approx(nnsmc.scenario(
         "paper", robot=nnsmc.builtin_robot("direct-drive")).payload_changes[0].payload.mass_kg)
     assert loaded.payload_kg.max() == pytest.approx(puma_payload)     # the puma560's payload was simulated
+
+
+def test_the_paper_column_appears_for_the_paper_experiment_alone_and_phases_are_named(tmp_path):
+    from nnsmc.experiment import is_paper_experiment, summary_markdown
+
+    assert is_paper_experiment({"name": "paper"})
+    assert is_paper_experiment({"name": "paper", "duration_s": 25.0})
+    assert not is_paper_experiment({"name": "paper", "duration_s": 21.0})
+    assert not is_paper_experiment({"name": "circle"})
+    short = run_experiments([ExperimentConfig("cnnsmc", scenario={"name": "paper", "duration_s": 21.0})],
+                            tmp_path / "short")
+    text = summary_markdown(short)
+    assert "ptp 0-5 s, load1 5-10 s, load2 10-15 s, load3 15-20 s, load4 20-21 s" in text
+    assert "left out" in text and "practically zero" not in text and " / " not in text
+    paper_like = dict(short, paper_experiment=True)          # the same table for the paper's own run
+    assert " / 4 |" in summary_markdown(paper_like)                 # CNNSMC's PTP peak, Section 2.2
+    circle = dict(short, scenario="circle", paper_experiment=False)
+    assert " / " not in summary_markdown(circle) and "not for `circle`" in summary_markdown(circle)

@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
+import nnsmc
 from _helpers import Serial
 from nnsmc.cli import main
 from nnsmc.errors import ConfigError
@@ -162,7 +163,7 @@ def test_a_worker_killed_from_outside_loses_no_run(tmp_path):
 
 
 def test_dask_local_cluster_gives_the_same_table(tmp_path):
-    from distributed import LocalCluster
+    from distributed import Client, LocalCluster
 
     sweep = _short({"controller": ["dnnsmc", "sdnnsmc"], "seed": [0, 1]})
     serial = run_sweep(sweep, tmp_path / "serial", Serial()).table
@@ -172,8 +173,24 @@ def test_dask_local_cluster_gives_the_same_table(tmp_path):
             outcome = run_sweep(sweep, tmp_path / "dask", executor)
         finally:
             executor.close()
-    assert outcome.ran == 4
+        with Client(cluster) as client:                   # nnsmc.sweep on the caller's own client
+            from_python = nnsmc.sweep({"base": SHORT, "grid": sweep.grid}, client, out=tmp_path / "client")
+            assert client.status == "running"             # left open for its owner
+    assert outcome.ran == 4 and from_python.ran == 4
     _same_apart_from_wall_time(serial, outcome.table)
+    _same_apart_from_wall_time(serial, from_python.table)
+    assert (tmp_path / "client" / "report.md").is_file()
+
+
+def test_a_sweep_without_its_extra_says_which_extra_to_install(tmp_path, monkeypatch):
+    import nnsmc._extras
+
+    real = nnsmc._extras.find_spec
+    monkeypatch.setattr(nnsmc._extras, "find_spec", lambda name: None if name == "pyarrow" else real(name))
+    result = CliRunner().invoke(main, ["sweep", str(SMOKE), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    assert result.output.startswith("error: nnsmc sweep needs pyarrow, from the [sweeps] extra")
+    assert not (tmp_path / "o").exists()
 
 
 def test_dask_records_a_run_that_kills_its_worker_and_goes_on(tmp_path):

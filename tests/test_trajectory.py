@@ -118,3 +118,70 @@ def test_scenario_move_duration_from_the_speed_limits():
     assert np.isclose(np.max(peak / (0.5 * robot.speed_limits_rad_s)), 1.0, atol=1e-3)  # the binding joint
     with pytest.raises(nnsmc.ConfigError, match="speed_fraction"):
         nnsmc.scenario("ptp", move_duration_s=None, speed_fraction=1.5)
+
+
+WAYPOINT_TIMES = [0.0, 1.0, 2.5, 3.0]
+JOINT_WAYPOINTS = [[0.0, 0.0, 0.0], [0.5, 0.2, -0.3], [1.0, 1.0, 1.0], [1.2, 0.8, 1.0]]
+
+
+def test_joint_spline_is_the_clamped_cubic_spline_with_its_exact_derivatives():
+    from scipy.interpolate import CubicSpline
+
+    from nnsmc.trajectory import JointSpline
+
+    spline = JointSpline(WAYPOINT_TIMES, JOINT_WAYPOINTS)
+    reference = CubicSpline(WAYPOINT_TIMES, np.array(JOINT_WAYPOINTS), bc_type="clamped")
+    t = np.linspace(0.0, 3.0, 601)
+    q, qd, qdd = spline.sample(t)
+    for order, ours in enumerate((q, qd, qdd)):
+        np.testing.assert_allclose(ours, reference(t, order), atol=1e-12)
+    np.testing.assert_allclose(q[[0, 200, 500, 600]], np.array(JOINT_WAYPOINTS), atol=1e-12)
+    before, _, _ = spline.sample(np.array([-1.0]))
+    after, qd_after, qdd_after = spline.sample(np.array([5.0]))
+    np.testing.assert_array_equal(before[0], JOINT_WAYPOINTS[0])
+    np.testing.assert_array_equal(after[0], JOINT_WAYPOINTS[-1])
+    assert not qd_after.any() and not qdd_after.any()
+
+
+def test_tip_path_follows_its_waypoints_through_inverse_kinematics():
+    from nnsmc.trajectory import TipPath
+
+    robot = nnsmc.default_robot()
+    start = nnsmc.tip_position(robot, [1.0, 1.0, 1.5])
+    points = [start, start + [0.0, 0.0, 0.1], start + [0.05, 0.05, 0.1], start + [0.05, 0.05, 0.0]]
+    path = TipPath(robot, [0.0, 1.0, 2.0, 3.0], [list(p) for p in points])
+    t = np.linspace(0.0, 3.0, 301)
+    q, qd, qdd = path.sample(t)
+    tips = np.array([nnsmc.tip_position(robot, qk) for qk in q])
+    np.testing.assert_allclose(tips[[0, 100, 200, 300]], np.array(points), atol=1e-12)
+    p, p_dot = path._point(t)
+    np.testing.assert_allclose(tips, p, atol=1e-12)
+    np.testing.assert_allclose([nnsmc.tip_jacobian(robot, qk) @ vk for qk, vk in zip(q, qd)], p_dot, atol=1e-9)
+    np.testing.assert_allclose(np.gradient(qd, t, axis=0)[5:-5], qdd[5:-5], atol=2e-2)   # consistent derivatives
+    with pytest.raises(nnsmc.ConfigError, match="unreachable"):
+        TipPath(robot, [0.0, 1.0], [list(start), [3.0, 0.0, 0.5]])
+
+
+def test_a_waypoint_scenario_from_an_experiment_file(tmp_path):
+    from nnsmc.experiment import ExperimentConfig, Prepared
+
+    path = tmp_path / "waypoints.toml"
+    path.write_text('controller = "pd"\n[scenario]\nname = "waypoints"\ntimes_s = [0.0, 1.0, 2.5, 3.0]\n'
+                    'q_rad = [[0, 0, 0], [0.5, 0.2, -0.3], [1, 1, 1], [1.2, 0.8, 1.0]]\npayload_kg = 2.0\n'
+                    'payload_time_s = 3.5\nduration_s = 5.0\n')
+    prepared = Prepared(ExperimentConfig.from_toml(path), nnsmc.default_robot())
+    result = prepared.run()
+    assert result.completed and result.meta["scenario"]["name"] == "waypoints"
+    np.testing.assert_allclose(result.q_ref[1250], JOINT_WAYPOINTS[2], atol=1e-12)    # t = 2.5 s
+    assert result.payload_kg[-1] == 2.0 and [p["label"] for p in result.meta["scenario"]["phases"]] == ["ptp", "load1"]
+
+
+@pytest.mark.parametrize("options, match", [
+    ({"q_rad": JOINT_WAYPOINTS}, "needs times_s and exactly one"),
+    ({"times_s": WAYPOINT_TIMES, "q_rad": JOINT_WAYPOINTS, "tip_m": JOINT_WAYPOINTS}, "exactly one"),
+    ({"times_s": [0.0, 1.0, 1.0, 2.0], "q_rad": JOINT_WAYPOINTS}, "increase strictly"),
+    ({"times_s": WAYPOINT_TIMES, "q_rad": JOINT_WAYPOINTS[:3]}, "expected 4 points of 3 values"),
+])
+def test_bad_waypoints_are_refused(options, match):
+    with pytest.raises(nnsmc.ConfigError, match=match):
+        nnsmc.scenario("waypoints", **options)

@@ -17,12 +17,28 @@ from .trajectory import PTPMove, Trajectory
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):
+    """`nnsmc.MuJoCoPlant` and `nnsmc.sweep`, imported on first use (MuJoCo, and pandas for sweeps,
+    take a while to load)."""
+    if name == "MuJoCoPlant":
+        from .mujoco_plant import MuJoCoPlant
+
+        return MuJoCoPlant
+    if name == "sweep":
+        from .sweeps.run import sweep
+
+        return sweep
+    raise AttributeError(f"module 'nnsmc' has no attribute {name!r}")
+
+
 __all__ = [
-    "AnalyticPlant", "ConfigError", "Controller", "Disturbance", "Geometry", "Joint", "NnsmcError",
+    "AnalyticPlant", "ConfigError", "Controller", "Disturbance", "Geometry", "Joint", "MuJoCoPlant", "NnsmcError",
     "PTPMove", "Payload", "PayloadChange", "Plant", "Result", "RigidBody", "Robot", "Scenario",
     "SensorConfig", "Trajectory", "bias_torque", "builtin_robot", "controller_names",
     "default_robot", "forward_dynamics", "friction_torque", "gravity_torque", "inverse_dynamics",
     "inverse_kinematics", "make_controller", "mass_matrix", "register_controller",
-    "register_scenario", "robot_names", "scenario", "scenario_names", "simulate", "tip_jacobian", "tip_position",
+    "register_scenario", "robot_names", "scenario", "scenario_names", "simulate", "sweep", "tip_jacobian",
+    "tip_position",
     "to_mjcf",
 ]

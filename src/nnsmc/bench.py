@@ -7,8 +7,10 @@
   plant and its real-time factor (simulated seconds per wall second), with the integrator settings;
   one run of the same scenario on the MuJoCo plant beside it, and the ratio;
 - memory: bytes of a run's record per simulated second, and the peak memory of a 10-minute run;
-- start-up: wall time of `nnsmc reproduce` in a fresh process with an empty kernel cache (cold:
-  compilation included) and again with that cache filled (warm).
+- the Gymnasium environment (nnsmc.envs, with the [gym] extra): steps per second under random torques;
+- start-up: wall time of `nnsmc reproduce` in a fresh process with empty caches, as on a fresh
+  machine (cold: kernel compilation, matplotlib's font cache and Python's bytecode included), and
+  again with those caches filled (warm).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import sys
 import tempfile
 import time
 import tracemalloc
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -104,11 +107,34 @@ def record_memory(duration_s: float = 600.0) -> dict[str, float]:
     return {"record_bytes_per_simulated_s": per_s, "long_run_s": duration_s, "long_run_peak_MB": peak / 1e6}
 
 
+def gym_env_speed(steps: int = 20000) -> dict[str, float]:
+    """Steps per wall second of nnsmc.envs (scenario `paper`) under uniformly random torques within
+    the motor limits, drawn beforehand; an episode that ends is reset (resets are timed too)."""
+    from .envs import ArmPayloadEnv
+
+    env = ArmPayloadEnv()
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    env.reset(seed=0)
+    episodes = 0
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            episodes += 1
+            env.reset(seed=episodes)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    return {"steps": steps, "episodes": episodes, "step_us": wall / steps * 1e6, "cpu_step_us": cpu / steps * 1e6,
+            "real_time_factor": steps * env.scenario.sample_time_s / wall}
+
+
 def startup_times() -> dict[str, float]:
-    """Wall time of `nnsmc reproduce` cold (empty kernel cache) and warm (the same cache again)."""
+    """Wall time of `nnsmc reproduce` cold, as on a fresh machine (empty kernel cache, matplotlib
+    font cache and bytecode cache), and warm (the same caches again)."""
     command = [sys.executable, "-m", "nnsmc.cli", "reproduce", "--out"]
     with tempfile.TemporaryDirectory() as tmp:
-        env = dict(os.environ, NNSMC_CACHE_DIR=str(Path(tmp) / "cache"))
+        env = dict(os.environ, NNSMC_CACHE_DIR=str(Path(tmp) / "cache"), MPLCONFIGDIR=str(Path(tmp) / "matplotlib"),
+                   PYTHONPYCACHEPREFIX=str(Path(tmp) / "bytecode"))
         times = {}
         for kind in ("cold", "warm"):
             t0 = time.perf_counter()
@@ -117,11 +143,27 @@ def startup_times() -> dict[str, float]:
     return times
 
 
+def _has_gym() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("gymnasium") is not None
+
+
+def stages(controllers: list[str] | None = None, *, memory: bool = True, startup: bool = True) -> list[str]:
+    """The stages run_benchmarks goes through, in order: one per controller, then memory, the
+    Gymnasium environment (with the [gym] extra installed), start-up."""
+    return [*(controllers or controller_names()), *(["memory"] if memory else []),
+            *(["gym environment"] if memory and _has_gym() else []), *(["start-up"] if startup else [])]
+
+
 def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper", controllers: list[str] | None = None,
-                   runs: int = 5, mujoco: bool = True, memory: bool = True, startup: bool = True) -> dict[str, Any]:
-    """Every figure of docs/PERFORMANCE.md, as plain data."""
+                   runs: int = 5, mujoco: bool = True, memory: bool = True, startup: bool = True,
+                   progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Every figure of docs/PERFORMANCE.md, as plain data; progress(stage) is called as each of
+    stages(...) begins."""
     robot = default_robot()
     names = controllers or controller_names()
+    begin = progress if progress is not None else (lambda stage: None)
     scen = scenario(scenario_name)
     plant = AnalyticPlant(robot)
     report: dict[str, Any] = {
@@ -132,6 +174,7 @@ def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper", contro
         "controllers": {},
     }
     for name in names:
+        begin(name)
         ctrl = make_controller(name, robot)
         result = simulate(robot, ctrl, scen)   # warm-up (compilation or cache load) and the recorded inputs
         walls = [_wall(lambda: simulate(robot, ctrl, scen)) for _ in range(runs)]
@@ -158,8 +201,13 @@ def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper", contro
             entry["mujoco_to_analytic"] = entry["mujoco_wall_s"] / wall
         report["controllers"][name] = entry
     if memory:
+        begin("memory")
         report["memory"] = record_memory()
+        if _has_gym():
+            begin("gym environment")
+            report["gym_env"] = gym_env_speed()
     if startup:
+        begin("start-up")
         report["startup"] = startup_times()
     return report
 
@@ -190,8 +238,13 @@ def format_report(report: dict[str, Any]) -> str:
         m = report["memory"]
         lines += ["", f"record: {m['record_bytes_per_simulated_s'] / 1e3:.0f} kB per simulated second; "
                       f"a {m['long_run_s']:.0f} s run peaks at {m['long_run_peak_MB']:.0f} MB (traced)"]
+    if "gym_env" in report:
+        g = report["gym_env"]
+        lines += ["", f"Gymnasium environment, random torques: {g['step_us']:.1f} us per step "
+                      f"({g['cpu_step_us']:.1f} us of CPU time), {g['real_time_factor']:.0f}x real time "
+                      f"({g['steps']} steps, {g['episodes']} episodes)"]
     if "startup" in report:
         st = report["startup"]
-        lines += ["", f"`nnsmc reproduce`: cold {st['reproduce_cold_s']:.1f} s (empty kernel cache), "
+        lines += ["", f"`nnsmc reproduce`: cold {st['reproduce_cold_s']:.1f} s (empty caches, as on a fresh machine), "
                       f"warm {st['reproduce_warm_s']:.1f} s"]
     return "\n".join(lines) + "\n"

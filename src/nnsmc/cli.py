@@ -18,6 +18,20 @@ def _default_out(kind: str) -> Path:
     return Path("results") / f"{kind}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
 
 
+def _figure_options(command):
+    """--format and --dpi: how a command writes its figures (nnsmc.plotting.FigureStyle)."""
+    command = click.option("--dpi", type=click.IntRange(min=10, max=2400), default=120, show_default=True,
+                           help="Resolution of raster figures (png).")(command)
+    return click.option("--format", "figure_format", type=click.Choice(["png", "pdf", "svg"]), default="png",
+                        show_default=True, help="File format of the figures.")(command)
+
+
+def _style(figure_format: str, dpi: int):
+    from .plotting import FigureStyle
+
+    return FigureStyle(figure_format, dpi)
+
+
 class _Group(click.Group):
     """Turns the package's own errors into `error: ...` and exit status 2."""
 
@@ -39,12 +53,13 @@ def main() -> None:
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/demo-TIMESTAMP).")
 @click.option("--duration", type=float, default=None, help="Simulated seconds (default: the scenario's).")
-def demo(out: Path | None, duration: float | None) -> None:
+@_figure_options
+def demo(out: Path | None, duration: float | None, figure_format: str, dpi: int) -> None:
     """PD control through a PTP move to 1 rad on all joints and a payload step; writes a plot."""
     from .experiment import run_demo
 
     out = out if out is not None else _default_out("demo")
-    report = run_demo(out, duration_s=duration)
+    report = run_demo(out, duration_s=duration, style=_style(figure_format, dpi))
     click.echo(report)
     click.echo(f"wrote {out}")
 
@@ -67,27 +82,29 @@ def _controller_list(text: str | None) -> list[str] | None:
 
 
 def _progress_bar(total: int):
-    """A tqdm bar over all samples of all runs, labelled with the running controller."""
+    """A tqdm bar over all samples of all runs, labelled with the running one; `update(label, k, n)`
+    needs a label per run (compare's are SCENARIO/CONTROLLER), and k = n - 1 completes the run."""
     from tqdm import tqdm
 
     bar = tqdm(total=total, unit="sample", unit_scale=True, dynamic_ncols=True, mininterval=0.5)
     done: dict[str, int] = {}
 
-    def update(name: str, k: int, n: int) -> None:
+    def update(label: str, k: int, n: int) -> None:
         if k % 250 == 0 or k == n - 1:
-            bar.set_description(name)
-            bar.update(k - done.get(name, 0))
-            done[name] = k
+            reached = n if k == n - 1 else k
+            bar.set_description(label)
+            bar.update(reached - done.get(label, 0))
+            done[label] = reached
     return bar, update
 
 
-def _run_and_report(configs, out: Path) -> None:
+def _run_and_report(configs, out: Path, style) -> None:
     from .experiment import Prepared, run_experiments
 
     total = sum(Prepared(c).scenario.n_samples for c in configs)
     bar, update = _progress_bar(total)
     try:
-        summary = run_experiments(configs, out, progress=update)
+        summary = run_experiments(configs, out, progress=update, style=style)
     finally:
         bar.close()
     click.echo((out / "summary.md").read_text())
@@ -113,8 +130,9 @@ def _run_and_report(configs, out: Path) -> None:
               help="Scale the plant's masses, friction and payloads against the controllers' nominal model.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/reproduce-TIMESTAMP).")
+@_figure_options
 def reproduce(controllers: str, duration: float | None, preset: str, robot: str, seed: int, plant: str,
-              mismatch: str, out: Path | None) -> None:
+              mismatch: str, out: Path | None, figure_format: str, dpi: int) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
     from .controllers.nnsmc import NNSMCOptions
     from .experiment import ExperimentConfig
@@ -125,7 +143,7 @@ def reproduce(controllers: str, duration: float | None, preset: str, robot: str,
     configs = [ExperimentConfig(n, seed=seed, robot={"name": robot}, scenario=scen, plant=plant_spec,
                                 controller_options={"preset": preset} if _takes_preset(n, NNSMCOptions) else {})
                for n in names]
-    _run_and_report(configs, out if out is not None else _default_out("reproduce"))
+    _run_and_report(configs, out if out is not None else _default_out("reproduce"), _style(figure_format, dpi))
 
 
 def _parse_mismatch(text: str) -> dict[str, float]:
@@ -163,7 +181,9 @@ def _takes_preset(name: str, options_type: type) -> bool:
               help="The built-in arm (docs/ROBOT.md).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/compare-TIMESTAMP).")
-def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot: str, out: Path | None) -> None:
+@_figure_options
+def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot: str, out: Path | None,
+            figure_format: str, dpi: int) -> None:
     """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
     from .controllers import controller_names
     from .experiment import COMPARE_SCENARIOS, run_comparison
@@ -176,7 +196,8 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
     total = len(names) * sum(scenario(s, builtin_robot(robot)).n_samples for s in COMPARE_SCENARIOS)
     bar, update = _progress_bar(total)
     try:
-        run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=update)
+        run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=update,
+                       style=_style(figure_format, dpi))
     finally:
         bar.close()
     click.echo((out / "compare.md").read_text())
@@ -187,11 +208,13 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
 @click.argument("config", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/run-TIMESTAMP).")
-def run(config: Path, out: Path | None) -> None:
+@_figure_options
+def run(config: Path, out: Path | None, figure_format: str, dpi: int) -> None:
     """Run one experiment described in a TOML file (see the README for an example)."""
     from .experiment import ExperimentConfig
 
-    _run_and_report([ExperimentConfig.from_toml(config)], out if out is not None else _default_out("run"))
+    _run_and_report([ExperimentConfig.from_toml(config)], out if out is not None else _default_out("run"),
+                    _style(figure_format, dpi))
 
 
 @main.command()
@@ -205,14 +228,18 @@ def run(config: Path, out: Path | None) -> None:
 @click.option("--max-runs", type=click.IntRange(min=1), default=None,
               help="Refuse larger sweeps without --yes (default: the file's max_runs, else 2000).")
 @click.option("--yes", is_flag=True, help="Run a sweep larger than the maximum.")
+@_figure_options
 def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: str | None, max_runs: int | None,
-          yes: bool) -> None:
+          yes: bool, figure_format: str, dpi: int) -> None:
     """Run every variation of a base experiment given in a sweep file (see docs/SWEEPS.md)."""
     from tqdm import tqdm
 
+    from ._extras import require
     from .sweeps.executors import DaskCluster, LocalPool
     from .sweeps.run import run_sweep, validate
     from .sweeps.spec import Sweep
+
+    require("pyarrow", "sweeps", "nnsmc sweep")
 
     if scheduler is not None and workers is not None:
         raise click.UsageError("--workers applies to the local pool; a Dask cluster brings its own workers")
@@ -233,7 +260,7 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
 
     try:
         outcome = run_sweep(spec, out, executor, title=f"Sweep `{sweep_file.name}`", progress=update,
-                            validated=True)
+                            validated=True, style=_style(figure_format, dpi))
     finally:
         bar.close()
         executor.close()
@@ -318,11 +345,20 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
 def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no_mujoco: bool,
           no_startup: bool) -> None:
     """Measure step times, whole-scenario speed on both plants, memory and start-up (docs/PERFORMANCE.md)."""
-    from .bench import format_report, run_benchmarks
+    from tqdm import tqdm
+
+    from .bench import format_report, run_benchmarks, stages
     from .experiment import write_json
 
-    report = run_benchmarks(repeats=repeats, controllers=_controller_list(controllers), runs=runs, mujoco=not no_mujoco,
-                            startup=not no_startup)
+    names = _controller_list(controllers)
+    with tqdm(total=len(stages(names, startup=not no_startup)), unit="stage", dynamic_ncols=True) as bar:
+        def begin(stage: str) -> None:
+            if bar.desc:                    # a stage has run before this one: it is done
+                bar.update(1)
+            bar.set_description(stage)
+        report = run_benchmarks(repeats=repeats, controllers=names, runs=runs, mujoco=not no_mujoco,
+                                startup=not no_startup, progress=begin)
+        bar.update(1)
     click.echo(format_report(report))
     if out is not None:
         write_json(out, report)

@@ -20,7 +20,8 @@ from .controllers import controller_names, make_controller
 from .errors import ConfigError
 from .paper import PAPER_REPORTED, paper_distance
 from .plant import AnalyticPlant, Plant
-from .plotting import FigureQueue, plot_joints, plot_tip_error
+from .plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_error, plot_tip_error_multiples
+from .report_page import write_report_page
 from .result import Result
 from .robot import Robot
 from .robots import DEFAULT_ROBOT, builtin_robot
@@ -128,6 +129,7 @@ class Prepared:
         result = simulate(self.plant_robot, self.controller, self.scenario, plant=plant, sensor=self.sensor,
                           seed=self.config.seed, progress=progress)
         result.meta["plant"] = dict(self.config.plant)
+        result.meta["robot"] = self.config.robot.get("name", DEFAULT_ROBOT)   # the nominal arm, mismatch aside
         return result
 
 
@@ -160,8 +162,10 @@ def write_json(path: Path, data: Any) -> Path:
 
 
 def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
-                    progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
-    """Run each configuration (validated all first), write every output into `out`, return the summary."""
+                    progress: Callable[[str, int, int], None] | None = None,
+                    style: FigureStyle = FigureStyle()) -> dict[str, Any]:
+    """Run each configuration (validated all first), write every output into `out`, return the summary.
+    progress(name, k, n) gets the controller's name; figures are written in `style`."""
     prepared = [Prepared(c) for c in configs]
     names = [p.config.controller for p in prepared]
     if len(set(names)) != len(names):
@@ -171,8 +175,10 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
     summary: dict[str, Any] = {"scenario": prepared[0].scenario.name,
                                "robot": prepared[0].config.robot.get("name", DEFAULT_ROBOT),
                                "plant": prepared[0].config.plant.get("name", "analytic"),
+                               "phases": [vars(p) for p in prepared[0].scenario.phases],
+                               "paper_experiment": is_paper_experiment(prepared[0].config.scenario),
                                "controllers": {}}
-    with FigureQueue() as figures:
+    with FigureQueue(style) as figures:
         for prep in prepared:
             name = prep.config.controller
             callback = None if progress is None else (lambda k, n, _name=name: progress(_name, k, n))
@@ -191,14 +197,14 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
                                "sensor": vars(prep.sensor)}
             summary["controllers"][name] = entry
             write_json(out / "summary.json", summary)   # after every run: nothing finished is lost
-            figures.draw(plot_tip_error, {name: result}, out / f"{name}_tip_error.png",
-                         title=f"{name.upper()}: tip error, {prep.scenario.name} scenario")
-            figures.draw(plot_joints, result, out / f"{name}_joints.png",
-                         title=f"{name.upper()}: joint errors and torques",
-                         torque_limits_Nm=prep.robot.torque_limits_Nm)
+            figures.write(out, f"{name}_tip_error", plot_tip_error, result)
+            figures.write(out, f"{name}_joints", plot_joints, result, torque_limits_Nm=prep.robot.torque_limits_Nm)
         (out / "summary.md").write_text(summary_markdown(summary))
         if len(results) > 1:
-            figures.draw(plot_tip_error, results, out / "all_tip_error.png", title="tip error of every controller")
+            figures.write(out, "all_tip_error", plot_tip_error_multiples, results)
+    write_report_page(out, title=f"nnsmc: scenario {summary['scenario']}, plant {summary['plant']}",
+                      reports=[out / "summary.md"], figures=figures.written[-1:] + figures.written[:-1],
+                      configuration={n: e["config"] for n, e in summary["controllers"].items()})
     return summary
 
 
@@ -212,18 +218,42 @@ def _fmt(value: Any, digits: int = 3) -> str:
     return str(value)
 
 
+def is_paper_experiment(scenario_spec: dict[str, Any]) -> bool:
+    """True when the scenario is the paper's experiment as the paper ran it (scenario `paper` with
+    its defaults: PTP, then four load changes 5 s apart, 25 s), the only one its numbers describe."""
+    options = dict(scenario_spec)
+    return options.pop("name", None) == "paper" and scenario("paper", **options) == scenario("paper")
+
+
+def _phases_line(phases: list[dict[str, Any]]) -> str:
+    return ", ".join(f"{p['label']} {p['start_s']:g}-{p['end_s']:g} s" for p in phases)
+
+
 def summary_markdown(summary: dict[str, Any]) -> str:
-    """The summary as a Markdown table, each measured value beside the paper's reported one."""
+    """The summary as a Markdown table; for the paper's experiment (is_paper_experiment) each measured
+    value beside the paper's reported one, for any other scenario or shortened run the measured values
+    alone, with the phases that were measured."""
     rows = [("PTP peak tip error [mm]", "ptp_peak_error_mm", "ptp_peak"),
             ("PTP settling time [s]", "ptp_settling_time_s", "ptp_settle"),
             ("load-change peak error [mm]", "load_peak_error_mm", "load_peak"),
             ("load-change settling time [s]", "load_settling_time_s", "load_settle"),
             ("steady-state error [mm]", "steady_state_error_mm", "steady"),
             ("controller step [us]", "step_time_us", "step")]
+    with_paper = summary.get("paper_experiment", False)
+    phases = summary.get("phases", [])
     lines = [f"# Results: scenario `{summary['scenario']}`, robot `{summary['robot']}`, plant `{summary['plant']}`",
-             "",
-             "Measured here / reported by the paper (Section 2.2). Settling: the tip error stays within "
-             "0.1 mm for the rest of the phase (docs/METRICS.md).", ""]
+             ""]
+    if with_paper:
+        lines.append("Measured here / reported by the paper (Section 2.2).")
+    elif summary["scenario"] == "paper":
+        lines.append("Measured here only: this is not the paper's experiment as the paper ran it (PTP, then four "
+                     "load changes 5 s apart, 25 s), so its reported numbers are left out.")
+    else:
+        lines.append(f"Measured here (the paper reports numbers for its own experiment only, not for "
+                     f"`{summary['scenario']}`).")
+    lines += [f"Phases measured: {_phases_line(phases)}; the steady-state error is the largest, over these "
+              f"phases, of the mean tip error in each phase's last 0.5 s." if phases else "",
+              "Settling: the tip error stays within 0.1 mm for the rest of the phase (docs/METRICS.md).", ""]
     names = list(summary["controllers"])
     lines.append("| metric | " + " | ".join(n.upper() for n in names) + " |")
     lines.append("|---|" + "---|" * len(names))
@@ -235,9 +265,9 @@ def summary_markdown(summary: dict[str, Any]) -> str:
             if isinstance(value, list) and "settling" in key:
                 measured = ", ".join("not settled" if v is None else _fmt(v) for v in value)
             reported = PAPER_REPORTED.get(n, {}).get(paper_key, "-")
-            cells.append(f"{measured} / {reported}")
+            cells.append(f"{measured} / {reported}" if with_paper else measured)
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    if any("paper_distance" in summary["controllers"][n] for n in names):
+    if with_paper and any("paper_distance" in summary["controllers"][n] for n in names):
         lines.append("| distance to the paper's figures [decades] | " + " | ".join(
             _fmt(summary["controllers"][n].get("paper_distance"), 2) + " / 0" for n in names) + " |")
     lines.append("| max torque [N m] | " + " | ".join(
@@ -250,12 +280,12 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_demo(out: Path, *, duration_s: float | None = None) -> str:
+def run_demo(out: Path, *, duration_s: float | None = None, style: FigureStyle = FigureStyle()) -> str:
     """The foundation's demo: PD with gravity compensation on the `ptp` scenario."""
     scen: dict[str, Any] = {"name": "ptp"}
     if duration_s is not None:
         scen["duration_s"] = duration_s
-    summary = run_experiments([ExperimentConfig("pd", scenario=scen)], out)
+    summary = run_experiments([ExperimentConfig("pd", scenario=scen)], out, style=style)
     s = summary["controllers"]["pd"]
     return (f"pd on ptp: status {s['status']}; PTP peak tip error {_fmt(s['ptp_peak_error_mm'])} mm; "
             f"load-step peak {_fmt(s['load_peak_error_mm'])} mm; "
@@ -320,10 +350,11 @@ def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]
 
 
 def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, Any], seed: int = 0,
-                   robot: str = DEFAULT_ROBOT,
-                   progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
+                   robot: str = DEFAULT_ROBOT, progress: Callable[[str, int, int], None] | None = None,
+                   style: FigureStyle = FigureStyle()) -> dict[str, Any]:
     """Each controller (its default preset) through each comparison scenario; each scenario's outputs
-    in out/SCENARIO/ as for reproduce, and out/compare.md."""
+    in out/SCENARIO/ as for reproduce, and out/compare.md. progress(label, k, n) gets
+    "SCENARIO/CONTROLLER": a run is named by both (a controller runs once per scenario)."""
     summaries = {}
     configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, robot={"name": robot}, scenario={"name": scen},
                                                    plant=plant)
@@ -333,6 +364,12 @@ def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, An
         for c in configs:
             Prepared(c)
     for scen, configs in configs_by_scenario.items():
-        summaries[scen] = run_experiments(configs, out / scen, progress=progress)
+        label = None if progress is None else (lambda name, k, n, _scen=scen: progress(f"{_scen}/{name}", k, n))
+        summaries[scen] = run_experiments(configs, out / scen, progress=label, style=style)
     (out / "compare.md").write_text(compare_markdown(summaries, plant))
+    write_report_page(out, title=f"nnsmc: controller comparison, plant {plant.get('name', 'analytic')}",
+                      reports=[out / "compare.md", *(out / scen / "summary.md" for scen in summaries)],
+                      figures=[path for scen in summaries for path in sorted((out / scen).glob(f"*tip_error.{style.format}"))],
+                      configuration={"controllers": list(controllers), "seed": seed, "robot": robot, "plant": plant,
+                                     "scenarios": list(summaries)})
     return summaries

@@ -16,9 +16,16 @@ import numpy as np
 
 from .errors import ConfigError
 
+COMPONENTS = {"q_ref": "joint", "qd_ref": "joint", "qdd_ref": "joint", "q": "joint", "qd": "joint",
+              "q_meas": "joint", "qd_meas": "joint", "tau_cmd": "joint", "tau": "joint", "tip_ref": "axis",
+              "tip": "axis"}       # the (N, 3) series and what their columns are
+COMPONENT_LABELS = {"joint": ("1", "2", "3"), "axis": ("x", "y", "z")}
 SERIES = ("t", "q_ref", "qd_ref", "qdd_ref", "q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau",
           "payload_kg", "tip_ref", "tip", "tip_error")
 FORMAT_VERSION = 1
+UNITS = {"q_ref": "rad", "qd_ref": "rad/s", "qdd_ref": "rad/s^2", "q": "rad", "qd": "rad/s", "q_meas": "rad",
+         "qd_meas": "rad/s", "tau_cmd": "N m", "tau": "N m", "payload_kg": "kg", "tip_ref": "m", "tip": "m",
+         "tip_error": "m"}
 
 
 @dataclass
@@ -55,6 +62,65 @@ class Result:
     @property
     def sample_time_s(self) -> float:
         return float(self.meta["sample_time_s"])
+
+    def __repr__(self) -> str:
+        meta = self.meta
+        plant = meta.get("plant")
+        plant = plant.get("name", "analytic") if isinstance(plant, dict) else plant
+        error_mm = 1e3 * self.tip_error[np.isfinite(self.tip_error)]
+        span = f"{len(self.t)} samples to t = {self.t[-1]:g} s" if len(self.t) else "no samples"
+        errors = (f", peak tip error {error_mm.max():.3g} mm, final {error_mm[-1]:.3g} mm"
+                  if error_mm.size else "")
+        return (f"<Result {meta.get('controller', {}).get('name', '?')} on scenario "
+                f"{meta.get('scenario', {}).get('name', '?')}, robot {meta.get('robot', 'default')}, "
+                f"plant {plant}: {meta.get('status', '?')}, {span}{errors}>")
+
+    def plot(self, kind: str = "tip_error", *, ax=None, **options):
+        """Draw the run with nnsmc.plotting ("tip_error": plot_tip_error; "joints": plot_joints, 3 x 3
+        axes) into `ax` or a new figure; returns the matplotlib Figure."""
+        from . import plotting
+
+        kinds = {"tip_error": plotting.plot_tip_error, "joints": plotting.plot_joints}
+        if kind not in kinds:
+            raise ConfigError(f"plot kind must be one of {list(kinds)}, got {kind!r}")
+        return kinds[kind](self, ax=ax, **options)
+
+    def to_pandas(self):
+        """A tidy long table: one row per sample, signal and component (`t`, `signal`, `component`
+        — joint "1".."3", axis "x".."z", or "" for a scalar series — and `value`); the metadata is
+        in `.attrs["meta"]`."""
+        import pandas as pd
+
+        n = len(self.t)
+        parts = []
+        for name in SERIES[1:]:
+            values = getattr(self, name)
+            labels = COMPONENT_LABELS[COMPONENTS[name]] if name in COMPONENTS else ("",)
+            columns = values.reshape(n, len(labels))
+            for i, label in enumerate(labels):
+                parts.append(pd.DataFrame({"t": self.t, "signal": name, "component": label,
+                                           "value": columns[:, i]}))
+        frame = pd.concat(parts, ignore_index=True)
+        frame["signal"] = frame["signal"].astype("category")
+        frame["component"] = frame["component"].astype("category")
+        frame.attrs["meta"] = self.meta
+        return frame
+
+    def to_xarray(self):
+        """An xarray Dataset over `time` (joint series along `joint`, tip positions along `axis`);
+        the metadata as JSON text in `.attrs["meta"]` (so the Dataset writes to netCDF). Needs xarray."""
+        try:
+            import xarray as xr
+        except ImportError:
+            raise ConfigError("to_xarray needs xarray: pip install xarray") from None
+        data = {name: ((("time", COMPONENTS[name]) if name in COMPONENTS else ("time",)), getattr(self, name))
+                for name in SERIES[1:]}
+        coords = {"time": ("time", self.t, {"units": "s"}), "joint": list(COMPONENT_LABELS["joint"]),
+                  "axis": list(COMPONENT_LABELS["axis"])}
+        dataset = xr.Dataset(data, coords=coords, attrs={"meta": json.dumps(self.meta)})
+        for name, unit in UNITS.items():
+            dataset[name].attrs["units"] = unit
+        return dataset
 
     def save(self, path: str | Path) -> Path:
         """Write the result to `path` (.npz appended if missing); returns the path written."""

@@ -13,11 +13,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from . import _plugins
 from ._validation import as_tuple, finite_float, integer, positive_float, reject_unknown, vector
 from .errors import ConfigError
 from .robot import Payload, Robot
 from .robots import default_robot
-from .trajectory import PTPMove, TipCircle, Trajectory, ptp_duration
+from .trajectory import JointSpline, PTPMove, TipCircle, TipPath, Trajectory, ptp_duration
 
 DEFAULT_SAMPLE_TIME_S = 0.002
 
@@ -62,7 +63,7 @@ class Scenario:
 
     name: str
     duration_s: float
-    trajectory: Trajectory | TipCircle
+    trajectory: Trajectory | JointSpline | TipCircle | TipPath
     initial_payload: Payload = field(default_factory=Payload)
     payload_changes: tuple[PayloadChange, ...] = ()
     disturbances: tuple[Disturbance, ...] = ()
@@ -126,12 +127,24 @@ def register_scenario(name: str) -> Callable[[ScenarioFactory], ScenarioFactory]
     return decorate
 
 
+def _register_plugin(name: str, factory: object) -> None:
+    if not callable(factory):
+        raise ConfigError(f"{factory!r} is not a scenario factory")
+    register_scenario(name)(factory)
+
+
+def _load_plugins() -> None:
+    _plugins.load(_plugins.SCENARIO_GROUP, _register_plugin)
+
+
 def scenario_names() -> list[str]:
+    _load_plugins()
     return sorted(_REGISTRY)
 
 
 def scenario(name: str, robot: Robot | None = None, **options: object) -> Scenario:
     """Build the registered scenario `name` for `robot` (default_robot() if None) with the options."""
+    _load_plugins()
     if name not in _REGISTRY:
         raise ConfigError(f"unknown scenario {name!r}; known: {scenario_names()}")
     factory = _REGISTRY[name]
@@ -254,3 +267,29 @@ def _circle(robot: Robot, *, radius_m: float = 0.1, period_s: float = 2.0, laps:
                        period_s=period_s, laps=laps)
     return Scenario(name="circle", duration_s=duration_s, trajectory=circle,
                     initial_payload=Payload(payload_kg), sample_time_s=sample_time_s)
+
+
+@register_scenario("waypoints")
+def _waypoints(robot: Robot, *, times_s: list[float] | None = None, q_rad: list[list[float]] | None = None,
+               tip_m: list[list[float]] | None = None, payload_kg: float = 0.0, payload_time_s: float = 0.0,
+               duration_s: float | None = None, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
+    """A reference of your own: the spline through joint waypoints `q_rad` (JointSpline) or through
+    tip waypoints `tip_m` in metres, base frame (TipPath, followed by the robot's inverse kinematics), reached at
+    `times_s`; exactly one of the two. The run starts at rest at the first waypoint. A tip payload of
+    payload_kg (0) is put on at payload_time_s (0: from the start); duration_s defaults to 1 s after
+    the last waypoint."""
+    if times_s is None or (q_rad is None) == (tip_m is None):
+        raise ConfigError("scenario 'waypoints' needs times_s and exactly one of q_rad (joint waypoints) "
+                          "and tip_m (tip waypoints)")
+    trajectory = (JointSpline(times_s, q_rad) if q_rad is not None else TipPath(robot, times_s, tip_m))
+    payload_time_s = finite_float("payload_time_s", payload_time_s, low=0.0)
+    load = Payload(payload_kg)
+    at_start = payload_time_s == 0.0
+    return Scenario(
+        name="waypoints",
+        duration_s=trajectory.end_s + 1.0 if duration_s is None else duration_s,
+        trajectory=trajectory,
+        initial_payload=load if at_start else Payload(),
+        payload_changes=() if at_start else (PayloadChange(payload_time_s, load),),
+        sample_time_s=sample_time_s,
+    )

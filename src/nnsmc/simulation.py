@@ -11,6 +11,7 @@ compiled one when it can. Both give the same record; only the Python engine time
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,11 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _loop
+from . import _vec3 as v3
+from ._jit import kernel
 from ._validation import positive_float
 from .controllers.base import Controller
 from .errors import ConfigError
 from .estimators import lowpass_gain
-from .kinematics import _tip_position, tip_positions
+from .kinematics import _tip_point, _tip_position, tip_positions
 from .plant import AnalyticPlant, Plant
 from .result import Result
 from .robot import Robot
@@ -43,13 +46,18 @@ class _Run:
     q_ref: np.ndarray
     qd_ref: np.ndarray
     qdd_ref: np.ndarray
+    tip_ref: np.ndarray         # (N, 3) the tip at the reference, m
     plant_index: np.ndarray     # (N,) which payload state is in force at each sample
     payloads: list              # the payload states, initial first
     external: np.ndarray        # (N, 3) disturbance torque at each sample
     rec: dict
 
 
-def _prepare(scenario: Scenario) -> _Run:
+def empty_record(n: int) -> dict[str, np.ndarray]:
+    return {name: np.full((n, 3), np.nan) for name in RECORDED}
+
+
+def _prepare(scenario: Scenario, robot: Robot) -> _Run:
     n = scenario.n_samples
     t = np.arange(n) * scenario.sample_time_s
     q_ref, qd_ref, qdd_ref = scenario.trajectory.sample(t)
@@ -59,23 +67,8 @@ def _prepare(scenario: Scenario) -> _Run:
     external = np.zeros((n, 3))
     for d in scenario.disturbances:
         external[(d.start_s <= t) & (t < d.end_s)] += d.torque_Nm
-    rec = {name: np.full((n, 3), np.nan) for name in RECORDED}
-    return _Run(t, q_ref, qd_ref, qdd_ref, plant_index, payloads, external, rec)
-
-
-def _state_problem(robot: Robot, q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray,
-                   max_tip_error_m: float) -> str | None:
-    """Why the run must stop (non-finite state, joint limit left, diverged), or None."""
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-        return "the state became non-finite"
-    limits = robot.position_limits_rad
-    outside = np.nonzero((q < limits[:, 0]) | (q > limits[:, 1]))[0]
-    if outside.size:
-        return _limit_message(robot, int(outside[0]), q)
-    error = _tip_error(robot, q, q_ref)
-    if error > max_tip_error_m:
-        return _tip_message(error, max_tip_error_m)
-    return None
+    return _Run(t, q_ref, qd_ref, qdd_ref, tip_positions(robot, q_ref), plant_index, payloads, external,
+                empty_record(n))
 
 
 def _tip_error(robot: Robot, q: np.ndarray, q_ref: np.ndarray) -> float:
@@ -94,39 +87,118 @@ def _tip_message(error: float, max_tip_error_m: float) -> str:
     return f"the tip error {error * 1e3:.1f} mm exceeds {max_tip_error_m * 1e3:.1f} mm (diverged)"
 
 
-def _run_python(robot, controller, scenario, plant, sensor_config, seed, max_tip_error_m, run: _Run,
-                progress) -> tuple[int, str, np.ndarray]:
-    ts = scenario.sample_time_s
-    n = len(run.t)
-    meter = Sensor(sensor_config, ts, seed=seed)
-    step_ns = np.zeros(n, dtype=np.int64)
-    limits = robot.torque_limits_Nm
-    rec = run.rec
-    plant.reset(scenario.q0_rad, np.zeros(3))
-    for k in range(n):
+@kernel
+def _state_status(q, qd, lower, upper, joint_pos, joint_axis, tip, tip_ref, max_tip_error: float):
+    """The stop rules of one sample, in the compiled loop's order: (status, joint or -1, tip error m);
+    status is one of _loop's STATUS_* codes (STATUS_COMPLETED: go on)."""
+    for j in range(3):
+        if not (np.isfinite(q[j]) and np.isfinite(qd[j])):
+            return _loop.STATUS_NON_FINITE_STATE, -1, np.nan
+    for j in range(3):
+        if q[j] < lower[j] or q[j] > upper[j]:
+            return _loop.STATUS_JOINT_LIMIT, j, np.nan
+    d = v3.sub(_tip_point(joint_pos, joint_axis, tip, q), v3.of(tip_ref))
+    error = np.sqrt(v3.dot(d, d))
+    return (_loop.STATUS_TIP_ERROR if error > max_tip_error else _loop.STATUS_COMPLETED), -1, error
+
+
+class SampleLoop:
+    """The Python engine, one sample at a time (simulate's loop, and the Gymnasium environment's).
+
+    At sample k, `sense()` puts the scheduled payload in force, records the true state, applies the
+    stop rules and returns the measurement; `act(tau_cmd)` records the command and the clipped torque
+    and, unless k is the last sample, advances the plant to k + 1. `message` says why a run stopped.
+    """
+
+    def __init__(self, robot: Robot, scenario: Scenario, plant: Plant, sensor_config: SensorConfig, seed: int,
+                 max_tip_error_m: float, run: _Run | None = None) -> None:
+        """`run`: the scenario already prepared (_prepare) with an empty record, to skip preparing it."""
+        self.robot, self.plant, self.max_tip_error_m = robot, plant, max_tip_error_m
+        self.sample_time_s = scenario.sample_time_s
+        self.run = run if run is not None else _prepare(scenario, robot)
+        self.meter = Sensor(sensor_config, scenario.sample_time_s, seed=seed)
+        self.k = 0
+        self.message = ""
+        self.tip_error_m = math.nan        # Eq. (40) at sample k, once sense() has checked it
+        a = robot.arrays
+        self._chain = (a.joint_pos, a.joint_axis, a.tip)
+        self._lower, self._upper = robot.position_limits_rad.T.copy()
+        self._limit = robot.torque_limits_Nm
+        self._minus_limit = -self._limit
+        plant.reset(scenario.q0_rad, np.zeros(3))
+
+    @property
+    def n_samples(self) -> int:
+        return len(self.run.t)
+
+    @property
+    def at_end(self) -> bool:
+        """True at the scenario's last sample (its torque is recorded, not applied)."""
+        return self.k == self.n_samples - 1
+
+    def reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q_ref, qd_ref, qdd_ref at sample k."""
+        return self.run.q_ref[self.k], self.run.qd_ref[self.k], self.run.qdd_ref[self.k]
+
+    def _problem(self, q: np.ndarray, qd: np.ndarray) -> str | None:
+        """Why the run must stop at sample k (non-finite state, joint limit left, diverged), or None."""
+        status, joint, self.tip_error_m = _state_status(q, qd, self._lower, self._upper, *self._chain,
+                                                        self.run.tip_ref[self.k], self.max_tip_error_m)
+        if status == _loop.STATUS_NON_FINITE_STATE:
+            return "the state became non-finite"
+        if status == _loop.STATUS_JOINT_LIMIT:
+            return _limit_message(self.robot, joint, q)
+        if status == _loop.STATUS_TIP_ERROR:
+            return _tip_message(self.tip_error_m, self.max_tip_error_m)
+        return None
+
+    def sense(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(q_meas, qd_est) at sample k, or None when a stop rule ends the run here."""
+        run, k = self.run, self.k
         if k == 0 or run.plant_index[k] != run.plant_index[k - 1]:
-            plant.set_payload(run.payloads[run.plant_index[k]])
-        q_true, qd_true = plant.state
-        rec["q"][k], rec["qd"][k] = q_true, qd_true
-        reason = _state_problem(robot, q_true, qd_true, run.q_ref[k], max_tip_error_m)
+            self.plant.set_payload(run.payloads[run.plant_index[k]])
+        q_true, qd_true = self.plant.state
+        run.rec["q"][k], run.rec["qd"][k] = q_true, qd_true
+        reason = self._problem(q_true, qd_true)
         if reason is not None:
-            return k, f"stopped at t = {run.t[k]:.3f} s: {reason}", step_ns[:k + 1]
-        q_meas, qd_meas = meter.measure(q_true, qd_true)
+            self.message = f"stopped at t = {run.t[k]:.3f} s: {reason}"
+            return None
+        q_meas, qd_meas = self.meter.measure(q_true, qd_true)
+        run.rec["q_meas"][k], run.rec["qd_meas"][k] = q_meas, qd_meas
+        return q_meas, qd_meas
+
+    def act(self, tau_cmd: np.ndarray) -> np.ndarray | None:
+        """The torque applied over [t_k, t_k+1) (tau_cmd clipped to the motor limits), or None when the
+        command is not finite (the run stops here)."""
+        run, k = self.run, self.k
+        tau = np.minimum(np.maximum(tau_cmd, self._minus_limit), self._limit)     # np.clip, NaN kept
+        run.rec["tau_cmd"][k], run.rec["tau"][k] = tau_cmd, tau
+        if not np.isfinite(tau_cmd).all():
+            self.message = f"stopped at t = {run.t[k]:.3f} s: the controller returned a non-finite torque"
+            return None
+        if not self.at_end:
+            self.plant.advance(tau, self.sample_time_s, run.external[k])
+            self.k += 1
+        return tau
+
+
+def _run_python(controller: Controller, loop: SampleLoop, progress) -> tuple[int, str, np.ndarray]:
+    n = loop.n_samples
+    step_ns = np.zeros(n, dtype=np.int64)
+    while True:
+        k = loop.k
+        measured = loop.sense()
+        if measured is None:
+            return k, loop.message, step_ns[:k + 1]
         started = time.perf_counter_ns()
-        tau_cmd = np.asarray(controller.step(q_meas, qd_meas, run.q_ref[k], run.qd_ref[k], run.qdd_ref[k]),
-                             dtype=np.float64)
+        tau_cmd = np.asarray(controller.step(*measured, *loop.reference()), dtype=np.float64)
         step_ns[k] = time.perf_counter_ns() - started
-        tau = np.clip(tau_cmd, -limits, limits)
-        rec["q_meas"][k], rec["qd_meas"][k], rec["tau_cmd"][k], rec["tau"][k] = q_meas, qd_meas, tau_cmd, tau
-        if not np.all(np.isfinite(tau_cmd)):
-            return k, f"stopped at t = {run.t[k]:.3f} s: the controller returned a non-finite torque", \
-                step_ns[:k + 1]
+        if loop.act(tau_cmd) is None:
+            return k, loop.message, step_ns[:k + 1]
         if k == n - 1:
-            break
-        plant.advance(tau, ts, run.external[k])
+            return k, "", step_ns
         if progress is not None:
             progress(k + 1, n)
-    return n - 1, "", step_ns
 
 
 def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_config, seed, max_tip_error_m,
@@ -182,19 +254,32 @@ def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant:
         raise ConfigError("the compiled engine needs the analytic plant and a controller with a compiled "
                           "step; use engine='python'")
     use_compiled = engine == "compiled" or (engine == "auto" and can_compile)
-    run = _prepare(scenario)
     controller.reset()
-    runner = _run_compiled if use_compiled else _run_python
-    last, message, step_ns = runner(robot, controller, scenario, plant, sensor_config, seed, max_tip_error_m,
-                                    run, progress)
-    return _record(robot, controller, scenario, plant, sensor_config, seed, run, last, message, step_ns,
-                   "compiled" if use_compiled else "python")
+    if use_compiled:
+        run = _prepare(scenario, robot)
+        last, message, step_ns = _run_compiled(robot, controller, scenario, plant, sensor_config, seed,
+                                               max_tip_error_m, run, progress)
+    else:
+        loop = SampleLoop(robot, scenario, plant, sensor_config, seed, max_tip_error_m)
+        run = loop.run
+        last, message, step_ns = _run_python(controller, loop, progress)
+    return _record(robot, controller.describe(), scenario, plant, sensor_config, seed, run, last, message, step_ns,
+                   "compiled" if use_compiled else "python", max_tip_error_m)
 
 
-def _record(robot, controller, scenario, plant, sensor_config, seed, run: _Run, last: int, message: str,
-            step_ns, engine: str) -> Result:
+def robot_name(robot: Robot) -> str:
+    """The name of the built-in arm `robot` is (without its payload), or "custom"."""
+    from .robots import builtin_robot, robot_names
+
+    bare = robot.with_payload(0.0)
+    return next((name for name in robot_names() if builtin_robot(name) == bare), "custom")
+
+
+def _record(robot, controller: dict, scenario, plant, sensor_config, seed, run: _Run, last: int, message: str,
+            step_ns, engine: str, max_tip_error_m: float) -> Result:
+    """The Result of a run that ended at sample `last`; `controller`: its describe()."""
     keep = slice(0, last + 1)
-    tip_ref = tip_positions(robot, run.q_ref[keep])
+    tip_ref = run.tip_ref[keep]
     tip = tip_positions(robot, run.rec["q"][keep])
     payload_kg = np.array([p.mass_kg for p in run.payloads])[run.plant_index[keep]]
     meta = {
@@ -205,8 +290,11 @@ def _record(robot, controller, scenario, plant, sensor_config, seed, run: _Run, 
                      "phases": [vars(p) for p in scenario.phases],
                      "payload_changes": [{"time_s": c.time_s, "mass_kg": c.payload.mass_kg}
                                          for c in scenario.payload_changes]},
-        "controller": controller.describe(),
+        "controller": controller,
+        "robot": robot_name(robot),
         "plant": getattr(plant, "name", type(plant).__name__),
+        "max_tip_error_m": max_tip_error_m,
+        "torque_limits_Nm": robot.torque_limits_Nm.tolist(),
         "sensor": vars(sensor_config),
         "seed": seed,
         "engine": engine,

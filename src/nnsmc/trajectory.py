@@ -1,12 +1,14 @@
-"""Joint-space references: a quintic point-to-point move and a constant hold.
+"""References: a quintic point-to-point move and a constant hold (Trajectory), a spline through
+joint waypoints (JointSpline), and task-space paths through inverse kinematics (TipCircle, TipPath).
 
 A Trajectory is a start pose plus moves that run one after another; between and after the moves
-the reference holds still. `sample(times)` returns q_ref, qd_ref, qdd_ref, each (N, 3).
+the reference holds still. Every reference's `sample(times)` returns q_ref, qd_ref, qdd_ref, each
+(N, 3), and has `q0_rad` (the pose at t = 0) and `end_s` (when it stops moving).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -87,8 +89,150 @@ class Trajectory:
         return q, qd, qdd
 
 
+def _knots(name: str, times_s: object, values: object, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Validated knot times (n,) (from >= 0, strictly increasing, n >= 2) and values (n, width)."""
+    t = np.asarray(times_s, dtype=np.float64)
+    y = np.asarray(values, dtype=np.float64)
+    if t.ndim != 1 or len(t) < 2:
+        raise ConfigError(f"{name}: times_s must list at least two times, got {times_s!r}")
+    if y.shape != (len(t), width):
+        raise ConfigError(f"{name}: expected {len(t)} points of {width} values (one per time), got shape {y.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
+        raise ConfigError(f"{name}: times and points must be finite")
+    if t[0] < 0.0 or np.any(np.diff(t) <= 0.0):
+        raise ConfigError(f"{name}: times_s must start at or after 0 and increase strictly, got {t.tolist()}")
+    return t, y
+
+
+def _clamped_cubic(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Second derivatives (n, k) at the knots of the C2 cubic spline through (t, y) with zero slope at
+    both ends (the tridiagonal system of the clamped spline, solved densely: n is small)."""
+    n = len(t)
+    h = np.diff(t)
+    slope = np.diff(y, axis=0) / h[:, None]
+    a = np.zeros((n, n))
+    rhs = np.zeros_like(y)
+    a[0, :2] = 2.0 * h[0], h[0]
+    rhs[0] = 6.0 * slope[0]
+    a[-1, -2:] = h[-1], 2.0 * h[-1]
+    rhs[-1] = -6.0 * slope[-1]
+    for i in range(1, n - 1):
+        a[i, i - 1:i + 2] = h[i - 1], 2.0 * (h[i - 1] + h[i]), h[i]
+        rhs[i] = 6.0 * (slope[i] - slope[i - 1])
+    return np.linalg.solve(a, rhs)
+
+
+def _spline_sample(t: np.ndarray, y: np.ndarray, m: np.ndarray, times: np.ndarray):
+    """Value, first and second derivative of the spline (knots t, values y, second derivatives m)
+    at `times`; before the first knot and after the last it holds the end value at rest."""
+    x = np.clip(np.asarray(times, dtype=np.float64), t[0], t[-1])
+    i = np.clip(np.searchsorted(t, x, side="right") - 1, 0, len(t) - 2)
+    h = (t[i + 1] - t[i])[:, None]
+    s = (x - t[i])[:, None]
+    m0, m1 = m[i], m[i + 1]
+    b = (y[i + 1] - y[i]) / h - h * (2.0 * m0 + m1) / 6.0
+    d = (m1 - m0) / (6.0 * h)
+    value = y[i] + b * s + 0.5 * m0 * s ** 2 + d * s ** 3
+    rate = b + m0 * s + 3.0 * d * s ** 2
+    curvature = m0 + 6.0 * d * s
+    times = np.asarray(times)[:, None]
+    before, after = times < t[0], times > t[-1]
+    value = np.where(before, y[0], np.where(after, y[-1], value))
+    outside = before | after
+    return value, np.where(outside, 0.0, rate), np.where(outside, 0.0, curvature)
+
+
 @dataclass(frozen=True)
-class TipCircle:
+class JointSpline:
+    """Joint reference through waypoints: q(times_s[i]) = q_rad[i], the C2 cubic spline with zero
+    velocity at the first and last waypoint; qd_ref and qdd_ref are its exact derivatives (the
+    acceleration steps at the two ends, where the arm is at rest). Holds the first pose before
+    times_s[0] and the last after times_s[-1]."""
+
+    times_s: tuple[float, ...]
+    q_rad: tuple[tuple[float, float, float], ...]
+    _m: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        t, y = _knots("joint waypoints", self.times_s, self.q_rad, 3)
+        object.__setattr__(self, "times_s", tuple(t.tolist()))
+        object.__setattr__(self, "q_rad", tuple(tuple(row) for row in y.tolist()))
+        object.__setattr__(self, "_m", _clamped_cubic(t, y))
+
+    @property
+    def end_s(self) -> float:
+        return self.times_s[-1]
+
+    @property
+    def q0_rad(self) -> tuple[float, float, float]:
+        return self.q_rad[0]
+
+    def sample(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return _spline_sample(np.array(self.times_s), np.array(self.q_rad), self._m, np.atleast_1d(times_s))
+
+
+class _TaskSpaceReference:
+    """A tip path p(t), p_dot(t) (subclasses give `_point`) turned into joint references: q from the
+    closed-form inverse kinematics (elbow-up branch), qd = J^-1 p_dot, qdd by central differences
+    of qd (h = 1e-5 s)."""
+
+    robot: object
+
+    def _point(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    @property
+    def q0_rad(self) -> tuple[float, float, float]:
+        from .kinematics import inverse_kinematics
+
+        return as_tuple(inverse_kinematics(self.robot, self._point(np.array([0.0]))[0][0]))
+
+    def _joint(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        from .kinematics import inverse_kinematics, tip_jacobian
+
+        p, p_dot = self._point(t)
+        q = np.array([inverse_kinematics(self.robot, pk) for pk in p])
+        qd = np.array([np.linalg.solve(tip_jacobian(self.robot, qk), vk) for qk, vk in zip(q, p_dot)])
+        return q, qd
+
+    def sample(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.atleast_1d(np.asarray(times_s, dtype=np.float64))
+        q, qd = self._joint(t)
+        h = 1e-5
+        _, qd_plus = self._joint(t + h)
+        _, qd_minus = self._joint(t - h)
+        return q, qd, (qd_plus - qd_minus) / (2.0 * h)
+
+
+@dataclass(frozen=True)
+class TipPath(_TaskSpaceReference):
+    """The tip through waypoints tip_m[i] (base frame, m) at times_s[i]: the C2 cubic spline in task
+    space with zero velocity at both ends, followed through inverse kinematics (_TaskSpaceReference).
+    A waypoint or a stretch out of the arm's reach, or through a singular pose, is refused when built."""
+
+    robot: object
+    times_s: tuple[float, ...]
+    tip_m: tuple[tuple[float, float, float], ...]
+    _m: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        t, y = _knots("tip waypoints", self.times_s, self.tip_m, 3)
+        object.__setattr__(self, "times_s", tuple(t.tolist()))
+        object.__setattr__(self, "tip_m", tuple(tuple(row) for row in y.tolist()))
+        object.__setattr__(self, "_m", _clamped_cubic(t, y))
+        self.sample(np.linspace(0.0, self.end_s, 200))     # raises ConfigError if out of reach
+
+    @property
+    def end_s(self) -> float:
+        return self.times_s[-1]
+
+    def _point(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p, p_dot, _ = _spline_sample(np.array(self.times_s), np.array(self.tip_m), self._m, t)
+        return p, p_dot
+
+
+@dataclass(frozen=True)
+class TipCircle(_TaskSpaceReference):
     """The tip follows a circle (centre_m, radius_m, in the plane spanned by the unit vectors u and v)
     starting at rest at centre + radius u: the angle along the circle is a quintic blend from rest up
     to constant speed over `ramp_s`, then `laps` full turns of `period_s` each, then a blend back to
@@ -116,12 +260,6 @@ class TipCircle:
     def end_s(self) -> float:
         return 2.0 * self.ramp_s + self.laps * self.period_s
 
-    @property
-    def q0_rad(self) -> tuple[float, float, float]:
-        from .kinematics import inverse_kinematics
-
-        return as_tuple(inverse_kinematics(self.robot, self._point(np.array([0.0]))[0][0]))
-
     def _angle(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Angle along the circle and its rate: the ramps are quintic blends of the speed."""
         w = 2.0 * np.pi / self.period_s
@@ -147,19 +285,3 @@ class TipCircle:
         p = np.array(self.centre_m) + self.radius_m * direction
         p_dot = self.radius_m * rate[:, None] * tangent
         return p, p_dot
-
-    def _joint(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        from .kinematics import inverse_kinematics, tip_jacobian
-
-        p, p_dot = self._point(t)
-        q = np.array([inverse_kinematics(self.robot, pk) for pk in p])
-        qd = np.array([np.linalg.solve(tip_jacobian(self.robot, qk), vk) for qk, vk in zip(q, p_dot)])
-        return q, qd
-
-    def sample(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        t = np.asarray(times_s, dtype=np.float64)
-        q, qd = self._joint(t)
-        h = 1e-5
-        _, qd_plus = self._joint(t + h)
-        _, qd_minus = self._joint(t - h)
-        return q, qd, (qd_plus - qd_minus) / (2.0 * h)

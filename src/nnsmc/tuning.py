@@ -37,7 +37,7 @@ from typing import Any, Union
 import numpy as np
 
 from ._validation import integer
-from .controllers import controller_names, make_controller
+from .controllers import make_controller
 from .errors import ConfigError
 from .experiment import write_json
 from .robots import DEFAULT_ROBOT
@@ -141,12 +141,21 @@ class TuningResult:
                 "adopted": self.adopted}
 
 
+def tuned_options(controller: str) -> tuple[str, ...]:
+    """The options the procedure searches: TUNED_OPTIONS for the built-in controllers, the class's
+    `tuned_options` for a plug-in."""
+    from .controllers.base import _controller_class
+
+    names = TUNED_OPTIONS.get(controller) or _controller_class(controller).tuned_options
+    if not names:
+        raise ConfigError(f"no tuned options for controller {controller!r} (a plug-in declares `tuned_options`)")
+    return names
+
+
 def start_gains(controller: str) -> Gains:
     """The controller's current defaults of its tuned options."""
-    if controller not in TUNED_OPTIONS:
-        raise ConfigError(f"no tuned options for controller {controller!r}; known: {controller_names()}")
     options = make_controller(controller).options
-    return {name: _plain(getattr(options, name)) for name in TUNED_OPTIONS[controller]}
+    return {name: _plain(getattr(options, name)) for name in tuned_options(controller)}
 
 
 def _plain(value: Any) -> float | tuple[float, ...]:

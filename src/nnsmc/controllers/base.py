@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .. import _plugins
 from .._validation import integer, positive_float, reject_unknown
 from ..errors import ConfigError
 from ..robot import Robot
@@ -27,6 +28,7 @@ class Controller(ABC):
 
     name: ClassVar[str]
     Options: ClassVar[type]
+    tuned_options: ClassVar[tuple[str, ...]] = ()   # options `nnsmc tune` searches (plug-ins declare theirs)
 
     def __init__(self, robot: Robot, options: Any, *, seed: int = 0,
                  sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> None:
@@ -74,7 +76,20 @@ def register_controller(cls: type[Controller]) -> type[Controller]:
     return cls
 
 
+def _register_plugin(name: str, cls: Any) -> None:
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise ConfigError(f"{cls!r} is not a Controller subclass")
+    if getattr(cls, "name", None) != name:
+        raise ConfigError(f"the entry point is named {name!r} but the class is named {getattr(cls, 'name', None)!r}")
+    register_controller(cls)
+
+
+def _load_plugins() -> None:
+    _plugins.load(_plugins.CONTROLLER_GROUP, _register_plugin)
+
+
 def controller_names() -> list[str]:
+    _load_plugins()
     return list(_REGISTRY)
 
 
@@ -84,6 +99,7 @@ def controller_options(name: str) -> type:
 
 
 def _controller_class(name: str) -> type[Controller]:
+    _load_plugins()
     if name not in _REGISTRY:
         raise ConfigError(f"unknown controller {name!r}; known: {controller_names()}")
     return _REGISTRY[name]

@@ -19,6 +19,7 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
+from .._extras import require
 from ..errors import ConfigError
 from .runner import identity_row
 from .spec import Run
@@ -128,16 +129,26 @@ class LocalPool:
 
 
 class DaskCluster:
-    """An existing dask.distributed scheduler; its workers need nnsmc installed (the same version)."""
+    """An existing dask.distributed scheduler, by its address (connected here, closed by close()) or
+    as the caller's own `distributed.Client` (left open); its workers need nnsmc installed (the same
+    version)."""
 
-    def __init__(self, address: str, timeout_s: float = 5.0) -> None:
+    def __init__(self, scheduler: Any, timeout_s: float = 5.0) -> None:
+        require("distributed", "sweeps", "a Dask cluster")
         from distributed import Client
 
+        self._owned = isinstance(scheduler, str)
+        if not self._owned:
+            if not isinstance(scheduler, Client):
+                raise ConfigError(f"expected a scheduler address or a distributed.Client, got {scheduler!r}")
+            self.client = scheduler
+            self.description = f"Dask cluster at {scheduler.scheduler.address}"
+            return
         try:
-            self.client = Client(address, timeout=f"{timeout_s}s", set_as_default=False)
+            self.client = Client(scheduler, timeout=f"{timeout_s}s", set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
-            raise ConfigError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from None
-        self.description = f"Dask cluster at {address}"
+            raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
+        self.description = f"Dask cluster at {scheduler}"
 
     def results(self, fn: RunFunction, base: dict[str, Any], runs: Sequence[Run]) -> Iterator[dict[str, Any]]:
         from distributed import as_completed
@@ -160,4 +171,5 @@ class DaskCluster:
             self.client.cancel(list(futures))
 
     def close(self) -> None:
-        self.client.close()
+        if self._owned:
+            self.client.close()

@@ -6,18 +6,29 @@ each metric against each varied numeric axis."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from matplotlib.figure import Figure
+
 from ..metrics import SETTLING_TOLERANCE_M
 from ..paper import MISSING_DECADES
-from ..plotting import FigureQueue, plt, save_figure
+from ..plotting import FigureQueue, FigureStyle, axes_grid
+from ..report_page import write_report_page
+from .spec import Sweep
 
 AIM_MM = 1e3 * SETTLING_TOLERANCE_M
 KEY_METRICS = {"steady_state_error_mm": "steady-state error [mm]", "ptp_peak_error_mm": "PTP peak error [mm]",
                "load_peak_error_max_mm": "largest load-change peak error [mm]", "rms_error_mm": "RMS tip error [mm]"}
 NOT_AXES = ("controller", "seed")
+GRID_LIMIT = 12               # an axis with more distinct values is drawn as random draws
+RANDOM_BINS = 8
+COLOURS = [f"C{i}" for i in range(10)]
+TABLE_LABELS = {"controller_options": "controller option", "gain_scale": "gain factor", "scenario": "scenario",
+                "plant": "plant", "sensor": "sensor"}
+UNIT_SUFFIXES = {"_hz": "Hz", "_kg": "kg", "_s": "s", "_rad": "rad", "_m": "m", "_nm": "N m"}
 
 
 def with_derived(frame: pd.DataFrame) -> pd.DataFrame:
@@ -100,54 +111,115 @@ def closest_to_paper(frame: pd.DataFrame, axes: list[str]) -> list[str]:
     return lines
 
 
-def plot_distributions(frame: pd.DataFrame, path: Path) -> Path:
-    """Box plots of the key metrics per controller (completed runs), log scale; `frame` with_derived."""
+def axis_label(name: str) -> str:
+    """A sweep axis as a readable label: "plant.mass_scale" -> "plant: mass scale",
+    "controller_options.accel_cutoff_hz" -> "controller option: accel cutoff [Hz]"."""
+    table, _, option = name.rpartition(".")
+    for suffix, unit in UNIT_SUFFIXES.items():
+        if option.endswith(suffix):
+            option = f"{option[: -len(suffix)]} [{unit}]"
+            break
+    words = option.replace("_", " ")
+    return f"{TABLE_LABELS.get(table, table)}: {words}" if table else words
+
+
+def log_axes(sweep: Sweep) -> set[str]:
+    """Axes drawn on a log scale: log-uniform draws, and grids of positive values spanning a factor of
+    8 or more (such grids are geometric, as the gain factors 0.25 .. 4 are)."""
+    logs = {name for name, spec in sweep.random_axes.items() if "loguniform" in spec}
+    for name, values in sweep.grid.items():
+        numbers = [v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        if numbers and len(numbers) == len(values) and min(numbers) > 0 and max(numbers) >= 8 * min(numbers):
+            logs.add(name)
+    return logs
+
+
+def plot_distributions(frame: pd.DataFrame, *, ax=None) -> Figure:
+    """Box plots of the key metrics per controller (completed runs), log scale; `frame` with_derived;
+    `ax`: 2 x 2 axes."""
     done = frame[frame["completed"]]
     names = list(dict.fromkeys(frame["controller"]))
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
-    for ax, (metric, label) in zip(axes.flat, KEY_METRICS.items()):
+    fig, axes = axes_grid(ax, (2, 2), (10, 7))
+    for axis, (metric, label) in zip(axes.flat, KEY_METRICS.items()):
         data = [done.loc[done["controller"] == n, metric].dropna().to_numpy() for n in names]
-        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=names, showfliers=True)
-        ax.set_yscale("log")
-        ax.set_ylabel(label, fontsize=9)
-        ax.grid(True, which="both", alpha=0.3)
+        axis.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=names, showfliers=True)
+        axis.set_yscale("log")
+        axis.set_ylabel(label, fontsize=9)
+        axis.tick_params(axis="x", labelsize=8, labelrotation=30 if len(names) > 4 else 0)
+        axis.grid(True, which="both", alpha=0.3)
         if metric == "steady_state_error_mm":
-            ax.axhline(AIM_MM, color="k", lw=0.8, ls=":")
-    fig.suptitle(f"metric distributions over {len(frame)} runs ({len(frame) - len(done)} failed or diverged)")
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.06, top=0.93, hspace=0.25, wspace=0.25)
-    return save_figure(fig, path)
+            axis.axhline(AIM_MM, color="k", lw=0.8, ls=":")
+    fig.suptitle(f"metric distributions over {len(frame)} runs ({len(frame) - len(done)} failed or diverged; "
+                 f"dotted: {AIM_MM:g} mm aim)", fontsize=10)
+    if ax is None:
+        fig.tight_layout()
+    return fig
 
 
-def plot_against_axis(frame: pd.DataFrame, axis: str, path: Path) -> Path:
-    """Median steady-state error and share reaching the aim against one axis, a line per controller;
-    `frame` with_derived."""
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for name, group in frame.groupby("controller", sort=False):
-        by_value = group.groupby(axis)
-        median = by_value.apply(lambda g: g.loc[g["completed"], "steady_state_error_mm"].median(),
-                                include_groups=False)
-        top.plot(median.index, median.to_numpy(), marker="o", label=str(name))
-        bottom.plot(by_value["reached_aim"].mean(), marker="o", label=str(name))
+def _bins(values: pd.Series, log: bool, count: int) -> np.ndarray:
+    lo, hi = float(values.min()), float(values.max())
+    return np.geomspace(lo, hi, count + 1) if log else np.linspace(lo, hi, count + 1)
+
+
+def plot_against_axis(frame: pd.DataFrame, axis: str, *, log: bool = False, ax=None) -> Figure:
+    """Steady-state error and share reaching the aim against one axis, per controller; `frame`
+    with_derived; `ax`: 2 axes. A grid axis: the median over the runs at each value with the
+    10th-90th percentile band. A random axis (more than GRID_LIMIT values): every run as a point and
+    the median and band over bins of the axis, never a line through the draws."""
+    fig, axes = axes_grid(ax, (2, 1), (8, 6.5), sharex=True)
+    top, bottom = axes[:, 0]
+    drawn = frame[frame[axis].notna()]
+    drawn = drawn[drawn[axis] > 0] if log else drawn
+    random = drawn[axis].nunique() > GRID_LIMIT
+    key = (pd.cut(drawn[axis], _bins(drawn[axis], log, RANDOM_BINS), include_lowest=True) if random
+           else drawn[axis])
+    for (name, group), colour in zip(drawn.groupby("controller", sort=False), COLOURS):
+        done = group[group["completed"]]
+        if random:
+            top.plot(done[axis], done["steady_state_error_mm"], ".", ms=3, alpha=0.35, color=colour)
+        by = done.groupby(key.loc[done.index], observed=True)["steady_state_error_mm"]
+        centre = (by.apply(lambda g: float(np.median(drawn.loc[g.index, axis]))) if random
+                  else pd.Series(by.median().index, index=by.median().index)).to_numpy(dtype=float)
+        top.plot(centre, by.median().to_numpy(), "-o", ms=3, color=colour, label=str(name))
+        top.fill_between(centre, by.quantile(0.1).to_numpy(), by.quantile(0.9).to_numpy(), color=colour,
+                         alpha=0.18, lw=0)
+        share = group.groupby(key.loc[group.index], observed=True)["reached_aim"]
+        share_centre = (share.apply(lambda g: float(np.median(drawn.loc[g.index, axis]))) if random
+                        else pd.Series(share.mean().index, index=share.mean().index)).to_numpy(dtype=float)
+        bottom.plot(share_centre, share.mean().to_numpy(), "-o", ms=3, color=colour, label=str(name))
     top.set_yscale("log")
     top.axhline(AIM_MM, color="k", lw=0.8, ls=":")
-    top.set_ylabel("median steady-state error [mm]")
-    top.legend(fontsize=8)
-    bottom.set_ylabel("share reaching the aim")
+    top.set_ylabel("steady-state error [mm]\n(median, 10th-90th percentile)", fontsize=9)
+    top.legend(fontsize=8, ncols=2)
+    bottom.set_ylabel("share reaching the aim" + (" (per bin)" if random else ""), fontsize=9)
     bottom.set_ylim(-0.05, 1.05)
-    bottom.set_xlabel(axis)
-    for ax in (top, bottom):
-        ax.grid(True, which="both", alpha=0.3)
-    fig.subplots_adjust(left=0.11, right=0.98, bottom=0.09, top=0.97, hspace=0.1)
-    return save_figure(fig, path)
+    bottom.set_xlabel(axis_label(axis))
+    for panel in (top, bottom):
+        if log:
+            panel.set_xscale("log")
+        panel.grid(True, which="both", alpha=0.3)
+    if not random:
+        values = sorted(drawn[axis].unique())
+        bottom.set_xticks(values, [f"{v:g}" for v in values], minor=False)
+        bottom.set_xticks([], minor=True)
+    top.set_title(f"against {axis_label(axis)}" + (f" ({len(drawn)} random draws, {RANDOM_BINS} bins)" if random
+                                                   else ""), fontsize=10)
+    if ax is None:
+        fig.tight_layout()
+    return fig
 
 
-def write_report(frame: pd.DataFrame, axes: list[str], out: Path, title: str) -> Path:
-    """report.md and the figures into `out`; returns the report's path."""
+def write_report(frame: pd.DataFrame, axes: list[str], out: Path, title: str, *, log: set[str] = frozenset(),
+                 style: FigureStyle = FigureStyle(), configuration: Any = None) -> Path:
+    """report.md, the figures and report.html (with `configuration`, the sweep) into `out` (axes in
+    `log` on a log scale); returns the Markdown report's path."""
     frame = with_derived(frame)
     path = out / "report.md"
     path.write_text(report_markdown(frame, axes, title))
-    with FigureQueue() as figures:
-        figures.draw(plot_distributions, frame, out / "distributions.png")
+    with FigureQueue(style) as figures:
+        figures.write(out, "distributions", plot_distributions, frame)
         for axis in numeric_axes(frame, axes):
-            figures.draw(plot_against_axis, frame, axis, out / f"against_{axis.replace('.', '_')}.png")
+            figures.write(out, f"against_{axis.replace('.', '_')}", plot_against_axis, frame, axis, log=axis in log)
+    write_report_page(out, title=title.replace("`", ""), reports=[path], figures=figures.written,
+                      configuration=configuration)
     return path

@@ -6,11 +6,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
 from ..errors import ConfigError
-from .report import write_report
+from ..plotting import FigureStyle
+from .executors import DaskCluster, LocalPool
+from .report import log_axes, write_report
 from .runner import run_one
 from .spec import Run, Sweep, prepare
 from .store import SweepStore
@@ -43,8 +46,10 @@ def validate(sweep: Sweep, runs: list[Run], *, max_runs: int | None = None, yes:
 
 
 def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progress: Progress | None = None,
-              max_runs: int | None = None, yes: bool = False, validated: bool = False) -> SweepOutcome:
-    """Run the sweep into `out` (validated first unless the caller already did: `validated`)."""
+              max_runs: int | None = None, yes: bool = False, validated: bool = False,
+              style: FigureStyle = FigureStyle()) -> SweepOutcome:
+    """Run the sweep into `out` (validated first unless the caller already did: `validated`); figures
+    in `style`."""
     runs = sweep.runs()
     if not validated:
         validate(sweep, runs, max_runs=max_runs, yes=yes)
@@ -67,5 +72,29 @@ def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progre
         table = store.write_tables() if (ran or earlier) else pd.DataFrame()
     report = None
     if not interrupted and len(table):
-        report = write_report(table, sweep.axes, out, title)
+        report = write_report(table, sweep.axes, out, title, log=log_axes(sweep), style=style,
+                              configuration={"base": sweep.base, "grid": sweep.grid, "random_axes": sweep.random_axes,
+                                             "samples": sweep.samples, "random_seed": sweep.random_seed,
+                                             "runs": len(runs)})
     return SweepOutcome(table, len(runs), ran, failed, interrupted, report)
+
+
+def sweep(spec: Sweep | dict[str, Any] | str | Path, client: Any = None, *, out: str | Path | None = None,
+          workers: int | None = None, progress: Progress | None = None, max_runs: int | None = None,
+          yes: bool = False, style: FigureStyle = FigureStyle()) -> SweepOutcome:
+    """Run a sweep from Python (`nnsmc.sweep`): `spec` a Sweep, a dict laid out as a sweep file, or a
+    sweep file's path; on the caller's Dask `client` (a distributed.Client, left open) when given,
+    else on a local pool of `workers` processes. Writes into `out` (default results/sweep-PLANHASH;
+    rerunning into it completes the sweep) and returns the outcome, its table included."""
+    if isinstance(spec, (str, Path)):
+        spec = Sweep.from_toml(Path(spec))
+    elif isinstance(spec, dict):
+        spec = Sweep.from_dict(spec)
+    out = Path(out) if out is not None else Path("results") / f"sweep-{spec.fingerprint()}"
+    runs = spec.runs()
+    validate(spec, runs, max_runs=max_runs, yes=yes)
+    executor = DaskCluster(client) if client is not None else LocalPool(workers)
+    try:
+        return run_sweep(spec, out, executor, progress=progress, validated=True, style=style)
+    finally:
+        executor.close()

@@ -17,12 +17,14 @@ from typing import Any
 
 import pandas as pd
 
+from .._extras import require
 from ..errors import ConfigError
 from .spec import Sweep
 
 
 class SweepStore:
     def __init__(self, out: Path, sweep: Sweep) -> None:
+        require("pyarrow", "sweeps", "a sweep's Parquet table")
         self.out = out
         self.rows_path = out / "rows.jsonl"
         plan = {"fingerprint": sweep.fingerprint(), "runs": len(sweep.runs()), "axes": sweep.axes}

@@ -1,0 +1,141 @@
+"""A Gymnasium environment of the simulated arm, for reinforcement-learning and learning-control work
+(the optional extra `[gym]`). Importing this module registers `nnsmc/ArmPayload-v0`:
+
+    import gymnasium as gym
+    env = gym.make("nnsmc.envs:nnsmc/ArmPayload-v0")      # imports this module, then makes the env
+
+One step is one control sample of the closed loop of simulation.py (the same code: SampleLoop).
+Action: joint torque (3,) N m, a Box with the motor limits (clipped as the motors clip). Observation:
+what the controllers see, a Dict of (3,) arrays `q` (measured angles), `qd` (velocity estimate),
+`q_ref`, `qd_ref`, `qdd_ref`. Reward: minus the tip error of Eq. (40) in mm after the step, minus
+`torque_penalty` times the sum of (tau / limit)^2. `terminated` when a stop rule of the loop ends
+the run (non-finite state, joint limit, tip error above max_tip_error_m, non-finite torque);
+`truncated` at the scenario's last sample; the observation that ends a stopped run is its last
+measurement. The scenario's payload changes happen as in `simulate`.
+`reset(seed=s)` seeds the sensor noise as `simulate(seed=s)` does; `result()` is the episode's Result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError
+from .plant import AnalyticPlant, Plant
+from .result import Result
+from .robot import Robot
+from .robots import default_robot
+from .scenarios import Scenario, scenario as make_scenario
+from .sensors import SensorConfig
+from .simulation import MAX_TIP_ERROR_M, SampleLoop, _prepare, _record, empty_record
+
+try:
+    import gymnasium as gym
+    from gymnasium import spaces
+except ImportError:  # pragma: no cover - exercised only without the extra
+    raise ImportError("nnsmc.envs needs Gymnasium, the [gym] extra: pip install 'nnsmc[gym]'") from None
+
+ENV_ID = "nnsmc/ArmPayload-v0"
+OBSERVED = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
+AGENT = {"name": "gymnasium agent"}     # the controller named in an episode's Result
+
+
+class ArmPayloadEnv(gym.Env):
+    """The arm through a scenario (default `paper`: PTP, then payload changes at rest)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario: str | Scenario = "paper", scenario_options: dict[str, Any] | None = None, *,
+                 robot: Robot | None = None, sensor: SensorConfig | None = None, torque_penalty: float = 0.0,
+                 max_tip_error_m: float = MAX_TIP_ERROR_M, plant_substeps: int = 2) -> None:
+        self.robot = robot if robot is not None else default_robot()
+        self.scenario = (scenario if isinstance(scenario, Scenario)
+                         else make_scenario(scenario, self.robot, **(scenario_options or {})))
+        self.sensor = sensor if sensor is not None else SensorConfig()
+        if not (np.isfinite(torque_penalty) and torque_penalty >= 0.0):
+            raise ConfigError(f"torque_penalty must be a finite number >= 0, got {torque_penalty!r}")
+        self.torque_penalty = float(torque_penalty)
+        self.max_tip_error_m = max_tip_error_m
+        self.plant_substeps = plant_substeps
+        limits = self.robot.torque_limits_Nm
+        self.action_space = spaces.Box(-limits, limits, dtype=np.float64)
+        unbounded = spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float64)
+        self.observation_space = spaces.Dict({name: unbounded for name in OBSERVED})
+        self._prepared = _prepare(self.scenario, self.robot)    # references and events, once
+        self._payload_kg = [float(p.mass_kg) for p in self._prepared.payloads]
+        self._loop: SampleLoop | None = None
+        self._seed = 0
+        self._last = 0
+
+    def _plant(self) -> Plant:
+        return AnalyticPlant(self.robot.with_payload(self.scenario.initial_payload), substeps=self.plant_substeps)
+
+    def _observation(self, measured: tuple[np.ndarray, np.ndarray]) -> dict[str, np.ndarray]:
+        q_ref, qd_ref, qdd_ref = self._loop.reference()
+        return {"q": measured[0], "qd": measured[1], "q_ref": q_ref.copy(), "qd_ref": qd_ref.copy(),
+                "qdd_ref": qdd_ref.copy()}
+
+    def _info(self) -> dict[str, Any]:
+        loop = self._loop
+        return {"t": float(loop.run.t[loop.k]), "payload_kg": self._payload_kg[loop.run.plant_index[loop.k]],
+                "message": loop.message}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._seed = seed if seed is not None else int(self.np_random.integers(2 ** 31))
+        run = replace(self._prepared, rec=self._fresh_record())
+        self._loop = SampleLoop(self.robot, self.scenario, self._plant(), self.sensor, self._seed,
+                                self.max_tip_error_m, run)
+        measured = self._loop.sense()
+        if measured is None:
+            raise ConfigError(f"the scenario cannot start: {self._loop.message}")
+        self._last = 0
+        return self._observation(measured), self._info()
+
+    def _fresh_record(self) -> dict[str, np.ndarray]:
+        """The record for a new episode: the last one's buffers with the rows it wrote reset to NaN
+        (episodes of random actions are short: allocating 12,501 rows each time would dominate)."""
+        if self._loop is None:
+            return empty_record(self.scenario.n_samples)
+        record = self._loop.run.rec
+        for values in record.values():
+            values[:self._last + 2] = np.nan
+        return record
+
+    def step(self, action):
+        loop = self._loop
+        if loop is None or loop.message or loop.at_end:
+            raise RuntimeError("call reset() before step(): the episode has ended or not begun")
+        worst = -1e3 * self.max_tip_error_m
+        tau = loop.act(np.asarray(action, dtype=np.float64).reshape(3))
+        if tau is None:                         # a non-finite torque: the run stops at this sample
+            return self._observation(self._measurement(loop.k)), worst, True, False, self._info()
+        measured = loop.sense()
+        self._last = loop.k
+        penalty = (self.torque_penalty * float(np.sum((tau / self.robot.torque_limits_Nm) ** 2))
+                   if self.torque_penalty else 0.0)
+        if measured is None:                    # a stop rule: the last measurement is the observation
+            error_mm = 1e3 * loop.tip_error_m
+            reward = (-error_mm if np.isfinite(error_mm) else worst) - penalty
+            return self._observation(self._measurement(loop.k - 1)), float(reward), True, False, self._info()
+        reward = -1e3 * loop.tip_error_m - penalty
+        return self._observation(measured), float(reward), False, loop.at_end, self._info()
+
+    def _measurement(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        rec = self._loop.run.rec
+        return rec["q_meas"][k].copy(), rec["qd_meas"][k].copy()
+
+    def result(self) -> Result:
+        """The episode so far as the Result `simulate` records (controller named "gymnasium agent");
+        the last sample's torque is not commanded by a step, so it is NaN unless the run stopped there."""
+        if self._loop is None:
+            raise RuntimeError("call reset() first")
+        loop = self._loop
+        run = replace(loop.run, rec={name: values.copy() for name, values in loop.run.rec.items()})
+        return _record(self.robot, AGENT, self.scenario, loop.plant, self.sensor, self._seed, run, self._last,
+                       loop.message, None, "python", self.max_tip_error_m)
+
+
+gym.register(id=ENV_ID, entry_point="nnsmc.envs:ArmPayloadEnv")

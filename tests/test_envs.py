@@ -1,0 +1,87 @@
+"""The Gymnasium environment: Gymnasium's own checker, the same run as `simulate` when the registered
+CNNSMC drives it, the loop's stop rules as `terminated`, the scenario's end as `truncated`."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+import nnsmc  # noqa: E402
+from nnsmc import envs  # noqa: E402
+
+SHORT = {"n_changes": 1, "duration_s": 6.0}
+
+
+def _drive(env, controller, seed=0):
+    obs, info = env.reset(seed=seed)
+    controller.reset()
+    infos = [info]
+    while True:
+        obs, reward, terminated, truncated, info = env.step(controller.step(**obs))
+        infos.append(info)
+        if terminated or truncated:
+            return terminated, truncated, infos
+
+
+def test_the_environment_passes_gymnasiums_checker():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("nnsmc.envs:nnsmc/ArmPayload-v0", scenario_options=SHORT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)      # advice on unbounded and unnormalized boxes
+        check_env(env.unwrapped, skip_render_check=True)
+    limits = nnsmc.default_robot().torque_limits_Nm
+    np.testing.assert_array_equal(env.action_space.high, limits)
+    assert set(env.observation_space.spaces) == {"q", "qd", "q_ref", "qd_ref", "qdd_ref"}
+
+
+@pytest.mark.parametrize("sensor", [nnsmc.SensorConfig(), nnsmc.SensorConfig(noise_counts=2.0)])
+def test_cnnsmc_driving_the_environment_gives_the_run_simulate_gives(sensor):
+    robot = nnsmc.default_robot()
+    env = envs.ArmPayloadEnv("paper", SHORT, sensor=sensor)
+    controller = nnsmc.make_controller("cnnsmc", robot)
+    env.reset(seed=5)                                  # an episode before, stopped by a stop rule: nothing of it is left
+    while not env.step(robot.torque_limits_Nm)[2]:
+        pass
+    terminated, truncated, infos = _drive(env, controller, seed=3)
+    assert truncated and not terminated
+    episode = env.result()
+    for engine in ("python", "compiled"):
+        reference = nnsmc.simulate(robot, controller, env.scenario, sensor=sensor, seed=3, engine=engine)
+        for name in ("q", "qd", "q_meas", "qd_meas", "tip_error", "payload_kg"):
+            np.testing.assert_array_equal(getattr(episode, name), getattr(reference, name), err_msg=name)
+        np.testing.assert_array_equal(episode.tau[:-1], reference.tau[:-1])   # the last is never applied
+    assert {info["payload_kg"] for info in infos} == {0.0, env.scenario.payload_changes[0].payload.mass_kg}
+
+
+def test_a_stop_rule_terminates_and_the_reward_is_the_tip_error_less_the_torque_penalty():
+    env = envs.ArmPayloadEnv("hold", {"duration_s": 1.0}, torque_penalty=2.0)
+    obs, _ = env.reset(seed=0)
+    limits = env.robot.torque_limits_Nm
+    obs, reward, terminated, truncated, _ = env.step(np.zeros(3))
+    assert not terminated and not truncated
+    error_mm = 1e3 * env._loop.tip_error_m
+    assert reward == pytest.approx(-error_mm)
+    _, reward, _, _, _ = env.step(0.5 * limits)
+    assert reward == pytest.approx(-1e3 * env._loop.tip_error_m - 2.0 * 3 * 0.25)
+    for _ in range(500):
+        _, _, terminated, truncated, info = env.step(limits)       # full torque: the arm leaves its limits
+        if terminated:
+            break
+    assert terminated and not truncated and "stopped at" in info["message"]
+    assert env.result().meta["status"] == "aborted"
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(3))
+
+
+def test_reset_with_a_seed_repeats_the_sensor_noise():
+    env = envs.ArmPayloadEnv("hold", {"duration_s": 0.5}, sensor=nnsmc.SensorConfig(noise_counts=5.0))
+    first = [env.reset(seed=7)[0]["q"]] + [env.step(np.zeros(3))[0]["q"] for _ in range(5)]
+    again = [env.reset(seed=7)[0]["q"]] + [env.step(np.zeros(3))[0]["q"] for _ in range(5)]
+    other = [env.reset(seed=8)[0]["q"]] + [env.step(np.zeros(3))[0]["q"] for _ in range(5)]
+    np.testing.assert_array_equal(first, again)
+    assert not np.array_equal(first, other)
