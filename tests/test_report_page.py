@@ -81,6 +81,8 @@ def test_the_report_page_shows_every_figure_without_a_console_error(browser, pag
     assert all(complete and width > 0 for complete, width, _ in state), state
     body = browser.find_element("tag name", "body").text
     assert text in body and "Configuration" in body and "numpy" in body
+    if kind == "compare":                                 # the winners are a list, not a run-on paragraph
+        assert len(browser.find_elements("tag name", "li")) >= 2
     errors = [entry for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
     assert errors == []
     shot = _screenshot_dir(tmp_path) / f"report-{kind}.png"

@@ -169,7 +169,7 @@ def test_a_waypoint_scenario_from_an_experiment_file(tmp_path):
     path.write_text('controller = "pd"\n[scenario]\nname = "waypoints"\ntimes_s = [0.0, 1.0, 2.5, 3.0]\n'
                     'q_rad = [[0, 0, 0], [0.5, 0.2, -0.3], [1, 1, 1], [1.2, 0.8, 1.0]]\npayload_kg = 2.0\n'
                     'payload_time_s = 3.5\nduration_s = 5.0\n')
-    prepared = Prepared(ExperimentConfig.from_toml(path), nnsmc.default_robot())
+    prepared = Prepared(ExperimentConfig.from_toml(path))
     result = prepared.run()
     assert result.completed and result.meta["scenario"]["name"] == "waypoints"
     np.testing.assert_allclose(result.q_ref[1250], JOINT_WAYPOINTS[2], atol=1e-12)    # t = 2.5 s

@@ -342,7 +342,7 @@ def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]
             if ranked:
                 winners.append(f"- {label}: **{min(ranked)[1]}**")
         diverged = [n for n in names if summary["controllers"][n]["diverged"]]
-        lines += ["", "Lowest value per metric:", *winners]
+        lines += ["", "Lowest value per metric:", "", *winners]
         if diverged:
             lines.append(f"- diverged: {', '.join(diverged)}")
         lines.append("")
