@@ -102,6 +102,29 @@ def _state_status(q, qd, lower, upper, joint_pos, joint_axis, tip, tip_ref, max_
     return (_loop.STATUS_TIP_ERROR if error > max_tip_error else _loop.STATUS_COMPLETED), -1, error
 
 
+class StopRules:
+    """The loop's stop rules for one robot (non-finite state, a joint outside its position limits, a
+    tip error beyond max_tip_error_m), in the compiled loop's order."""
+
+    def __init__(self, robot: Robot, max_tip_error_m: float) -> None:
+        a = robot.arrays
+        self.robot, self.max_tip_error_m = robot, max_tip_error_m
+        self._chain = (a.joint_pos, a.joint_axis, a.tip)
+        self._lower, self._upper = robot.position_limits_rad.T.copy()
+
+    def check(self, q: np.ndarray, qd: np.ndarray, tip_ref: np.ndarray) -> tuple[str | None, float]:
+        """(why the run must stop at this state, or None; the tip error in m, NaN if not reached)."""
+        status, joint, error = _state_status(q, qd, self._lower, self._upper, *self._chain, tip_ref,
+                                             self.max_tip_error_m)
+        if status == _loop.STATUS_NON_FINITE_STATE:
+            return "the state became non-finite", error
+        if status == _loop.STATUS_JOINT_LIMIT:
+            return _limit_message(self.robot, joint, q), error
+        if status == _loop.STATUS_TIP_ERROR:
+            return _tip_message(error, self.max_tip_error_m), error
+        return None, error
+
+
 class SampleLoop:
     """The Python engine, one sample at a time (simulate's loop, and the Gymnasium environment's).
 
@@ -120,9 +143,7 @@ class SampleLoop:
         self.k = 0
         self.message = ""
         self.tip_error_m = math.nan        # Eq. (40) at sample k, once sense() has checked it
-        a = robot.arrays
-        self._chain = (a.joint_pos, a.joint_axis, a.tip)
-        self._lower, self._upper = robot.position_limits_rad.T.copy()
+        self._rules = StopRules(robot, max_tip_error_m)
         self._limit = robot.torque_limits_Nm
         self._minus_limit = -self._limit
         plant.reset(scenario.q0_rad, np.zeros(3))
@@ -140,18 +161,6 @@ class SampleLoop:
         """q_ref, qd_ref, qdd_ref at sample k."""
         return self.run.q_ref[self.k], self.run.qd_ref[self.k], self.run.qdd_ref[self.k]
 
-    def _problem(self, q: np.ndarray, qd: np.ndarray) -> str | None:
-        """Why the run must stop at sample k (non-finite state, joint limit left, diverged), or None."""
-        status, joint, self.tip_error_m = _state_status(q, qd, self._lower, self._upper, *self._chain,
-                                                        self.run.tip_ref[self.k], self.max_tip_error_m)
-        if status == _loop.STATUS_NON_FINITE_STATE:
-            return "the state became non-finite"
-        if status == _loop.STATUS_JOINT_LIMIT:
-            return _limit_message(self.robot, joint, q)
-        if status == _loop.STATUS_TIP_ERROR:
-            return _tip_message(self.tip_error_m, self.max_tip_error_m)
-        return None
-
     def sense(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(q_meas, qd_est) at sample k, or None when a stop rule ends the run here."""
         run, k = self.run, self.k
@@ -159,7 +168,7 @@ class SampleLoop:
             self.plant.set_payload(run.payloads[run.plant_index[k]])
         q_true, qd_true = self.plant.state
         run.rec["q"][k], run.rec["qd"][k] = q_true, qd_true
-        reason = self._problem(q_true, qd_true)
+        reason, self.tip_error_m = self._rules.check(q_true, qd_true, run.tip_ref[k])
         if reason is not None:
             self.message = f"stopped at t = {run.t[k]:.3f} s: {reason}"
             return None

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plotting import plt, save_figure
+from ..plotting import new_figure, save_figure
 from .timing import PeriodLog
 
 
@@ -20,7 +20,7 @@ def _log_bins(values_us: np.ndarray, floor_us: float = 1.0) -> np.ndarray:
 def plot_timing(log: PeriodLog, period_ns: int, deadline_ns: int, path: str | Path, *, title: str = "") -> Path:
     latency_us = log.latency_ns() / 1e3
     achieved_us = log.achieved_period_ns() / 1e3
-    fig = plt.figure(figsize=(11, 7))
+    fig = new_figure((11, 7))
     grid = fig.add_gridspec(2, 2, height_ratios=(1, 1))
     ax_lat, ax_per, ax_time = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, :])
     if len(latency_us):

@@ -16,7 +16,7 @@ from ..plant import Plant
 from ..robot import Robot
 from ..scenarios import Scenario
 from ..sensors import Sensor, SensorConfig
-from ..simulation import _prepare, _Run, _state_problem
+from ..simulation import StopRules, _prepare, _Run
 from . import protocol
 from .clock import now_ns, sleep_until
 from .faults import Faults
@@ -111,7 +111,8 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
     """
     ts = scenario.sample_time_s
     n = scenario.n_samples
-    run = _prepare(scenario)
+    run = _prepare(scenario, robot)
+    rules = StopRules(robot, max_tip_error_m)
     rec = run.rec
     meter = Sensor(sensor, ts, seed=seed)
     log = PeriodLog.empty(n)
@@ -143,7 +144,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
             plant.set_payload(run.payloads[run.plant_index[k]])
         q_true, qd_true = plant.state
         rec["q"][k], rec["qd"][k] = q_true, qd_true
-        reason = _state_problem(robot, q_true, qd_true, run.q_ref[k], max_tip_error_m)
+        reason, _ = rules.check(q_true, qd_true, run.tip_ref[k])
         if reason is not None:
             if brake_end is None:
                 status, message = "aborted", f"stopped at t = {run.t[k]:.3f} s: {reason}"
@@ -205,7 +206,7 @@ def warm_up(robot: Robot, plant: Plant, scenario: Scenario) -> None:
     zeros = np.zeros_like(q0)
     plant.reset(q0, zeros)
     plant.advance(zeros, scenario.sample_time_s, zeros)
-    _state_problem(robot, q0, zeros, q0, 1.0)
+    StopRules(robot, 1.0).check(q0, zeros, np.zeros(3))
     meter.measure(q0, zeros)
     protocol.decode(protocol.encode(protocol.Measurement(0, 0, 0, 0, zeros, zeros, zeros, zeros, zeros)))
 

@@ -225,8 +225,9 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
 
 
 def _rehearsed_result(prepared: Prepared, plant, outcome: PlantRun, config: RehearsalConfig) -> Result:
-    result = _record(prepared.plant_robot, prepared.controller, prepared.scenario, plant, prepared.sensor,
-                     config.seed, outcome.run, outcome.last, outcome.message, None, "rehearsal")
+    result = _record(prepared.plant_robot, prepared.controller.describe(), prepared.scenario, plant,
+                     prepared.sensor, config.seed, outcome.run, outcome.last, outcome.message, None, "rehearsal",
+                     MAX_TIP_ERROR_M)
     result.meta["status"] = outcome.status
     result.meta["plant"] = dict(prepared.config.plant)
     return result
