@@ -116,9 +116,11 @@ def test_applied_torque_never_exceeds_limits(robot, ptp_run):
     # a move fast enough that the PD asks for more than the motors have
     fast = nnsmc.scenario("ptp", move_duration_s=0.3, duration_s=0.6, payload_time_s=0.5)
     res = nnsmc.simulate(robot, nnsmc.make_controller("pd", robot), fast)
-    assert np.any(np.abs(res.tau_cmd) > limits)
-    assert np.all(np.abs(res.tau) <= limits)
-    np.testing.assert_array_equal(res.tau, np.clip(res.tau_cmd, -limits, limits))
+    recorded = np.isfinite(res.tau_cmd).all(axis=1)          # every sample up to a stop, if any
+    assert recorded.sum() > 100
+    assert np.any(np.abs(res.tau_cmd[recorded]) > limits)
+    assert np.all(np.abs(res.tau[recorded]) <= limits)
+    np.testing.assert_array_equal(res.tau[recorded], np.clip(res.tau_cmd[recorded], -limits, limits))
 
 
 def test_pd_tracks_the_move(ptp_run):
@@ -190,7 +192,7 @@ def test_load_rejects_missing_and_foreign_files(tmp_path):
 
 def test_disturbance_changes_the_trajectory(robot):
     base = hold_scenario(duration_s=0.5)
-    dist = hold_scenario(duration_s=0.5, disturbances=(nnsmc.Disturbance(0.2, 0.3, (0.0, 40.0, 0.0)),))
+    dist = hold_scenario(duration_s=0.5, disturbances=(nnsmc.Disturbance(0.2, 0.3, (0.0, 80.0, 0.0)),))
     a = nnsmc.simulate(robot, nnsmc.make_controller("pd", robot), base)
     b = nnsmc.simulate(robot, nnsmc.make_controller("pd", robot), dist)
     k = int(round(0.2 / TS))

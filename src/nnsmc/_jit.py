@@ -31,3 +31,5 @@ def _cache_dir() -> Path:
 
 numba.config.CACHE_DIR = str(_cache_dir())
 kernel = numba.njit(cache=True, fastmath=False, nogil=True)
+# A kernel's helper, inlined into its caller by Numba (no call overhead in inner loops).
+inline_kernel = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")

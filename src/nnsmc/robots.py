@@ -162,8 +162,8 @@ def puma560_arm() -> Robot:
     )
 
 
-_BUILTIN: dict[str, Callable[[], Robot]] = {"puma560": puma560_arm, "direct-drive": direct_drive_arm}
-DEFAULT_ROBOT = "puma560"
+_BUILTIN: dict[str, Callable[[], Robot]] = {"direct-drive": direct_drive_arm, "puma560": puma560_arm}
+DEFAULT_ROBOT = "direct-drive"
 
 
 def robot_names() -> list[str]:

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import kernel
+from .._jit import inline_kernel, kernel
 
 # indices into the parameters, mem[:N_PAR]
 P_KP, P_KV, P_D, P_ETA = 0, 3, 6, 9
@@ -48,7 +48,7 @@ def mem_layout(n_blocks: int, n_hidden: int, per_block: int) -> tuple[int, int, 
     return w_out, filt, work, work + (n_in + 1) + (n_hidden + 1) + n_out + n_hidden + 12
 
 
-@kernel
+@inline_kernel
 def _hidden_and_net(w_hidden, w_out, b, x, o, g, n_in, n_hidden, n_out):
     """Network pass of block b: o (H + 1) hidden outputs with the constant 1, g (O) the output nets."""
     # hidden layer, summed over the inputs in order (vectorized across neurons)
@@ -69,7 +69,7 @@ def _hidden_and_net(w_hidden, w_out, b, x, o, g, n_in, n_hidden, n_out):
             g[i] += w_out[b, h, i] * oh
 
 
-@kernel
+@inline_kernel
 def _output(par, net, i, n, linear):
     """(N_i, dN_i/dnet_i) of output i of a block with n joints: N_i = s g(net), s the scale of its
     block (position block for i < n, velocity block otherwise)."""

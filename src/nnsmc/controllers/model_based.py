@@ -25,8 +25,8 @@ class CTCOptions:
     """Outer-loop gains in acceleration units: kp (1/s^2) and kd (1/s) per joint, > 0. Defaults:
     `nnsmc tune` (docs/TUNING.md)."""
 
-    kp: tuple[float, float, float] = (3021.620998047516, 17092.869583160496, 34185.73916632099)
-    kd: tuple[float, float, float] = (24.254766597495834, 97.01906638998334, 776.1525311198667)
+    kp: tuple[float, float, float] = (10623.17917165727, 3755.861015019273, 15023.444060077092)
+    kd: tuple[float, float, float] = (50.19423443411101, 50.19423443411101, 401.5538754728881)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kp", as_tuple(vector("kp", self.kp, 3, positive=True)))
@@ -59,9 +59,9 @@ class SMCOptions:
     linear gain on s; k (N m): switching gain; phi (rad/s): boundary-layer width of sat(s / phi).
     Defaults: `nnsmc tune` (docs/TUNING.md)."""
 
-    lam: tuple[float, float, float] = (29.63231971670096, 118.52927886680384, 59.26463943340192)
-    kd: tuple[float, float, float] = (63.16084604297035, 105.26807673828391, 63.16084604297035)
-    k: tuple[float, float, float] = (4.49595334713548, 17.98381338854192, 0.2809970841959675)
+    lam: tuple[float, float, float] = (59.26463943340192, 118.52927886680384, 167.62571371173667)
+    kd: tuple[float, float, float] = (89.3229250849277, 105.26807673828391, 63.16084604297035)
+    k: tuple[float, float, float] = (1.12398833678387, 17.98381338854192, 0.2809970841959675)
     phi: float = 0.2
 
     def __post_init__(self) -> None:

@@ -31,10 +31,10 @@ class NeuralAdaptiveOptions:
     output weights start at zero, as in the paper). kv, f, g: `nnsmc tune` (docs/TUNING.md)."""
 
     lam: tuple[float, float, float] = (20.0, 20.0, 20.0)
-    kv: tuple[float, float, float] = (91.99564896381293, 294.3860766842014, 91.99564896381293)
+    kv: tuple[float, float, float] = (134.43642028750978, 430.1965449200313, 95.0609044237429)
     hidden: int = 10
-    f: float = 507.102316918095
-    g: float = 0.4827805314214595
+    f: float = 3536.2090289033827
+    g: float = 0.045000282084089516
     kappa: float = 0.01
     init_range: float = 0.5
 

@@ -19,8 +19,8 @@ class PDOptions:
     """kp (N m/rad) and kd (N m s/rad) per joint, > 0; gravity_compensation from the nominal model.
     Defaults: `nnsmc tune` (docs/TUNING.md) from the design rule kp = (2500, 2500, 900), kd = (120, 100, 30)."""
 
-    kp: tuple[float, float, float] = (35965.87677868539, 35965.87677868539, 6473.85782016337)
-    kd: tuple[float, float, float] = (39.562189282861596, 372.99589760662917, 55.949384640994374)
+    kp: tuple[float, float, float] = (20160.566759358226, 57022.6938724252, 10264.084897036535)
+    kd: tuple[float, float, float] = (21.31231158775744, 200.9344006195189, 85.24924635102974)
     gravity_compensation: bool = True
 
     def __post_init__(self) -> None:
