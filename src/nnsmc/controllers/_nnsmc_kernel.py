@@ -70,10 +70,8 @@ def _hidden_and_net(w_hidden, w_out, b, x, o, g, n_in, n_hidden, n_out):
 
 
 @inline_kernel
-def _output(par, net, i, n, linear):
-    """(N_i, dN_i/dnet_i) of output i of a block with n joints: N_i = s g(net), s the scale of its
-    block (position block for i < n, velocity block otherwise)."""
-    scale = par[P_OUT_SCALE + (1 if i >= n else 0)]
+def _output(scale, net, linear):
+    """(N_i, dN_i/dnet_i) of an output with net input `net` in a block of scale s: N_i = s g(net)."""
     if linear:
         return scale * net, scale
     t = np.tanh(net)
@@ -123,6 +121,7 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
     linear = par[P_LINEAR] > 0.0
     learning = par[P_LEARNING] > 0.0
     learn_first = learning and par[P_LEARN_FIRST] > 0.0
+    scale_p, scale_v = par[P_OUT_SCALE], par[P_OUT_SCALE + 1]   # position block, velocity block
     w_hidden = mem[N_PAR:w_out_at].reshape((n_blocks, n_in + 1, n_hidden))
     w_out = mem[w_out_at:filt].reshape((n_blocks, n_hidden + 1, n_out))
     for b in range(n_blocks):
@@ -134,12 +133,13 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
         x[n_in] = 1.0
         _hidden_and_net(w_hidden, w_out, b, x, o, g, n_in, n_hidden, n_out)
         for i in range(n_out):
-            out, slope = _output(par, g[i], i, n, linear)
             j = b * n + i % n
             if i < n:
+                out, slope = _output(scale_p, g[i], linear)
                 n_p[j] = out
                 coeff = par[P_KP + j]
             else:
+                out, slope = _output(scale_v, g[i], linear)
                 n_v[j] = out
                 coeff = par[P_KV + j]
             g[i] = par[P_ETA + j] * coeff * signal[j] * slope
@@ -159,12 +159,9 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
                     w_out[b, h, i] += g[i] * oh
         if learn_first:                    # the law uses the weights this sample has just learned
             _hidden_and_net(w_hidden, w_out, b, x, o, g, n_in, n_hidden, n_out)
-            for i in range(n_out):
-                out, _ = _output(par, g[i], i, n, linear)
-                if i < n:
-                    n_p[b * n + i] = out
-                else:
-                    n_v[b * n + i - n] = out
+            for i in range(n):
+                n_p[b * n + i], _ = _output(scale_p, g[i], linear)
+                n_v[b * n + i], _ = _output(scale_v, g[n + i], linear)
 
     for j in range(3):
         v[j] = (par[P_KP + j] * (n_p[j] - qd_ref[j]) + par[P_KV + j] * (n_v[j] - qdd_ref[j])
