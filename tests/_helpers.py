@@ -112,3 +112,25 @@ class Serial:
 
     def close(self):
         pass
+
+
+def learning_energy(ctrl, w_hidden, w_out, x, n0_p, n0_v, signal):
+    """E(w) = 1/2 || s0 + G (N0 - N(w)) ||^2: Eq. (14) with Z frozen at its current value."""
+    _, n_p, n_v = ctrl.estimate(*x, w_hidden=w_hidden, w_out=w_out)
+    s = signal + ctrl.kp * (n0_p - n_p) + ctrl.kv * (n0_v - n_v)
+    return 0.5 * float(s @ s)
+
+
+def learning_gradient(ctrl, which, w_hidden0, w_out0, x, n0_p, n0_v, signal, h=1e-6):
+    """Central finite differences of learning_energy over the output ("out") or hidden weights."""
+    weights = w_out0 if which == "out" else w_hidden0
+    grad = np.zeros_like(weights)
+    for idx in np.ndindex(weights.shape):
+        plus, minus = weights.copy(), weights.copy()
+        plus[idx] += h
+        minus[idx] -= h
+        wp = (w_hidden0, plus) if which == "out" else (plus, w_out0)
+        wm = (w_hidden0, minus) if which == "out" else (minus, w_out0)
+        grad[idx] = (learning_energy(ctrl, *wp, x, n0_p, n0_v, signal)
+                     - learning_energy(ctrl, *wm, x, n0_p, n0_v, signal)) / (2 * h)
+    return grad

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import nnsmc
+from _helpers import learning_gradient
 
 NN_CONTROLLERS = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 
@@ -17,13 +18,6 @@ def _frozen_state(seed: int):
     q_ref = q + rng.uniform(-0.05, 0.05, 3)
     signal = rng.uniform(-5, 5, 3)          # D sigma + sigma_dot measured at the current weights
     return q, qd, q_ref, signal
-
-
-def _energy(ctrl, w_hidden, w_out, x, n0_p, n0_v, signal):
-    """E(w) = 1/2 || s0 + G (N0 - N(w)) ||^2: Eq. (14) with Z frozen at its current value."""
-    _, n_p, n_v = ctrl.estimate(*x, w_hidden=w_hidden, w_out=w_out)
-    s = signal + ctrl.kp * (n0_p - n_p) + ctrl.kv * (n0_v - n_v)
-    return 0.5 * float(s @ s)
 
 
 @pytest.mark.parametrize("name", NN_CONTROLLERS)
@@ -39,18 +33,8 @@ def test_learning_step_is_gradient_descent_on_the_learning_signal(name, activati
     step_hidden = ctrl.w_hidden - w_hidden0
     step_out = ctrl.w_out - w_out0
 
-    h = 1e-6
-    for weights, step, which in ((w_out0, step_out, "out"), (w_hidden0, step_hidden, "hidden")):
-        grad = np.zeros_like(weights)
-        for idx in np.ndindex(weights.shape):
-            plus, minus = weights.copy(), weights.copy()
-            plus[idx] += h
-            minus[idx] -= h
-            args = (w_hidden0, plus) if which == "out" else (plus, w_out0)
-            args_m = (w_hidden0, minus) if which == "out" else (minus, w_out0)
-            e_plus = _energy(ctrl, *args, (q, qd, q_ref), n0_p, n0_v, signal)
-            e_minus = _energy(ctrl, *args_m, (q, qd, q_ref), n0_p, n0_v, signal)
-            grad[idx] = (e_plus - e_minus) / (2 * h)
+    for step, which in ((step_out, "out"), (step_hidden, "hidden")):
+        grad = learning_gradient(ctrl, which, w_hidden0, w_out0, (q, qd, q_ref), n0_p, n0_v, signal)
         np.testing.assert_allclose(step, -eta * grad, rtol=1e-5, atol=1e-9 * eta * np.abs(grad).max(),
                                    err_msg=f"{which} layer of {name}")
         assert np.abs(step).max() > 0

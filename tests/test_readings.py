@@ -9,6 +9,7 @@ import pytest
 
 import nnsmc
 from nnsmc.controllers import _nnsmc_kernel as k
+from _helpers import learning_gradient
 
 NN_CONTROLLERS = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 
@@ -18,25 +19,6 @@ def _inputs(seed: int, n: int = 1):
     q = rng.uniform(-1, 1, (n, 3))
     return (q, rng.uniform(-2, 2, (n, 3)), q + rng.uniform(-0.05, 0.05, (n, 3)),
             rng.uniform(-1, 1, (n, 3)), rng.uniform(-3, 3, (n, 3)))
-
-
-def _energy(ctrl, w_hidden, w_out, x, n0_p, n0_v, signal):
-    """E(w) = 1/2 || s0 + G (N0 - N(w)) ||^2: Eq. (14) with Z frozen at its current value."""
-    _, n_p, n_v = ctrl.estimate(*x, w_hidden=w_hidden, w_out=w_out)
-    s = signal + ctrl.kp * (n0_p - n_p) + ctrl.kv * (n0_v - n_v)
-    return 0.5 * float(s @ s)
-
-
-def _fd_gradient(ctrl, weights, which, w_hidden0, w_out0, x, n0_p, n0_v, signal, h=1e-6):
-    grad = np.zeros_like(weights)
-    for idx in np.ndindex(weights.shape):
-        plus, minus = weights.copy(), weights.copy()
-        plus[idx] += h
-        minus[idx] -= h
-        wp = (w_hidden0, plus) if which == "out" else (plus, w_out0)
-        wm = (w_hidden0, minus) if which == "out" else (minus, w_out0)
-        grad[idx] = (_energy(ctrl, *wp, x, n0_p, n0_v, signal) - _energy(ctrl, *wm, x, n0_p, n0_v, signal)) / (2 * h)
-    return grad
 
 
 @pytest.mark.parametrize("name", ["cnnsmc", "sdnnsmc"])
@@ -53,9 +35,8 @@ def test_one_control_period_learns_by_the_gradient_of_the_learning_signal(name, 
     w_hidden0, w_out0 = ctrl.w_hidden.copy(), ctrl.w_out.copy()
     (ctrl.step if path == "compiled" else ctrl.reference_step)(q, qd, q_ref, qd_ref, qdd_ref)
     signal = ctrl._filter[7:10].copy()          # D sigma + sigma_dot of this sample
-    for weights, step, which in ((w_out0, ctrl.w_out - w_out0, "out"),
-                                 (w_hidden0, ctrl.w_hidden - w_hidden0, "hidden")):
-        grad = _fd_gradient(ctrl, weights, which, w_hidden0, w_out0, (q, qd, q_ref), n0_p, n0_v, signal)
+    for step, which in ((ctrl.w_out - w_out0, "out"), (ctrl.w_hidden - w_hidden0, "hidden")):
+        grad = learning_gradient(ctrl, which, w_hidden0, w_out0, (q, qd, q_ref), n0_p, n0_v, signal)
         np.testing.assert_allclose(step, -eta * grad, rtol=1e-5, atol=1e-9 * eta * np.abs(grad).max(),
                                    err_msg=f"{which} layer")
         assert np.abs(step).max() > 0
