@@ -54,6 +54,9 @@ def box_inertias(draw, mass_kg: float):
     principal = mass_kg / 12.0 * np.diag([y * y + z * z, x * x + z * z, x * x + y * y])
     rot = rotation_from_quaternion(quat)
     i = rot @ principal @ rot.T
+    # products below 1e-6 of the trace (an almost aligned box) are not resolved by MuJoCo's compiler
+    # when two principal moments are equal (test_dynamics: the gyroscopic torque of a tiny product)
+    i[np.abs(i) < 1e-6 * np.trace(i)] = 0.0
     return (i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2])
 
 

@@ -60,6 +60,19 @@ def test_mass_matrix_and_bias_match_mujoco(q, qd, payload):
     assert close_rel(bias - nnsmc.gravity_torque(robot, q), bias_ref - grav_ref, RTOL, 1e-10)
 
 
+def test_a_tiny_product_of_inertia_gives_its_gyroscopic_torque():
+    """A payload at rest at q = 0 turning about the elbow's y axis at 1 rad/s: dL/dt = w x (I w) has
+    z component -Ixy, the waist torque it takes, however small Ixy is. MuJoCo (compiled from the same
+    MJCF) misses a product of 5e-10 kg m^2 when two principal moments are equal, so the random payloads
+    of the MuJoCo comparisons carry no products below 1e-6 of their trace (_helpers.box_inertias)."""
+    ixy = -5.209941327819352e-10
+    payload = nnsmc.Payload(1.0, (0.010416666666666598, 0.0065104166666667355, 0.006510416666666666, ixy, 0.0, 0.0))
+    q, qd = np.zeros(3), np.array([0.0, 0.0, 1.0])
+    loaded = nnsmc.bias_torque(ROBOT.with_payload(payload), q, qd)
+    diagonal = nnsmc.bias_torque(ROBOT.with_payload(nnsmc.Payload(1.0, (*payload.inertia_kgm2[:3], 0, 0, 0))), q, qd)
+    assert loaded[0] - diagonal[0] == pytest.approx(-ixy, rel=1e-6)
+
+
 def test_mujoco_rne_excludes_joint_damping():
     """mj_rne returns bias forces only: the damping written by to_mjcf shows up in qfrc_passive."""
     q = np.array([0.3, -0.5, 1.1])
