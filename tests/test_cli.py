@@ -107,3 +107,12 @@ def test_figures_in_the_format_and_resolution_asked(tmp_path):
     from matplotlib.image import imread
 
     assert imread(out / "pd_tip_error.png").shape[1] == 8 * 50       # 8 in wide at 50 dpi
+
+
+@pytest.mark.parametrize("args", [["sweep"], ["nope"], ["demo", "--duration", "soon"], ["reproduce", "--seed", "-1"],
+                                  ["reproduce", "--plant", "moon"], ["--no-such-option"]])
+def test_usage_errors_are_one_error_line(args):
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 2
+    assert result.stderr.startswith("error: ") and len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert "Usage:" not in result.output and "Traceback" not in result.output

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import errno
 import sys
+import warnings
 from datetime import datetime
 from pathlib import Path
+from typing import NoReturn
 
 import click
 
@@ -33,14 +36,40 @@ def _style(figure_format: str, dpi: int):
 
 
 class _Group(click.Group):
-    """Turns the package's own errors into `error: ...` and exit status 2."""
+    """Every refusal is one line `error: ...` on stderr with exit status 2: click's own usage errors,
+    the package's errors, and an operating system's refusal (a folder that cannot be written);
+    an interrupt is one line `interrupted` with status 130. Warnings are one line `warning: ...`."""
 
-    def invoke(self, ctx: click.Context):
+    def main(self, *args, standalone_mode: bool = True, **kwargs):
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        warnings.showwarning = _show_warning
         try:
-            return super().invoke(ctx)
+            status = super().main(*args, standalone_mode=False, **kwargs)
+        except click.UsageError as exc:
+            hint = f"; see '{exc.ctx.command_path} --help'" if exc.ctx is not None else ""
+            _refuse(exc.format_message().rstrip(".") + hint)
+        except click.ClickException as exc:
+            _refuse(exc.format_message())
         except NnsmcError as exc:
-            click.echo(f"error: {exc}", err=True)
-            sys.exit(2)
+            _refuse(str(exc))
+        except OSError as exc:
+            if exc.errno == errno.EPIPE:    # the reader of our output went away
+                sys.exit(1)
+            _refuse(f"{exc.filename}: {exc.strerror}" if exc.filename else str(exc))
+        except (click.Abort, KeyboardInterrupt):
+            click.echo("interrupted", err=True)
+            sys.exit(130)
+        sys.exit(status if isinstance(status, int) else 0)
+
+
+def _refuse(message: str) -> NoReturn:
+    click.echo(f"error: {' '.join(message.split())}", err=True)
+    sys.exit(2)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    click.echo(f"warning: {message}", err=True)
 
 
 @click.group(cls=_Group)
