@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 import tomllib
 from collections.abc import Iterable
 from pathlib import Path
@@ -10,15 +11,20 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError
+from .schema import INT64_MAX
 
 
 def finite_float(name: str, value: object, *, low: float | None = None, high: float | None = None,
                  low_inclusive: bool = True) -> float:
-    """Return `value` as a finite float inside [low, high] (or (low, high] if not low_inclusive)."""
+    """Return `value` (a number, not a string or a boolean) as a finite float inside [low, high]
+    (or (low, high] if not low_inclusive)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.ndarray)) \
+            or np.ndim(value) != 0 or np.asarray(value).dtype.kind not in "iuf":
+        raise ConfigError(f"{name} must be a number, got {value!r}")
     try:
         x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name} must be a number, got {value!r}") from None
+    except OverflowError:
+        raise ConfigError(f"{name} must be finite, got {value!r}") from None
     if not math.isfinite(x):
         raise ConfigError(f"{name} must be finite, got {x}")
     if low is not None and (x < low or (x == low and not low_inclusive)):
@@ -29,11 +35,12 @@ def finite_float(name: str, value: object, *, low: float | None = None, high: fl
     return x
 
 
-def integer(name: str, value: object, *, low: int) -> int:
-    """Return `value` (an int or NumPy integer, not a bool) as an int >= low."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+def integer(name: str, value: object, *, low: int, high: int = INT64_MAX) -> int:
+    """Return `value` (an int or NumPy integer, not a bool) as an int in [low, high]; the default
+    high is the largest 64-bit integer, which every table writer (Parquet, CSV, JSON) keeps."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
         bound = "a non-negative integer" if low == 0 else f"an integer >= {low}"
-        raise ConfigError(f"{name} must be {bound}, got {value!r}")
+        raise ConfigError(f"{name} must be {bound} and at most {high}, got {value!r}")
     return int(value)
 
 
@@ -55,8 +62,11 @@ def vector(name: str, value: object, length: int, *, positive: bool = False,
            nonnegative: bool = False) -> np.ndarray:
     """Return `value` as a finite float64 array of shape (length,); a scalar is broadcast."""
     try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
+        arr = np.asarray(value)
+        if arr.dtype.kind not in "iuf":     # no strings, booleans or nested objects read as numbers
+            raise TypeError
+        arr = arr.astype(np.float64)
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(f"{name} must be a sequence of {length} numbers, got {value!r}") from None
     if arr.ndim == 0:
         arr = np.full(length, float(arr))
@@ -73,7 +83,10 @@ def vector(name: str, value: object, length: int, *, positive: bool = False,
 
 def state_vector(name: str, value: object) -> np.ndarray:
     """A joint-space vector of shape (3,) (no broadcasting of scalars)."""
-    arr = np.asarray(value, dtype=np.float64)
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "iuf":
+        raise ConfigError(f"{name} must be 3 numbers, got {value!r}")
+    arr = arr.astype(np.float64)
     if arr.shape != (3,):
         raise ConfigError(f"{name} must have shape (3,), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -91,6 +104,10 @@ def read_toml(path: Path, kind: str) -> dict:
     if not path.is_file():
         raise ConfigError(f"no {kind} at {path}")
     try:
-        return tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"cannot read the {kind} {path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path} is not UTF-8 text (byte {exc.start}): a {kind} is TOML in UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path} is not valid TOML: {exc}") from None

@@ -16,7 +16,7 @@ from typing import Any
 
 from . import metrics
 from ._validation import integer, read_toml, reject_unknown
-from .controllers import controller_names, make_controller
+from .controllers import controller_names, controller_options, make_controller
 from .errors import ConfigError
 from .paper import PAPER_REPORTED, paper_distance
 from .plant import AnalyticPlant, Plant
@@ -25,15 +25,45 @@ from .report_page import write_report_page
 from .result import Result
 from .robot import Robot
 from .robots import DEFAULT_ROBOT, builtin_robot
-from .scenarios import scenario, with_payload_scale
+from .scenarios import scenario, scenario_factory, with_payload_scale
+from .schema import check_table, option_types, parameter_types
 from .sensors import SensorConfig
 from .simulation import simulate
 
 MISMATCH = ("mass_scale", "friction_scale", "payload_scale")
-PLANT_OPTIONS = {"analytic": ("substeps", *MISMATCH), "mujoco": ("substeps", "coulomb", *MISMATCH)}
+PLANT_OPTIONS: dict[str, dict[str, Any]] = {
+    "analytic": {"substeps": int, **dict.fromkeys(MISMATCH, float)},
+    "mujoco": {"substeps": int, "coulomb": bool, **dict.fromkeys(MISMATCH, float)},
+}
 PLANTS = tuple(PLANT_OPTIONS)
-CONFIG_KEYS = ("controller", "seed", "robot", "controller_options", "scenario", "plant", "sensor")
-ROBOT_KEYS = ("name",)
+TOP_KEYS: dict[str, Any] = {"controller": str, "seed": int}
+
+
+def _named(data: dict[str, Any], table: str, default: str) -> str:
+    """The `name` key of a table (a string), or the default."""
+    name = data.get(table, {}).get("name", default)
+    if not isinstance(name, str):
+        raise ConfigError(f"name in [{table}] must be a string, got {name!r}")
+    return name
+
+
+def plant_options(name: str) -> dict[str, Any]:
+    """{option: type} of the plant `name`."""
+    if name not in PLANTS:
+        raise ConfigError(f"unknown plant {name!r}; known: {list(PLANTS)}")
+    return PLANT_OPTIONS[name]
+
+
+# The tables of an experiment file: each maps the file's data to the {key: type} of that table
+# (schema.py); a new table, or a new key of one, is declared here or where its type lives.
+TABLES: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
+    "robot": lambda data: {"name": str},
+    "controller_options": lambda data: option_types(controller_options(data["controller"])),
+    "scenario": lambda data: {"name": str, **parameter_types(scenario_factory(_named(data, "scenario", "paper")))},
+    "plant": lambda data: {"name": str, **plant_options(_named(data, "plant", "analytic"))},
+    "sensor": lambda data: option_types(SensorConfig),
+}
+
 
 @dataclass(frozen=True)
 class ExperimentConfig:
@@ -50,19 +80,21 @@ class ExperimentConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "configuration") -> ExperimentConfig:
-        reject_unknown("key", data, CONFIG_KEYS, f" in {source}")
+        reject_unknown("key", data, [*TOP_KEYS, *TABLES], f" in {source}")
         if "controller" not in data:
             raise ConfigError(f"{source} must name a controller (one of {controller_names()})")
-        for table in ("robot", "controller_options", "scenario", "plant", "sensor"):
-            if table in data and not isinstance(data[table], dict):
-                raise ConfigError(f"[{table}] in {source} must be a table, got {data[table]!r}")
+        check_table("", {k: v for k, v in data.items() if k in TOP_KEYS}, TOP_KEYS, source)
+        for table, keys in TABLES.items():
+            if table in data:
+                if not isinstance(data[table], dict):
+                    raise ConfigError(f"[{table}] in {source} must be a table, got {data[table]!r}")
+                check_table(table, data[table], keys(data), source)
         seed = integer("seed", data.get("seed", 0), low=0)
         scen = dict(data.get("scenario", {"name": "paper"}))
         scen.setdefault("name", "paper")
         plant = dict(data.get("plant", {}))
         plant.setdefault("name", "analytic")
         robot = dict(data.get("robot", {}))
-        reject_unknown("key", robot, ROBOT_KEYS, f" in [robot] of {source}")
         robot.setdefault("name", DEFAULT_ROBOT)
         return cls(controller=str(data["controller"]), seed=seed, robot=robot,
                    controller_options=dict(data.get("controller_options", {})),
@@ -78,9 +110,7 @@ def build_plant(robot: Robot, spec: dict[str, Any], sample_time_s: float) -> Pla
     """The plant named in spec["name"] on the true robot, with its remaining keys as options."""
     options = dict(spec)
     name = options.pop("name", "analytic")
-    if name not in PLANTS:
-        raise ConfigError(f"unknown plant {name!r}; known: {list(PLANTS)}")
-    reject_unknown("option", options, PLANT_OPTIONS[name], f" for plant {name!r}")
+    reject_unknown("option", options, plant_options(name), f" for plant {name!r}")
     for key in MISMATCH:
         options.pop(key, None)
     if name == "mujoco":

@@ -142,12 +142,17 @@ def scenario_names() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def scenario(name: str, robot: Robot | None = None, **options: object) -> Scenario:
-    """Build the registered scenario `name` for `robot` (default_robot() if None) with the options."""
+def scenario_factory(name: str) -> ScenarioFactory:
+    """The registered factory of scenario `name` (its keyword-only parameters are the options)."""
     _load_plugins()
     if name not in _REGISTRY:
         raise ConfigError(f"unknown scenario {name!r}; known: {scenario_names()}")
-    factory = _REGISTRY[name]
+    return _REGISTRY[name]
+
+
+def scenario(name: str, robot: Robot | None = None, **options: object) -> Scenario:
+    """Build the registered scenario `name` for `robot` (default_robot() if None) with the options."""
+    factory = scenario_factory(name)
     allowed = [p for p in inspect.signature(factory).parameters if p != "robot"]
     reject_unknown("option", options, allowed, f" for scenario {name!r}")
     return factory(robot if robot is not None else default_robot(), **options)
@@ -191,7 +196,7 @@ def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float, load
 
 
 @register_scenario("ptp")
-def _ptp(robot: Robot, *, goal_rad: float = 1.0, move_duration_s: float | None = 1.0, speed_fraction: float = 1.0,
+def _ptp(robot: Robot, *, goal_rad: float | tuple[float, float, float] = 1.0, move_duration_s: float | None = 1.0, speed_fraction: float = 1.0,
          payload_kg: float = 5.0,
          payload_time_s: float = 3.0, duration_s: float = 6.0,
          sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
@@ -207,7 +212,7 @@ def _ptp(robot: Robot, *, goal_rad: float = 1.0, move_duration_s: float | None =
 
 
 @register_scenario("hold")
-def _hold(robot: Robot, *, q_rad: float = 1.0, payload_kg: float = 0.0, payload_time_s: float = 0.0,
+def _hold(robot: Robot, *, q_rad: float | tuple[float, float, float] = 1.0, payload_kg: float = 0.0, payload_time_s: float = 0.0,
           duration_s: float = 2.0, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """Hold the start pose q_rad (no motion); the payload is put on at payload_time_s (0: from the start)."""
     q = as_tuple(vector("q_rad", q_rad, 3))
@@ -225,7 +230,7 @@ def _hold(robot: Robot, *, q_rad: float = 1.0, payload_kg: float = 0.0, payload_
 
 
 @register_scenario("paper")
-def _paper(robot: Robot, *, goal_rad: float = 1.0, move_duration_s: float | None = 1.0,
+def _paper(robot: Robot, *, goal_rad: float | tuple[float, float, float] = 1.0, move_duration_s: float | None = 1.0,
            speed_fraction: float = 1.0, load_fraction: float = 0.8, load_torque: str = "total",
            payload_kg: float | None = None, first_change_s: float = 5.0, change_interval_s: float = 5.0,
            n_changes: int = 4, duration_s: float = 25.0,

@@ -1,0 +1,103 @@
+"""The types of the values in a configuration file, checked when the file is read.
+
+Every key of every table has one type, taken from a single declaration: a field of an Options
+dataclass, a keyword parameter of a registered factory, or an entry of a plain {key: type} map.
+`check_table` rejects unknown keys and any value whose type is not the declared one, naming the
+table and the key, so that a string is never read as a number, a boolean never as a number, and a
+string never as a switch. Ranges stay with the code that uses the value (_validation.py).
+
+Types understood (TOML has no null: an optional value is simply left out):
+    bool     true or false                     str      a string
+    int      an integer of 64 bits, not a boolean
+    float    a number (integer or float), not a boolean
+    tuple[float, float, float]   a list of 3 numbers, or one number for all three
+    X | None, X | Y              any of the members
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import types
+import typing
+from collections.abc import Callable
+from typing import Any
+
+from .errors import ConfigError
+
+INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
+
+
+def option_types(options_type: type) -> dict[str, Any]:
+    """{field: type} of an Options dataclass."""
+    hints = typing.get_type_hints(options_type)
+    return {f.name: hints[f.name] for f in dataclasses.fields(options_type)}
+
+
+def parameter_types(factory: Callable[..., Any]) -> dict[str, Any]:
+    """{keyword-only parameter: type} of a factory (its positional parameters are not options)."""
+    hints = typing.get_type_hints(factory)
+    return {name: hints[name] for name, p in inspect.signature(factory).parameters.items()
+            if p.kind is inspect.Parameter.KEYWORD_ONLY}
+
+
+def describe(annotation: Any) -> str:
+    """What a value of this type looks like in a file, for messages."""
+    members = _members(annotation)
+    if members is not None:
+        return " or ".join(describe(m) for m in members if m is not type(None))
+    if annotation is bool:
+        return "true or false"
+    if annotation is int:
+        return "an integer (64-bit)"
+    if annotation is float:
+        return "a number"
+    if annotation is str:
+        return "a string"
+    if typing.get_origin(annotation) is tuple:
+        return f"a list of {len(typing.get_args(annotation))} numbers (or one number)"
+    raise TypeError(f"no file type for {annotation!r}")
+
+
+def matches(value: Any, annotation: Any) -> bool:
+    """True when `value` (as read from TOML, or given as plain Python data) has the declared type."""
+    members = _members(annotation)
+    if members is not None:
+        return any(matches(value, m) for m in members)
+    if annotation is type(None):
+        return value is None
+    if annotation is bool:
+        return isinstance(value, bool)
+    if annotation is int:
+        return isinstance(value, int) and not isinstance(value, bool) and INT64_MIN <= value <= INT64_MAX
+    if annotation is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if annotation is str:
+        return isinstance(value, str)
+    if typing.get_origin(annotation) is tuple:
+        args = typing.get_args(annotation)
+        if matches(value, float):
+            return True
+        return (isinstance(value, (list, tuple)) and len(value) == len(args)
+                and all(matches(v, a) for v, a in zip(value, args)))
+    raise TypeError(f"no file type for {annotation!r}")
+
+
+def _members(annotation: Any) -> tuple | None:
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        return typing.get_args(annotation)
+    return None
+
+
+def check_table(table: str, values: Any, keys: dict[str, Any], source: str) -> None:
+    """Raise ConfigError unless `values` is a table whose keys are among `keys` and whose values
+    have the declared types; the message names the file, the table and the key."""
+    where = f"[{table}] in {source}" if table else source
+    if not isinstance(values, dict):
+        raise ConfigError(f"{where} must be a table, got {values!r}")
+    unknown = sorted(set(values) - set(keys))
+    if unknown:
+        raise ConfigError(f"unknown option(s) {unknown} in {where}; allowed: {list(keys)}")
+    for key, value in values.items():
+        if not matches(value, keys[key]):
+            raise ConfigError(f"{key} in {where} must be {describe(keys[key])}, got {value!r}")
