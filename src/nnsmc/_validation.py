@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import tomllib
 from collections.abc import Iterable
 from pathlib import Path
@@ -111,3 +112,30 @@ def read_toml(path: Path, kind: str) -> dict:
         raise ConfigError(f"{path} is not UTF-8 text (byte {exc.start}): a {kind} is TOML in UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+
+
+def available_memory_bytes() -> int:
+    """Memory this machine can still give (Linux MemAvailable; else the physical memory)."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def require_memory(what: str, nbytes: float) -> None:
+    """Raise ConfigError if `what` would need more memory than is available (checked before allocating)."""
+    available = available_memory_bytes()
+    if nbytes > available:
+        raise ConfigError(f"{what} needs about {_size(nbytes)} of memory, more than the {_size(available)} "
+                          f"available here")
+
+
+def _size(nbytes: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if nbytes < 1000 or unit == "PB":
+            return f"{nbytes:.3g} {unit}"
+        nbytes /= 1000
+    raise AssertionError("unreachable")

@@ -265,7 +265,7 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
 
     from ._extras import require
     from .sweeps.executors import DaskCluster, LocalPool
-    from .sweeps.run import run_sweep, validate
+    from .sweeps.run import check_size, run_sweep, validate
     from .sweeps.spec import Sweep
 
     require("pyarrow", "sweeps", "nnsmc sweep")
@@ -273,6 +273,7 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
     if scheduler is not None and workers is not None:
         raise click.UsageError("--workers applies to the local pool; a Dask cluster brings its own workers")
     spec = Sweep.from_toml(sweep_file)
+    check_size(spec, max_runs=max_runs, yes=yes)
     runs = spec.runs()
     validate(spec, runs, max_runs=max_runs, yes=yes)
     executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)

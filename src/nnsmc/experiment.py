@@ -28,7 +28,7 @@ from .robots import DEFAULT_ROBOT, builtin_robot
 from .scenarios import scenario, scenario_factory, with_payload_scale
 from .schema import check_table, option_types, parameter_types
 from .sensors import SensorConfig
-from .simulation import simulate
+from .simulation import require_memory_for, simulate
 
 MISMATCH = ("mass_scale", "friction_scale", "payload_scale")
 PLANT_OPTIONS: dict[str, dict[str, Any]] = {
@@ -146,6 +146,7 @@ class Prepared:
         scen_options = dict(self.config.scenario)
         self.scenario = with_payload_scale(scenario(scen_options.pop("name"), robot=self.robot, **scen_options),
                                            self.config.plant.get("payload_scale", 1.0))
+        require_memory_for(self.scenario)
         self.plant_robot = true_robot(self.robot, self.config.plant)
         self.controller = make_controller(self.config.controller, self.robot, seed=self.config.seed,
                                           sample_time_s=self.scenario.sample_time_s,

@@ -8,6 +8,7 @@ unknown options. Events take effect at the first control sample at or after thei
 from __future__ import annotations
 
 import inspect
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
@@ -79,6 +80,9 @@ class Scenario:
                          + [c.time_s for c in self.payload_changes]
                          + [d.start_s for d in self.disturbances])
         samples = self.duration_s / self.sample_time_s
+        if not math.isfinite(samples):
+            raise ConfigError(f"duration_s / sample_time_s = {self.duration_s} / {self.sample_time_s} is too "
+                              f"many samples to count")
         if abs(samples - round(samples)) > 1e-6:
             raise ConfigError(f"duration_s = {self.duration_s} s must be a whole number of sample periods "
                               f"({self.sample_time_s} s)")

@@ -21,7 +21,7 @@ import numpy as np
 from . import _loop
 from . import _vec3 as v3
 from ._jit import kernel
-from ._validation import positive_float
+from ._validation import positive_float, require_memory
 from .controllers.base import Controller
 from .errors import ConfigError
 from .estimators import lowpass_gain
@@ -36,6 +36,15 @@ ProgressCallback = Callable[[int, int], None]
 MAX_TIP_ERROR_M = 0.25
 ENGINES = ("auto", "python", "compiled")
 RECORDED = ("q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau")
+# twice the measured peak of a run and its saving (about 400 bytes a sample, every controller and
+# plant): the metrics and figures made afterwards copy some of the series
+BYTES_PER_SAMPLE = 800
+
+
+def require_memory_for(scenario: Scenario) -> None:
+    """Refuse, before anything is allocated, a scenario whose record would not fit in memory."""
+    require_memory(f"a run of {scenario.n_samples} samples ({scenario.duration_s} s at {scenario.sample_time_s} s)",
+                   scenario.n_samples * BYTES_PER_SAMPLE)
 
 
 @dataclass
@@ -58,6 +67,7 @@ def empty_record(n: int) -> dict[str, np.ndarray]:
 
 
 def _prepare(scenario: Scenario, robot: Robot) -> _Run:
+    require_memory_for(scenario)
     n = scenario.n_samples
     t = np.arange(n) * scenario.sample_time_s
     q_ref, qd_ref, qdd_ref = scenario.trajectory.sample(t)

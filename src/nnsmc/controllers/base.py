@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .. import _plugins
-from .._validation import integer, positive_float, reject_unknown
+from .._validation import integer, positive_float, reject_unknown, require_memory
 from ..errors import ConfigError
 from ..robot import Robot
 from ..robots import default_robot
@@ -52,6 +52,12 @@ class Controller(ABC):
     def step(self, q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray,
              qdd_ref: np.ndarray) -> np.ndarray:
         """Joint torque command (3,) N m for this sample."""
+
+    @classmethod
+    def memory_bytes(cls, options: Any) -> float:
+        """Bytes the controller will allocate (weights, per-step work) with these options, estimated
+        before it is built; small and fixed unless a subclass says otherwise."""
+        return 0.0
 
     def compiled(self) -> tuple[int, np.ndarray, np.ndarray, Any] | None:
         """(kind, state array, parameter array, nominal robot arrays) for the compiled loop (_loop.py),
@@ -123,6 +129,7 @@ def make_controller(name: str, robot: Robot | None = None, seed: int = 0, *,
     """Build the registered controller `name` on the nominal model `robot` (default_robot())."""
     cls = _controller_class(name)
     opts = build_options(cls.Options, options, what=f"controller {name!r}")
+    require_memory(f"controller {name!r} with these options", cls.memory_bytes(opts))
     return cls(robot if robot is not None else default_robot(), opts, seed=seed,
                sample_time_s=sample_time_s)
 

@@ -60,6 +60,11 @@ class NeuralAdaptive(Controller):
         self.lam, self.kv = np.array(options.lam), np.array(options.kv)
         self.reset()
 
+    @classmethod
+    def memory_bytes(cls, options: NeuralAdaptiveOptions) -> float:
+        """The weights and, per step, the (hidden + 1, hidden) slope matrix and its products."""
+        return 8.0 * (3 * (N_INPUTS + 3) * (options.hidden + 1) + 2 * (options.hidden + 1) ** 2)
+
     def reset(self) -> None:
         rng = np.random.default_rng(self.seed)
         o = self.options

@@ -220,6 +220,12 @@ class NNSMCController(Controller):
         self.state = self.mem[:work_at]   # parameters, weights and filter; the rest is the kernel's scratch
         self.reset()
 
+    @classmethod
+    def memory_bytes(cls, options: NNSMCOptions) -> float:
+        """The kernel's memory (weights, filter and scratch, _nnsmc_kernel.mem_layout) and NumPy's views."""
+        n_blocks, per_block = (1, 3) if cls.centralized else (3, 1)
+        return 16.0 * k.mem_layout(n_blocks, resolve_options(options, cls.name, simplified=cls.simplified).hidden, per_block)[3]
+
     def _input_matrix(self) -> np.ndarray:
         """Mhat of the law: nominal M, its diagonal, or the identity (Eq. 18, 28, 36, 38)."""
         if self.simplified:

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from .._extras import require
+from .._validation import require_memory
 from ..errors import ConfigError
 from .runner import identity_row
 from .spec import Run
@@ -28,6 +29,8 @@ RunFunction = Callable[[dict[str, Any], Run], dict[str, Any]]
 
 
 WORKER_DIED = "the worker process died while running this run, alone"
+MAX_WORKERS_PER_CORE = 4
+WORKER_BYTES = 250e6     # a worker with nnsmc, NumPy, MuJoCo and the compiled kernels loaded: about 200 MB
 
 
 def _ignore_interrupt() -> None:
@@ -53,9 +56,12 @@ class LocalPool:
     """
 
     def __init__(self, workers: int | None = None) -> None:
-        self.workers = workers if workers is not None else (os.cpu_count() or 1)
-        if self.workers < 1:
-            raise ConfigError(f"workers must be >= 1, got {self.workers}")
+        cores = os.cpu_count() or 1
+        self.workers = workers if workers is not None else cores
+        if not 1 <= self.workers <= MAX_WORKERS_PER_CORE * cores:
+            raise ConfigError(f"workers must be between 1 and {MAX_WORKERS_PER_CORE} per core "
+                              f"({MAX_WORKERS_PER_CORE * cores} here), got {self.workers}")
+        require_memory(f"a pool of {self.workers} worker processes", self.workers * WORKER_BYTES)
         self.description = f"local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
         self._pool: ProcessPoolExecutor | None = None
         self._marks = tempfile.mkdtemp(prefix="nnsmc-sweep-")

@@ -19,6 +19,7 @@ from .spec import Run, Sweep, prepare
 from .store import SweepStore
 
 Progress = Callable[[dict], None]
+MAX_PLAN_RUNS = 1_000_000    # a plan of this size takes about 0.7 GB and 6 s to expand
 
 
 @dataclass
@@ -31,13 +32,22 @@ class SweepOutcome:
     report: Path | None
 
 
-def validate(sweep: Sweep, runs: list[Run], *, max_runs: int | None = None, yes: bool = False) -> None:
-    """Every run's configuration is built once (nothing is simulated); the first bad one is named.
-    More runs than max_runs (default: the sweep file's) need `yes`."""
+def check_size(sweep: Sweep, *, max_runs: int | None = None, yes: bool = False) -> None:
+    """Refuse, before the plan is expanded, more runs than max_runs (default: the sweep file's)
+    without `yes`, and more than MAX_PLAN_RUNS in any case."""
     limit = sweep.max_runs if max_runs is None else max_runs
-    if len(runs) > limit and not yes:
-        raise ConfigError(f"the sweep has {len(runs)} runs, more than the maximum {limit}; pass --yes to run "
+    if sweep.size > MAX_PLAN_RUNS:
+        raise ConfigError(f"the sweep has {sweep.size} runs, more than the {MAX_PLAN_RUNS} one sweep can "
+                          f"plan; split it into several sweeps")
+    if sweep.size > limit and not yes:
+        raise ConfigError(f"the sweep has {sweep.size} runs, more than the maximum {limit}; pass --yes to run "
                           f"it anyway, or raise --max-runs / max_runs")
+
+
+def validate(sweep: Sweep, runs: list[Run], *, max_runs: int | None = None, yes: bool = False) -> None:
+    """The size (check_size), then every run's configuration is built once (nothing is simulated);
+    the first bad one is named."""
+    check_size(sweep, max_runs=max_runs, yes=yes)
     for run in runs:
         try:
             prepare(sweep.base, run.values)
@@ -50,6 +60,8 @@ def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progre
               style: FigureStyle = FigureStyle()) -> SweepOutcome:
     """Run the sweep into `out` (validated first unless the caller already did: `validated`); figures
     in `style`."""
+    if not validated:
+        check_size(sweep, max_runs=max_runs, yes=yes)
     runs = sweep.runs()
     if not validated:
         validate(sweep, runs, max_runs=max_runs, yes=yes)

@@ -25,6 +25,7 @@ ends included) and {choice = [v1, v2, ...]}.
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import itertools
 import json
@@ -149,14 +150,23 @@ class Sweep:
     def axes(self) -> list[str]:
         return [*self.grid, *self.random_axes]
 
+    @property
+    def size(self) -> int:
+        """The number of runs of the plan, counted without expanding it."""
+        return math.prod(len(values) for values in self.grid.values()) * max(self.samples, 1)
+
     def runs(self) -> list[Run]:
         """The plan: every grid point (in the order written, last axis fastest), each combined with
-        every random draw; a pure function of the sweep file."""
+        every random draw; a pure function of the sweep file (expanded once)."""
+        return list(self._plan)
+
+    @functools.cached_property
+    def _plan(self) -> tuple[Run, ...]:
         rng = np.random.default_rng(self.random_seed)
         draws = [{name: _draw(rng, spec) for name, spec in self.random_axes.items()} for _ in range(self.samples)]
         points = [dict(zip(self.grid, combo)) for combo in itertools.product(*self.grid.values())]
         combined = [{**point, **draw} for point in points for draw in (draws or [{}])]
-        return [Run(i, values) for i, values in enumerate(combined)]
+        return tuple(Run(i, values) for i, values in enumerate(combined))
 
     def fingerprint(self) -> str:
         """Hash of the plan: an output folder belongs to one plan."""
