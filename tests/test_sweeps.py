@@ -239,7 +239,7 @@ def test_cli_smoke_sweep_and_its_errors(tmp_path):
 def test_an_axis_of_mixed_types_is_written_as_text(tmp_path):
     from nnsmc.sweeps.store import SweepStore
 
-    sweep = _short({"seed": [0]})
+    sweep = _short({"seed": [0, 1]})
     store = SweepStore(tmp_path, sweep)
     store.append({"run": 0, "controller_options.accel_cutoff_hz": 40.0, "diverged": False, "error": ""})
     store.append({"run": 1, "controller_options.accel_cutoff_hz": "off", "error": "ConfigError: ..."})

@@ -8,3 +8,8 @@ class NnsmcError(Exception):
 
 class ConfigError(NnsmcError, ValueError):
     """A parameter, option or configuration value is invalid (names the field and the allowed range)."""
+
+
+class NnsmcWarning(UserWarning):
+    """Something was ignored on purpose (a line of a file that is not what it should be); the CLI
+    prints it as one line `warning: ...`."""

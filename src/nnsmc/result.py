@@ -8,6 +8,8 @@ scenario, phases, plant, sensor, status). See docs/RESULTS-FORMAT.md.
 from __future__ import annotations
 
 import json
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,6 +24,7 @@ COMPONENTS = {"q_ref": "joint", "qd_ref": "joint", "qdd_ref": "joint", "q": "joi
 COMPONENT_LABELS = {"joint": ("1", "2", "3"), "axis": ("x", "y", "z")}
 SERIES = ("t", "q_ref", "qd_ref", "qdd_ref", "q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau",
           "payload_kg", "tip_ref", "tip", "tip_error")
+SCALAR_SERIES = ("t", "payload_kg", "tip_error")
 FORMAT_VERSION = 1
 UNITS = {"q_ref": "rad", "qd_ref": "rad/s", "qdd_ref": "rad/s^2", "q": "rad", "qd": "rad/s", "q_meas": "rad",
          "qd_meas": "rad/s", "tau_cmd": "N m", "tau": "N m", "payload_kg": "kg", "tip_ref": "m", "tip": "m",
@@ -135,14 +138,39 @@ class Result:
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
-        """Read a result written by save()."""
+        """Read a result written by save(); ConfigError naming the file if it is not one (damaged,
+        of a newer format, or with series of inconsistent shapes). Nothing is ever unpickled."""
         path = Path(path)
-        if not path.exists():
+        if not path.is_file():
             raise ConfigError(f"no result file at {path}")
-        with np.load(path, allow_pickle=False) as data:
-            missing = [n for n in SERIES + ("meta",) if n not in data.files]
-            if missing:
-                raise ConfigError(f"{path} is not an nnsmc result: missing {missing}")
-            arrays = {name: data[name] for name in SERIES}
-            meta = json.loads(str(data["meta"]))
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                missing = [n for n in SERIES + ("meta",) if n not in data.files]
+                if missing:
+                    raise ConfigError(f"{path} is not an nnsmc result: missing {missing}")
+                arrays = {name: data[name] for name in SERIES}
+                meta = json.loads(str(data["meta"]))
+        except ConfigError:
+            raise
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+            # np.load's errors on a damaged or foreign file; json.JSONDecodeError is a ValueError
+            raise ConfigError(f"{path} is not a readable nnsmc result: {type(exc).__name__}: {exc}") from None
+        _check_loaded(path, arrays, meta)
         return cls(**arrays, meta=meta)
+
+
+def _check_loaded(path: Path, arrays: dict[str, np.ndarray], meta: Any) -> None:
+    """The format version, and every series: real numbers, N samples along axis 0, 3 columns where
+    the joints or the tip's coordinates are."""
+    if not isinstance(meta, dict):
+        raise ConfigError(f"{path}: its metadata is not a JSON object")
+    version = meta.get("format_version")
+    if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= FORMAT_VERSION:
+        raise ConfigError(f"{path} has format_version {version!r}; this nnsmc reads versions 1 to {FORMAT_VERSION}"
+                          f" (a newer file needs a newer nnsmc)")
+    n = arrays["t"].shape[0] if arrays["t"].ndim == 1 else -1
+    for name, values in arrays.items():
+        expected = (n,) if name in SCALAR_SERIES else (n, 3)
+        if values.shape != expected or values.dtype.kind not in "iuf":
+            raise ConfigError(f"{path}: series {name} has shape {values.shape} and type {values.dtype}, expected "
+                              f"real numbers of shape {expected} (t has {n} samples)")

@@ -5,20 +5,22 @@
     sweep.parquet  the tidy table, one row per run in plan order (written atomically: a temporary
     sweep.csv      file renamed over the old one, so an interruption never leaves a half table)
 
-A line cut short by a crash is ignored on reading, so that run is simply run again.
+A line cut short by a crash is removed when the folder is opened again, so that run is simply run again; a line that is
+not a row of the plan (damaged, or for a run the plan does not have) is ignored with a warning.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from .._extras import require
-from ..errors import ConfigError
+from ..errors import ConfigError, NnsmcWarning
 from .spec import Sweep
 
 
@@ -27,38 +29,39 @@ class SweepStore:
         require("pyarrow", "sweeps", "a sweep's Parquet table")
         self.out = out
         self.rows_path = out / "rows.jsonl"
-        plan = {"fingerprint": sweep.fingerprint(), "runs": len(sweep.runs()), "axes": sweep.axes}
+        self.planned = sweep.size
+        plan = {"fingerprint": sweep.fingerprint(), "runs": self.planned, "axes": sweep.axes}
         plan_path = out / "plan.json"
         if plan_path.exists():
-            try:
-                existing = json.loads(plan_path.read_text())
-            except json.JSONDecodeError:
-                existing = {}
-            if existing.get("fingerprint") != plan["fingerprint"]:
+            if _read_plan(plan_path).get("fingerprint") != plan["fingerprint"]:
                 raise ConfigError(f"{out} holds the results of another sweep plan; choose another --out")
         else:
             out.mkdir(parents=True, exist_ok=True)
             _write_atomic(plan_path, json.dumps(plan, indent=2) + "\n")
+        if self.rows_path.exists():
+            _drop_cut_line(self.rows_path)
 
     def rows(self) -> list[dict[str, Any]]:
-        """Every complete row written so far (a cut-off last line is skipped)."""
+        """Every complete row of this plan written so far. A last line cut off by a crash is skipped;
+        any other line that is not a row of this plan is ignored with a warning."""
         if not self.rows_path.exists():
             return []
-        rows = []
-        for line in self.rows_path.read_text().splitlines():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
+        rows, ignored = [], []
+        lines = self.rows_path.read_bytes().split(b"\n")
+        for number, line in enumerate(lines, start=1):
+            row = _parse_row(line, self.planned)
+            if row is not None:
+                rows.append(row)
+            elif line.strip() and number < len(lines):     # the last piece has no newline: cut off
+                ignored.append(number)
+        if ignored:
+            shown = ", ".join(map(str, ignored[:10])) + (", ..." if len(ignored) > 10 else "")
+            warnings.warn(f"{self.rows_path}: ignored {len(ignored)} line(s) that are not rows of this sweep's "
+                          f"plan (line {shown}); their runs are run again", NnsmcWarning, stacklevel=2)
         return rows
 
     def append(self, row: dict[str, Any]) -> None:
-        with self.rows_path.open("a+b") as f:
-            f.seek(0, os.SEEK_END)
-            if f.tell() > 0:
-                f.seek(-1, os.SEEK_END)
-                if f.read(1) != b"\n":    # a line cut short by a crash: start on a fresh line
-                    f.write(b"\n")
+        with self.rows_path.open("ab") as f:
             f.write((json.dumps(row, allow_nan=True) + "\n").encode())
             f.flush()
             os.fsync(f.fileno())
@@ -89,3 +92,39 @@ def _write_atomic(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(text)
     os.replace(tmp, path)
+
+
+def _drop_cut_line(path: Path) -> None:
+    """Remove a last line cut short by a crash (its run is run again)."""
+    data = path.read_bytes()
+    whole = data.rfind(b"\n") + 1
+    if whole < len(data):
+        with path.open("r+b") as f:
+            f.truncate(whole)
+
+
+def _read_plan(path: Path) -> dict[str, Any]:
+    """plan.json as written by SweepStore; ConfigError naming the file if it is damaged."""
+    try:
+        plan = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError(f"{path} is damaged ({exc}): it is not the plan this tool wrote; remove the folder "
+                          f"or choose another --out") from None
+    if not isinstance(plan, dict) or not isinstance(plan.get("fingerprint"), str):
+        raise ConfigError(f"{path} is damaged (no fingerprint): it is not the plan this tool wrote; remove the "
+                          f"folder or choose another --out")
+    return plan
+
+
+def _parse_row(line: bytes, planned: int) -> dict[str, Any] | None:
+    """The row on one line of rows.jsonl, or None if the line is not a row of a plan of `planned` runs."""
+    try:
+        row = json.loads(line.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    if not isinstance(row, dict):
+        return None
+    index = row.get("run")
+    if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < planned:
+        return None
+    return row
