@@ -83,13 +83,13 @@ def main() -> None:
               help="Output folder (default: results/demo-TIMESTAMP).")
 @click.option("--duration", type=float, default=None, help="Simulated seconds (default: the scenario's).")
 @_figure_options
-def demo(out: Path | None, duration: float | None, figure_format: str, dpi: int) -> None:
+@click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
+def demo(out: Path | None, duration: float | None, figure_format: str, dpi: int, force: bool) -> None:
     """PD control through a PTP move to 1 rad on all joints and a payload step; writes a plot."""
-    from .experiment import run_demo
+    from .experiment import demo_config, demo_report
 
     out = out if out is not None else _default_out("demo")
-    report = run_demo(out, duration_s=duration, style=_style(figure_format, dpi))
-    click.echo(report)
+    click.echo(demo_report(_run_with_progress([demo_config(duration)], out, _style(figure_format, dpi), force)))
     click.echo(f"wrote {out}")
 
 
@@ -110,32 +110,47 @@ def _controller_list(text: str | None) -> list[str] | None:
     return names
 
 
-def _progress_bar(total: int):
+class _ProgressBar:
     """A tqdm bar over all samples of all runs, labelled with the running one; `update(label, k, n)`
-    needs a label per run (compare's are SCENARIO/CONTROLLER), and k = n - 1 completes the run."""
-    from tqdm import tqdm
+    needs a label per run (compare's are SCENARIO/CONTROLLER), and k = n - 1 completes the run. It
+    appears at the first sample, so that a refusal before any run prints nothing but its error line."""
 
-    bar = tqdm(total=total, unit="sample", unit_scale=True, dynamic_ncols=True, mininterval=0.5)
-    done: dict[str, int] = {}
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self._bar = None
+        self._done: dict[str, int] = {}
 
-    def update(label: str, k: int, n: int) -> None:
+    def update(self, label: str, k: int, n: int) -> None:
         if k % 250 == 0 or k == n - 1:
+            if self._bar is None:
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=self.total, unit="sample", unit_scale=True, dynamic_ncols=True,
+                                 mininterval=0.5)
             reached = n if k == n - 1 else k
-            bar.set_description(label)
-            bar.update(reached - done.get(label, 0))
-            done[label] = reached
-    return bar, update
+            self._bar.set_description(label)
+            self._bar.update(reached - self._done.get(label, 0))
+            self._done[label] = reached
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
 
 
-def _run_and_report(configs, out: Path, style) -> None:
+def _run_with_progress(configs, out: Path, style, force: bool) -> dict:
+    """run_experiments under a progress bar; the summary."""
     from .experiment import Prepared, run_experiments
 
     total = sum(Prepared(c).scenario.n_samples for c in configs)
-    bar, update = _progress_bar(total)
+    bar = _ProgressBar(total)
     try:
-        summary = run_experiments(configs, out, progress=update, style=style)
+        return run_experiments(configs, out, progress=bar.update, style=style, force=force)
     finally:
         bar.close()
+
+
+def _run_and_report(configs, out: Path, style, force: bool) -> None:
+    summary = _run_with_progress(configs, out, style, force)
     click.echo((out / "summary.md").read_text())
     diverged = [n for n, s in summary["controllers"].items() if s["diverged"]]
     if diverged:
@@ -160,8 +175,9 @@ def _run_and_report(configs, out: Path, style) -> None:
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/reproduce-TIMESTAMP).")
 @_figure_options
+@click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
 def reproduce(controllers: str, duration: float | None, preset: str, robot: str, seed: int, plant: str,
-              mismatch: str, out: Path | None, figure_format: str, dpi: int) -> None:
+              mismatch: str, out: Path | None, figure_format: str, dpi: int, force: bool) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
     from .controllers.nnsmc import NNSMCOptions
     from .experiment import ExperimentConfig
@@ -172,7 +188,7 @@ def reproduce(controllers: str, duration: float | None, preset: str, robot: str,
     configs = [ExperimentConfig(n, seed=seed, robot={"name": robot}, scenario=scen, plant=plant_spec,
                                 controller_options={"preset": preset} if _takes_preset(n, NNSMCOptions) else {})
                for n in names]
-    _run_and_report(configs, out if out is not None else _default_out("reproduce"), _style(figure_format, dpi))
+    _run_and_report(configs, out if out is not None else _default_out("reproduce"), _style(figure_format, dpi), force)
 
 
 def _parse_mismatch(text: str) -> dict[str, float]:
@@ -211,8 +227,9 @@ def _takes_preset(name: str, options_type: type) -> bool:
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/compare-TIMESTAMP).")
 @_figure_options
+@click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
 def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot: str, out: Path | None,
-            figure_format: str, dpi: int) -> None:
+            figure_format: str, dpi: int, force: bool) -> None:
     """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
     from .controllers import controller_names
     from .experiment import COMPARE_SCENARIOS, run_comparison
@@ -223,10 +240,10 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
     out = out if out is not None else _default_out("compare")
     total = len(names) * sum(scenario(s, builtin_robot(robot)).n_samples for s in COMPARE_SCENARIOS)
-    bar, update = _progress_bar(total)
+    bar = _ProgressBar(total)
     try:
-        run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=update,
-                       style=_style(figure_format, dpi))
+        run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=bar.update,
+                       style=_style(figure_format, dpi), force=force)
     finally:
         bar.close()
     click.echo((out / "compare.md").read_text())
@@ -238,12 +255,13 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/run-TIMESTAMP).")
 @_figure_options
-def run(config: Path, out: Path | None, figure_format: str, dpi: int) -> None:
+@click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
+def run(config: Path, out: Path | None, figure_format: str, dpi: int, force: bool) -> None:
     """Run one experiment described in a TOML file (see the README for an example)."""
     from .experiment import ExperimentConfig
 
     _run_and_report([ExperimentConfig.from_toml(config)], out if out is not None else _default_out("run"),
-                    _style(figure_format, dpi))
+                    _style(figure_format, dpi), force)
 
 
 @main.command()
@@ -326,6 +344,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     from tqdm import tqdm
 
     from .controllers import controller_names
+    from .outputs import FolderLock
     from .sweeps.executors import LocalPool
     from .tuning import SCORED_SCENARIOS, Procedure, runs_per_controller, write_results
     from .tuning import check as check_result
@@ -340,25 +359,26 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     check_seeds = list(range(max(procedure.seeds) + 1, max(procedure.seeds) + 1 + check))
     executor = LocalPool(workers)
     results = []
-    try:
-        for name in names:
-            with tqdm(total=runs_per_controller(procedure), desc=name, unit="run", dynamic_ncols=True) as bar:
-                result = tune_controller(name, executor, procedure, robot=robot, log=out / f"{name}.jsonl",
-                                         progress=bar.update)
-                bar.total = bar.n
-            if check_seeds:
-                with tqdm(total=2 * len(check_seeds) * len(SCORED_SCENARIOS), desc=f"{name} held out", unit="run",
-                          dynamic_ncols=True) as bar:
-                    check_result(result, executor, check_seeds, progress=bar.update)
-            results.append(result)
-            click.echo(f"{name}: {result.start_score:.1f} -> {result.score:.1f}")
-    except KeyboardInterrupt:
-        click.echo(f"interrupted: every finished candidate is in {out}; run the same command again to resume",
-                   err=True)
-        sys.exit(130)
-    finally:
-        executor.close()
-    click.echo(write_results(out, results, procedure))
+    with FolderLock(out):
+        try:
+            for name in names:
+                with tqdm(total=runs_per_controller(procedure), desc=name, unit="run", dynamic_ncols=True) as bar:
+                    result = tune_controller(name, executor, procedure, robot=robot, log=out / f"{name}.jsonl",
+                                             progress=bar.update)
+                    bar.total = bar.n
+                if check_seeds:
+                    with tqdm(total=2 * len(check_seeds) * len(SCORED_SCENARIOS), desc=f"{name} held out", unit="run",
+                              dynamic_ncols=True) as bar:
+                        check_result(result, executor, check_seeds, progress=bar.update)
+                results.append(result)
+                click.echo(f"{name}: {result.start_score:.1f} -> {result.score:.1f}")
+        except KeyboardInterrupt:
+            click.echo(f"interrupted: every finished candidate is in {out}; run the same command again to resume",
+                       err=True)
+            sys.exit(130)
+        finally:
+            executor.close()
+        click.echo(write_results(out, results, procedure))
     click.echo(f"wrote {out}")
 
 
@@ -438,8 +458,11 @@ def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no
 
     from .bench import format_report, run_benchmarks, stages
     from .experiment import write_json
+    from .outputs import check_file
 
     names = _controller_list(controllers)
+    if out is not None:
+        check_file(out)
     with tqdm(total=len(stages(names, startup=not no_startup)), unit="stage", dynamic_ncols=True) as bar:
         def begin(stage: str) -> None:
             if bar.desc:                    # a stage has run before this one: it is done

@@ -19,6 +19,7 @@ from ._validation import integer, read_toml, reject_unknown
 from .controllers import controller_names, controller_options, make_controller
 from .errors import ConfigError
 from .paper import PAPER_REPORTED, paper_distance
+from .outputs import claim_folder
 from .plant import AnalyticPlant, Plant
 from .plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_error, plot_tip_error_multiples
 from .report_page import write_report_page
@@ -194,14 +195,15 @@ def write_json(path: Path, data: Any) -> Path:
 
 def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
                     progress: Callable[[str, int, int], None] | None = None,
-                    style: FigureStyle = FigureStyle()) -> dict[str, Any]:
-    """Run each configuration (validated all first), write every output into `out`, return the summary.
+                    style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
+    """Run each configuration (validated all first), write every output into `out` (new or empty;
+    `force`: an earlier output there is replaced, outputs.claim_folder), return the summary.
     progress(name, k, n) gets the controller's name; figures are written in `style`."""
     prepared = [Prepared(c) for c in configs]
     names = [p.config.controller for p in prepared]
     if len(set(names)) != len(names):
         raise ConfigError(f"each controller may appear once, got {names}")
-    out.mkdir(parents=True, exist_ok=True)
+    claim_folder(out, force=force)
     results: dict[str, Result] = {}
     summary: dict[str, Any] = {"scenario": prepared[0].scenario.name,
                                "robot": prepared[0].config.robot.get("name", DEFAULT_ROBOT),
@@ -311,12 +313,14 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_demo(out: Path, *, duration_s: float | None = None, style: FigureStyle = FigureStyle()) -> str:
+def demo_config(duration_s: float | None = None) -> ExperimentConfig:
     """The foundation's demo: PD with gravity compensation on the `ptp` scenario."""
-    scen: dict[str, Any] = {"name": "ptp"}
-    if duration_s is not None:
-        scen["duration_s"] = duration_s
-    summary = run_experiments([ExperimentConfig("pd", scenario=scen)], out, style=style)
+    return ExperimentConfig("pd", scenario={"name": "ptp"} if duration_s is None
+                            else {"name": "ptp", "duration_s": duration_s})
+
+
+def demo_report(summary: dict[str, Any]) -> str:
+    """The demo's one-line report from its summary."""
     s = summary["controllers"]["pd"]
     return (f"pd on ptp: status {s['status']}; PTP peak tip error {_fmt(s['ptp_peak_error_mm'])} mm; "
             f"load-step peak {_fmt(s['load_peak_error_mm'])} mm; "
@@ -382,9 +386,9 @@ def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]
 
 def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, Any], seed: int = 0,
                    robot: str = DEFAULT_ROBOT, progress: Callable[[str, int, int], None] | None = None,
-                   style: FigureStyle = FigureStyle()) -> dict[str, Any]:
+                   style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
     """Each controller (its default preset) through each comparison scenario; each scenario's outputs
-    in out/SCENARIO/ as for reproduce, and out/compare.md. progress(label, k, n) gets
+    in out/SCENARIO/ as for reproduce, and out/compare.md (`out` new or empty, or `force`). progress(label, k, n) gets
     "SCENARIO/CONTROLLER": a run is named by both (a controller runs once per scenario)."""
     summaries = {}
     configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, robot={"name": robot}, scenario={"name": scen},
@@ -394,6 +398,7 @@ def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, An
     for configs in configs_by_scenario.values():     # validate everything before the first run
         for c in configs:
             Prepared(c)
+    claim_folder(out, force=force)
     for scen, configs in configs_by_scenario.items():
         label = None if progress is None else (lambda name, k, n, _scen=scen: progress(f"{_scen}/{name}", k, n))
         summaries[scen] = run_experiments(configs, out / scen, progress=label, style=style)

@@ -11,6 +11,7 @@ from typing import Any
 import pandas as pd
 
 from ..errors import ConfigError
+from ..outputs import FolderLock
 from ..plotting import FigureStyle
 from .executors import DaskCluster, LocalPool
 from .report import log_axes, write_report
@@ -65,29 +66,30 @@ def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progre
     runs = sweep.runs()
     if not validated:
         validate(sweep, runs, max_runs=max_runs, yes=yes)
-    store = SweepStore(out, sweep)
-    earlier = {row["run"]: row for row in store.rows()}      # the last record of a run wins
-    todo = [run for run in runs if run.index not in earlier]
-    failed = sum(1 for row in earlier.values() if row.get("error"))
-    ran = 0
-    interrupted = False
-    try:
-        for row in executor.results(run_one, sweep.base, todo):
-            store.append(row)
-            ran += 1
-            failed += bool(row.get("error"))
-            if progress is not None:
-                progress(row)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        table = store.write_tables() if (ran or earlier) else pd.DataFrame()
-    report = None
-    if not interrupted and len(table):
-        report = write_report(table, sweep.axes, out, title, log=log_axes(sweep), style=style,
-                              configuration={"base": sweep.base, "grid": sweep.grid, "random_axes": sweep.random_axes,
-                                             "samples": sweep.samples, "random_seed": sweep.random_seed,
-                                             "runs": len(runs)})
+    with FolderLock(out):
+        store = SweepStore(out, sweep)
+        earlier = {row["run"]: row for row in store.rows()}      # the last record of a run wins
+        todo = [run for run in runs if run.index not in earlier]
+        failed = sum(1 for row in earlier.values() if row.get("error"))
+        ran = 0
+        interrupted = False
+        try:
+            for row in executor.results(run_one, sweep.base, todo):
+                store.append(row)
+                ran += 1
+                failed += bool(row.get("error"))
+                if progress is not None:
+                    progress(row)
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            table = store.write_tables() if (ran or earlier) else pd.DataFrame()
+        report = None
+        if not interrupted and len(table):
+            report = write_report(table, sweep.axes, out, title, log=log_axes(sweep), style=style,
+                                  configuration={"base": sweep.base, "grid": sweep.grid,
+                                                 "random_axes": sweep.random_axes, "samples": sweep.samples,
+                                                 "random_seed": sweep.random_seed, "runs": len(runs)})
     return SweepOutcome(table, len(runs), ran, failed, interrupted, report)
 
 
@@ -102,6 +104,7 @@ def sweep(spec: Sweep | dict[str, Any] | str | Path, client: Any = None, *, out:
         spec = Sweep.from_toml(Path(spec))
     elif isinstance(spec, dict):
         spec = Sweep.from_dict(spec)
+    check_size(spec, max_runs=max_runs, yes=yes)
     out = Path(out) if out is not None else Path("results") / f"sweep-{spec.fingerprint()}"
     runs = spec.runs()
     validate(spec, runs, max_runs=max_runs, yes=yes)
