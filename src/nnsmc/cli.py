@@ -279,12 +279,13 @@ def run(config: Path, out: Path | None, figure_format: str, dpi: int, force: boo
 def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: str | None, max_runs: int | None,
           yes: bool, figure_format: str, dpi: int) -> None:
     """Run every variation of a base experiment given in a sweep file (see docs/SWEEPS.md)."""
-    from tqdm import tqdm
-
     from ._extras import require
+    from .interrupts import stop_requests
+    from .outputs import FolderLock
     from .sweeps.executors import DaskCluster, LocalPool
-    from .sweeps.run import check_size, run_sweep, validate
+    from .sweeps.run import check_size, validate
     from .sweeps.spec import Sweep
+    from .sweeps.store import SweepStore
 
     require("pyarrow", "sweeps", "nnsmc sweep")
 
@@ -294,10 +295,25 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
     check_size(spec, max_runs=max_runs, yes=yes)
     runs = spec.runs()
     validate(spec, runs, max_runs=max_runs, yes=yes)
-    executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)
     out = out if out is not None else Path("results") / f"sweep-{sweep_file.stem}"
-    click.echo(f"{len(runs)} runs on a {executor.description}; writing {out}")
-    bar = tqdm(total=len(runs), unit="run", dynamic_ncols=True)
+    executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)
+    try:
+        with stop_requests(), FolderLock(out):
+            SweepStore(out, spec)      # a folder of another plan is refused before anything is printed
+            _run_sweep_with_progress(spec, out, executor, f"Sweep `{sweep_file.name}`", _style(figure_format, dpi))
+    finally:
+        executor.close()
+
+
+def _run_sweep_with_progress(spec, out: Path, executor, title: str, style) -> None:
+    """run_sweep under a progress bar of runs (figures in `style`); then its report, or status 130 if
+    interrupted."""
+    from tqdm import tqdm
+
+    from .sweeps.run import run_sweep
+
+    click.echo(f"{spec.size} runs on a {executor.description}; writing {out}")
+    bar = tqdm(total=spec.size, unit="run", dynamic_ncols=True)
     failed = 0
 
     def update(row: dict) -> None:
@@ -307,11 +323,9 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
         bar.set_postfix(failed=failed)
 
     try:
-        outcome = run_sweep(spec, out, executor, title=f"Sweep `{sweep_file.name}`", progress=update,
-                            validated=True, style=_style(figure_format, dpi))
+        outcome = run_sweep(spec, out, executor, title=title, progress=update, validated=True, style=style)
     finally:
         bar.close()
-        executor.close()
     done = len(outcome.table)
     click.echo(f"{done} of {outcome.planned} runs finished ({outcome.ran} now, {outcome.failed} failed or "
                f"diverged); table: {out / 'sweep.parquet'}, {out / 'sweep.csv'}")
@@ -344,6 +358,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     from tqdm import tqdm
 
     from .controllers import controller_names
+    from .interrupts import stop_requests
     from .outputs import FolderLock
     from .sweeps.executors import LocalPool
     from .tuning import SCORED_SCENARIOS, Procedure, runs_per_controller, write_results
@@ -359,7 +374,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     check_seeds = list(range(max(procedure.seeds) + 1, max(procedure.seeds) + 1 + check))
     executor = LocalPool(workers)
     results = []
-    with FolderLock(out):
+    with stop_requests(), FolderLock(out):
         try:
             for name in names:
                 with tqdm(total=runs_per_controller(procedure), desc=name, unit="run", dynamic_ncols=True) as bar:

@@ -70,6 +70,9 @@ def _make_folder(folder: Path) -> None:
         raise ConfigError(f"cannot write into {folder}: {exc.strerror}") from None
 
 
+_HELD: set[Path] = set()    # folders this process holds: taking one again inside is a no-op
+
+
 class FolderLock:
     """Hold `folder`'s lock while the block runs (the folder is created); ConfigError naming the
     holder if another process has it."""
@@ -79,6 +82,8 @@ class FolderLock:
         self._file = None
 
     def __enter__(self) -> FolderLock:
+        if self.folder.resolve() in _HELD:
+            return self
         if self.folder.exists() and not self.folder.is_dir():
             raise ConfigError(f"--out {self.folder} exists and is not a folder")
         _make_folder(self.folder)
@@ -98,6 +103,7 @@ class FolderLock:
                                  "since": time.strftime("%Y-%m-%d %H:%M:%S")}) + "\n")
         handle.flush()
         self._file = handle
+        _HELD.add(self.folder.resolve())
         return self
 
     def __exit__(self, *exc_info) -> None:
@@ -106,3 +112,4 @@ class FolderLock:
             fcntl.flock(self._file, fcntl.LOCK_UN)
             self._file.close()
             self._file = None
+            _HELD.discard(self.folder.resolve())

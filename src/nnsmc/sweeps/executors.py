@@ -2,17 +2,21 @@
 existing Dask distributed cluster. Both take the same pure function and the same runs and yield
 each run's row as it finishes, in whatever order; the table is put in plan order afterwards.
 
-Workers ignore Ctrl-C: the interrupt reaches the sweep's own process, which stops the workers and
-keeps every row already written.
+Workers ignore Ctrl-C: the interrupt reaches the sweep's own process, which stops the workers (within
+TERMINATE_TIMEOUT_S) and keeps every row already written. Workers die with that process, even when it
+is killed (interrupts.die_with_parent); its temporary folder, left behind then, is removed by the
+next pool.
 """
 
 from __future__ import annotations
 
+import asyncio
 import multiprocessing
 import os
+import re
 import shutil
-import signal
 import tempfile
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -22,6 +26,7 @@ from typing import Any
 from .._extras import require
 from .._validation import require_memory
 from ..errors import ConfigError
+from ..interrupts import die_with_parent
 from .runner import identity_row
 from .spec import Run
 
@@ -30,11 +35,9 @@ RunFunction = Callable[[dict[str, Any], Run], dict[str, Any]]
 
 WORKER_DIED = "the worker process died while running this run, alone"
 MAX_WORKERS_PER_CORE = 4
+TERMINATE_TIMEOUT_S = 3.0
+TEMP_PREFIX = "nnsmc-pool-"
 WORKER_BYTES = 250e6     # a worker with nnsmc, NumPy, MuJoCo and the compiled kernels loaded: about 200 MB
-
-
-def _ignore_interrupt() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _tracked(fn: RunFunction, base: dict[str, Any], run: Run, marks: str) -> dict[str, Any]:
@@ -64,7 +67,7 @@ class LocalPool:
         require_memory(f"a pool of {self.workers} worker processes", self.workers * WORKER_BYTES)
         self.description = f"local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
         self._pool: ProcessPoolExecutor | None = None
-        self._marks = tempfile.mkdtemp(prefix="nnsmc-sweep-")
+        self._marks: str | None = None
 
     def results(self, fn: RunFunction, base: dict[str, Any], runs: Sequence[Run]) -> Iterator[dict[str, Any]]:
         complete = False
@@ -89,7 +92,10 @@ class LocalPool:
         indices of those in flight) when a worker died."""
         if self._pool is None:
             self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=_ignore_interrupt)
+                                             initializer=die_with_parent, initargs=(os.getpid(),))
+        if self._marks is None:
+            remove_stale_folders()
+            self._marks = tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-")
         futures = {self._pool.submit(_tracked, fn, base, run, self._marks): run for run in runs}
         left = {run.index: run for run in runs}
         pending = set(futures)
@@ -119,25 +125,57 @@ class LocalPool:
         return suspects
 
     def _terminate(self) -> None:
+        """Stop every worker now: SIGTERM, then SIGKILL for any still alive after TERMINATE_TIMEOUT_S."""
         if self._pool is None:
             return
         processes = list((self._pool._processes or {}).values())
-        self._pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             process.terminate()
+        deadline = time.monotonic() + TERMINATE_TIMEOUT_S
+        for process in processes:
+            process.join(max(0.0, deadline - time.monotonic()))
+            if process.is_alive():
+                process.kill()
+                process.join(1.0)
+        self._pool.shutdown(wait=False, cancel_futures=True)
         self._pool = None
 
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
-        shutil.rmtree(self._marks, ignore_errors=True)
+        if self._marks is not None:
+            shutil.rmtree(self._marks, ignore_errors=True)
+            self._marks = None
+
+
+def remove_stale_folders() -> None:
+    """Remove the temporary folders of pools whose process no longer runs (killed before closing)."""
+    for folder in Path(tempfile.gettempdir()).glob(f"{TEMP_PREFIX}*-*"):
+        pid = folder.name[len(TEMP_PREFIX):].split("-")[0]
+        if pid.isdigit() and not _running(int(pid)):
+            shutil.rmtree(folder, ignore_errors=True)
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:     # another user's process
+        return True
+    return True
 
 
 class DaskCluster:
     """An existing dask.distributed scheduler, by its address (connected here, closed by close()) or
     as the caller's own `distributed.Client` (left open); its workers need nnsmc installed (the same
-    version)."""
+    version).
+
+    An address is checked first (tcp:// or tls://, HOST:PORT), then a Dask handshake with the
+    scheduler must complete within timeout_s, so that a wrong address, a closed port, or something
+    that accepts the connection and never answers all end in one error line within that time.
+    """
 
     def __init__(self, scheduler: Any, timeout_s: float = 5.0) -> None:
         require("distributed", "sweeps", "a Dask cluster")
@@ -150,6 +188,12 @@ class DaskCluster:
             self.client = scheduler
             self.description = f"Dask cluster at {scheduler.scheduler.address}"
             return
+        check_scheduler_address(scheduler)
+        try:
+            asyncio.run(asyncio.wait_for(_handshake(scheduler, timeout_s), timeout_s))
+        except (OSError, TimeoutError, ValueError) as exc:
+            reason = str(exc) or f"no answer within {timeout_s:g} s"
+            raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {reason}") from None
         try:
             self.client = Client(scheduler, timeout=f"{timeout_s}s", set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
@@ -179,3 +223,22 @@ class DaskCluster:
     def close(self) -> None:
         if self._owned:
             self.client.close()
+
+
+SCHEDULER_ADDRESS = re.compile(r"(?:(?:tcp|tls)://)?(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.-]*):([0-9]{1,5})")
+
+
+def check_scheduler_address(address: str) -> None:
+    """Raise ConfigError unless `address` reads tcp://HOST:PORT (or tls://, or HOST:PORT)."""
+    match = SCHEDULER_ADDRESS.fullmatch(address)
+    if match is None or not 1 <= int(match[1]) <= 65535:
+        raise ConfigError(f"--scheduler {address!r} is not a scheduler address: expected tcp://HOST:PORT "
+                          f"with PORT in 1-65535")
+
+
+async def _handshake(address: str, timeout_s: float) -> None:
+    """Open a Dask connection to `address` (which exchanges a handshake) and close it."""
+    from distributed.comm import connect
+
+    comm = await connect(address, timeout=timeout_s)
+    await comm.close()

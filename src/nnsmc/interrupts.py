@@ -1,0 +1,61 @@
+"""Stopping long work cleanly, however often it is asked to stop.
+
+Inside `stop_requests()`, the first SIGINT (Ctrl-C) or SIGTERM raises KeyboardInterrupt in the main
+thread, where the work stops its workers and writes what it has; every later one is ignored, so that
+a second Ctrl-C cannot cut that clean-up short (it is bounded in time: executors.LocalPool). Worker
+processes call `die_with_parent` first, so that they end with the process that started them, even
+when it is killed (SIGKILL) and cannot stop them itself.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_PR_SET_PDEATHSIG = 1
+
+
+@contextmanager
+def stop_requests() -> Iterator[None]:
+    """Turn the first SIGINT or SIGTERM into KeyboardInterrupt and ignore the ones after it."""
+    if threading.current_thread() is not threading.main_thread():   # signals reach the main thread only
+        yield
+        return
+    stopping = False
+
+    def request_stop(signum, frame) -> None:
+        nonlocal stopping
+        if not stopping:
+            stopping = True
+            raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, request_stop) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """In a worker: ignore SIGINT (the parent decides when to stop) and be killed when the parent
+    process ends (Linux: PR_SET_PDEATHSIG; elsewhere a watcher thread); exit now if it already has."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    else:
+        threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        threading.Event().wait(1.0)
+    os._exit(1)
