@@ -39,9 +39,11 @@ def finite_float(name: str, value: object, *, low: float | None = None, high: fl
 def integer(name: str, value: object, *, low: int, high: int = INT64_MAX) -> int:
     """Return `value` (an int or NumPy integer, not a bool) as an int in [low, high]; the default
     high is the largest 64-bit integer, which every table writer (Parquet, CSV, JSON) keeps."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
         bound = "a non-negative integer" if low == 0 else f"an integer >= {low}"
-        raise ConfigError(f"{name} must be {bound} and at most {high}, got {value!r}")
+        raise ConfigError(f"{name} must be {bound}, got {value!r}")
+    if value > high:
+        raise ConfigError(f"{name} must be at most {high}, got {value!r}")
     return int(value)
 
 

@@ -6,7 +6,7 @@
 - `check_file`: a file (`bench --out`) can be created where it is asked for.
 - `FolderLock`: one process at a time writes a sweep (or tuning) folder; a second one is refused
   with the holder's process id. The lock is the operating system's (flock), so it goes away with
-  its holder, however that process ends.
+  its holder, however that process ends; its file is removed when the holder releases it.
 """
 
 from __future__ import annotations
@@ -88,15 +88,19 @@ class FolderLock:
             raise ConfigError(f"--out {self.folder} exists and is not a folder")
         _make_folder(self.folder)
         path = self.folder / LOCK
-        handle = path.open("a+")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.seek(0)
-            holder = handle.read().strip() or "unknown"
-            handle.close()
-            raise ConfigError(f"{self.folder} is in use by another nnsmc process ({holder}); wait for it to end "
-                              f"or choose another --out") from None
+        while True:
+            handle = path.open("a+")
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.seek(0)
+                holder = handle.read().strip() or "unknown"
+                handle.close()
+                raise ConfigError(f"{self.folder} is in use by another nnsmc process ({holder}); wait for it to "
+                                  f"end or choose another --out") from None
+            if path.exists() and os.stat(path).st_ino == os.fstat(handle.fileno()).st_ino:
+                break
+            handle.close()      # its holder removed the file as we opened it: lock the new one
         handle.seek(0)
         handle.truncate()
         handle.write(json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
@@ -108,8 +112,7 @@ class FolderLock:
 
     def __exit__(self, *exc_info) -> None:
         if self._file is not None:
-            self._file.truncate(0)
-            fcntl.flock(self._file, fcntl.LOCK_UN)
+            (self.folder / LOCK).unlink(missing_ok=True)     # while still holding it (see __enter__)
             self._file.close()
             self._file = None
             _HELD.discard(self.folder.resolve())

@@ -9,8 +9,8 @@ string never as a switch. Ranges stay with the code that uses the value (_valida
 Types understood (TOML has no null: an optional value is simply left out):
     bool     true or false                     str      a string
     int      an integer of 64 bits, not a boolean
-    float    a number (integer or float), not a boolean
-    tuple[float, float, float]   a list of 3 numbers, or one number for all three
+    float    a finite number (integer or float), not a boolean
+    tuple[float, float, float]   a list of 3 finite numbers, or one for all three
     X | None, X | Y              any of the members
 """
 
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import math
 import types
 import typing
 from collections.abc import Callable
@@ -51,11 +52,11 @@ def describe(annotation: Any) -> str:
     if annotation is int:
         return "an integer (64-bit)"
     if annotation is float:
-        return "a number"
+        return "a finite number"
     if annotation is str:
         return "a string"
     if typing.get_origin(annotation) is tuple:
-        return f"a list of {len(typing.get_args(annotation))} numbers (or one number)"
+        return f"a list of {len(typing.get_args(annotation))} finite numbers (or one)"
     raise TypeError(f"no file type for {annotation!r}")
 
 
@@ -71,7 +72,7 @@ def matches(value: Any, annotation: Any) -> bool:
     if annotation is int:
         return isinstance(value, int) and not isinstance(value, bool) and INT64_MIN <= value <= INT64_MAX
     if annotation is float:
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
+        return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     if annotation is str:
         return isinstance(value, str)
     if typing.get_origin(annotation) is tuple:
