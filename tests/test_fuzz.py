@@ -35,7 +35,7 @@ from nnsmc.sweeps.spec import Sweep
 from nnsmc.sweeps.store import SweepStore
 
 TALLY: collections.Counter = collections.Counter()
-EXAMPLES = settings(max_examples=40, deadline=None)
+EXAMPLES = settings(max_examples=150, deadline=None)
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -179,6 +179,8 @@ def bad_sweeps(draw) -> dict:
                               st.fixed_dictionaries({"uniform": st.lists(st.floats(allow_nan=True), max_size=3)}).filter(
                                   lambda d: not (len(d["uniform"]) == 2 and all(np.isfinite(d["uniform"]))
                                                  and d["uniform"][0] <= d["uniform"][1])),
+                              st.fixed_dictionaries({"integers": st.tuples(st.just(0), st.integers(2**63, 2**70))
+                                                     .map(list)}),
                               st.fixed_dictionaries({"normal": st.just([0, 1])})))
         return {"base": valid_base, "random": {"samples": 2, "axes": {"plant.mass_scale": spec}}}
     if defect == "size":
@@ -214,7 +216,7 @@ def test_sweep_refuses_a_folder_whose_plan_is_damaged(plan):
         _refused_cleanly(["sweep", str(path), "--out", str(out)], "sweep: plan file", Path(tmp))
 
 
-NOT_ROWS = st.one_of(st.binary(min_size=1, max_size=30).filter(lambda b: b"\n" not in b),
+NOT_ROWS = st.one_of(st.binary(min_size=1, max_size=30).filter(lambda b: b"\n" not in b and b.strip()),
                      st.sampled_from([b"[]", b"null", b"3", b'"run"', b'{"run": -1}', b'{"run": true}',
                                       b'{"run": 2}', b'{"run": 99}', b'{"run": "0"}', b"{}"]))
 

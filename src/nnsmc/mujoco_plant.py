@@ -28,6 +28,8 @@ class MuJoCoPlant(Plant):
     def __init__(self, robot: Robot, *, substeps: int = 2, sample_time_s: float = 0.002,
                  coulomb: bool = True) -> None:
         self.substeps = substeps = integer("substeps", substeps, low=1)
+        if not isinstance(coulomb, bool):
+            raise ConfigError(f"coulomb must be true or false, got {coulomb!r}")
         self._robot = robot
         xml = to_mjcf(robot, timestep_s=sample_time_s / substeps, include_frictionloss=coulomb)
         try:

@@ -38,6 +38,7 @@ import numpy as np
 
 from .._validation import integer, read_toml, reject_unknown
 from ..errors import ConfigError
+from ..schema import matches
 from ..experiment import ExperimentConfig, Prepared
 
 TABLES = ("robot", "controller_options", "scenario", "plant", "sensor")
@@ -67,13 +68,12 @@ def _check_distribution(name: str, spec: Any) -> None:
         raise ConfigError(f"random axis {name!r}: {kind} needs a non-empty list, got {args!r}")
     if kind == "choice":
         return
-    if len(args) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                                 for v in args) or args[0] > args[1]:
+    if len(args) != 2 or not all(matches(v, float) for v in args) or args[0] > args[1]:
         raise ConfigError(f"random axis {name!r}: {kind} needs [lo, hi] with finite lo <= hi, got {args!r}")
     if kind == "loguniform" and args[0] <= 0:
         raise ConfigError(f"random axis {name!r}: loguniform needs lo > 0, got {args!r}")
-    if kind == "integers" and not all(isinstance(v, int) for v in args):
-        raise ConfigError(f"random axis {name!r}: integers needs integer bounds, got {args!r}")
+    if kind == "integers" and not all(matches(v, int) for v in args):
+        raise ConfigError(f"random axis {name!r}: integers needs 64-bit integer bounds, got {args!r}")
 
 
 def _draw(rng: np.random.Generator, spec: dict) -> Any:
