@@ -175,10 +175,10 @@ def bad_sweeps(draw) -> dict:
         bad = draw(ANY_VALUE.filter(lambda v: not matches(v, keys[key])))
         return {"base": valid_base, "grid": {f"{table}.{key}": [bad]}}
     if defect == "distribution":
+        bad_bounds = st.lists(st.floats(allow_nan=True), max_size=3).filter(
+            lambda b: not (len(b) == 2 and all(np.isfinite(b)) and b[0] <= b[1]))
         spec = draw(st.one_of(ANY_VALUE.filter(lambda v: not isinstance(v, dict)),
-                              st.fixed_dictionaries({"uniform": st.lists(st.floats(allow_nan=True), max_size=3)}).filter(
-                                  lambda d: not (len(d["uniform"]) == 2 and all(np.isfinite(d["uniform"]))
-                                                 and d["uniform"][0] <= d["uniform"][1])),
+                              st.fixed_dictionaries({"uniform": bad_bounds}),
                               st.fixed_dictionaries({"integers": st.tuples(st.just(0), st.integers(2**63, 2**70))
                                                      .map(list)}),
                               st.fixed_dictionaries({"normal": st.just([0, 1])})))

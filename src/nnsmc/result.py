@@ -8,8 +8,6 @@ scenario, phases, plant, sensor, status). See docs/RESULTS-FORMAT.md.
 from __future__ import annotations
 
 import json
-import zipfile
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -152,8 +150,7 @@ class Result:
                 meta = json.loads(str(data["meta"]))
         except ConfigError:
             raise
-        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
-            # np.load's errors on a damaged or foreign file; json.JSONDecodeError is a ValueError
+        except Exception as exc:  # noqa: BLE001 - zipfile, zlib and NumPy raise a dozen kinds on damaged files
             raise ConfigError(f"{path} is not a readable nnsmc result: {type(exc).__name__}: {exc}") from None
         _check_loaded(path, arrays, meta)
         return cls(**arrays, meta=meta)

@@ -22,6 +22,7 @@ from .robots import default_robot
 from .trajectory import JointSpline, PTPMove, TipCircle, TipPath, Trajectory, ptp_duration
 
 DEFAULT_SAMPLE_TIME_S = 0.002
+JointValues = float | tuple[float, float, float]    # one value for every joint, or one per joint
 
 
 @dataclass(frozen=True)
@@ -200,7 +201,7 @@ def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float, load
 
 
 @register_scenario("ptp")
-def _ptp(robot: Robot, *, goal_rad: float | tuple[float, float, float] = 1.0, move_duration_s: float | None = 1.0, speed_fraction: float = 1.0,
+def _ptp(robot: Robot, *, goal_rad: JointValues = 1.0, move_duration_s: float | None = 1.0, speed_fraction: float = 1.0,
          payload_kg: float = 5.0,
          payload_time_s: float = 3.0, duration_s: float = 6.0,
          sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
@@ -216,7 +217,7 @@ def _ptp(robot: Robot, *, goal_rad: float | tuple[float, float, float] = 1.0, mo
 
 
 @register_scenario("hold")
-def _hold(robot: Robot, *, q_rad: float | tuple[float, float, float] = 1.0, payload_kg: float = 0.0, payload_time_s: float = 0.0,
+def _hold(robot: Robot, *, q_rad: JointValues = 1.0, payload_kg: float = 0.0, payload_time_s: float = 0.0,
           duration_s: float = 2.0, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """Hold the start pose q_rad (no motion); the payload is put on at payload_time_s (0: from the start)."""
     q = as_tuple(vector("q_rad", q_rad, 3))
@@ -234,7 +235,7 @@ def _hold(robot: Robot, *, q_rad: float | tuple[float, float, float] = 1.0, payl
 
 
 @register_scenario("paper")
-def _paper(robot: Robot, *, goal_rad: float | tuple[float, float, float] = 1.0, move_duration_s: float | None = 1.0,
+def _paper(robot: Robot, *, goal_rad: JointValues = 1.0, move_duration_s: float | None = 1.0,
            speed_fraction: float = 1.0, load_fraction: float = 0.8, load_torque: str = "total",
            payload_kg: float | None = None, first_change_s: float = 5.0, change_interval_s: float = 5.0,
            n_changes: int = 4, duration_s: float = 25.0,
