@@ -297,12 +297,14 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
     validate(spec, runs, max_runs=max_runs, yes=yes)
     out = out if out is not None else Path("results") / f"sweep-{sweep_file.stem}"
     executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)
-    try:
-        with stop_requests(), FolderLock(out):
-            SweepStore(out, spec)      # a folder of another plan is refused before anything is printed
-            _run_sweep_with_progress(spec, out, executor, f"Sweep `{sweep_file.name}`", _style(figure_format, dpi))
-    finally:
-        executor.close()
+    with stop_requests():
+        try:
+            with FolderLock(out):
+                SweepStore(out, spec)      # a folder of another plan is refused before anything is printed
+                _run_sweep_with_progress(spec, out, executor, f"Sweep `{sweep_file.name}`",
+                                         _style(figure_format, dpi))
+        finally:
+            executor.close()
 
 
 def _run_sweep_with_progress(spec, out: Path, executor, title: str, style) -> None:

@@ -26,7 +26,7 @@ from typing import Any
 from .._extras import require
 from .._validation import require_memory
 from ..errors import ConfigError
-from ..interrupts import die_with_parent
+from ..interrupts import die_with_parent, signals_deferred
 from .runner import identity_row
 from .spec import Run
 
@@ -96,7 +96,8 @@ class LocalPool:
         if self._marks is None:
             remove_stale_folders()
             self._marks = tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-")
-        futures = {self._pool.submit(_tracked, fn, base, run, self._marks): run for run in runs}
+        with signals_deferred():     # workers start here, on demand
+            futures = {self._pool.submit(_tracked, fn, base, run, self._marks): run for run in runs}
         left = {run.index: run for run in runs}
         pending = set(futures)
         while pending:
