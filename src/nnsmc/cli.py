@@ -12,6 +12,7 @@ from typing import NoReturn
 import click
 
 from .errors import NnsmcError
+from .interrupts import stop_requests
 from .robots import DEFAULT_ROBOT, robot_names
 
 ROBOT_NAMES = robot_names()
@@ -37,15 +38,18 @@ def _style(figure_format: str, dpi: int):
 
 class _Group(click.Group):
     """Every refusal is one line `error: ...` on stderr with exit status 2: click's own usage errors,
-    the package's errors, and an operating system's refusal (a folder that cannot be written);
-    an interrupt is one line `interrupted` with status 130. Warnings are one line `warning: ...`."""
+    the package's errors, and an operating system's refusal (a folder that cannot be written).
+    The first SIGINT or SIGTERM stops any command (interrupts.stop_requests; later ones are
+    ignored), with one line `interrupted` and status 130 unless the command reports its own stop.
+    Warnings are one line `warning: ...`."""
 
     def main(self, *args, standalone_mode: bool = True, **kwargs):
         if not standalone_mode:
             return super().main(*args, standalone_mode=False, **kwargs)
         warnings.showwarning = _show_warning
         try:
-            status = super().main(*args, standalone_mode=False, **kwargs)
+            with stop_requests():
+                status = super().main(*args, standalone_mode=False, **kwargs)
         except click.UsageError as exc:
             hint = f"; see '{exc.ctx.command_path} --help'" if exc.ctx is not None else ""
             _refuse(exc.format_message().rstrip(".") + hint)
@@ -280,7 +284,6 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
           yes: bool, figure_format: str, dpi: int) -> None:
     """Run every variation of a base experiment given in a sweep file (see docs/SWEEPS.md)."""
     from ._extras import require
-    from .interrupts import stop_requests
     from .outputs import FolderLock
     from .sweeps.executors import DaskCluster, LocalPool
     from .sweeps.run import check_size, validate
@@ -297,14 +300,13 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
     validate(spec, runs, max_runs=max_runs, yes=yes)
     out = out if out is not None else Path("results") / f"sweep-{sweep_file.stem}"
     executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)
-    with stop_requests():
-        try:
-            with FolderLock(out):
-                SweepStore(out, spec)      # a folder of another plan is refused before anything is printed
-                _run_sweep_with_progress(spec, out, executor, f"Sweep `{sweep_file.name}`",
-                                         _style(figure_format, dpi))
-        finally:
-            executor.close()
+    try:
+        with FolderLock(out):
+            SweepStore(out, spec)      # a folder of another plan is refused before anything is printed
+            _run_sweep_with_progress(spec, out, executor, f"Sweep `{sweep_file.name}`",
+                                     _style(figure_format, dpi))
+    finally:
+        executor.close()
 
 
 def _run_sweep_with_progress(spec, out: Path, executor, title: str, style) -> None:
@@ -360,7 +362,6 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     from tqdm import tqdm
 
     from .controllers import controller_names
-    from .interrupts import stop_requests
     from .outputs import FolderLock
     from .sweeps.executors import LocalPool
     from .tuning import SCORED_SCENARIOS, Procedure, runs_per_controller, write_results
@@ -376,7 +377,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     check_seeds = list(range(max(procedure.seeds) + 1, max(procedure.seeds) + 1 + check))
     executor = LocalPool(workers)
     results = []
-    with stop_requests(), FolderLock(out):
+    with FolderLock(out):
         try:
             for name in names:
                 with tqdm(total=runs_per_controller(procedure), desc=name, unit="run", dynamic_ncols=True) as bar:
