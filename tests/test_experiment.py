@@ -30,7 +30,7 @@ def _invoke(args):
     ({"controller": "cnnsmc", "plant": {"name": "bullet"}}, "unknown plant 'bullet'"),
     ({"controller": "cnnsmc", "sensor": {"mode": "perfect"}}, "sensor mode must be one of"),
     ({"controller": "cnnsmc", "robot": {"name": "ur5"}}, "unknown robot 'ur5'"),
-    ({"controller": "cnnsmc", "robot": {"file": "arm.urdf"}}, r"unknown key\(s\) \['file'\] in \[robot\]"),
+    ({"controller": "cnnsmc", "robot": {"file": "arm.urdf"}}, r"unknown option\(s\) \['file'\] in \[robot\]"),
     ({"controller": "cnnsmc", "robot": "puma560"}, r"\[robot\] in configuration must be a table"),
 ])
 def test_bad_configuration_is_rejected_before_any_run(tmp_path, data, match):

@@ -224,7 +224,8 @@ class NNSMCController(Controller):
     def memory_bytes(cls, options: NNSMCOptions) -> float:
         """The kernel's memory (weights, filter and scratch, _nnsmc_kernel.mem_layout) and NumPy's views."""
         n_blocks, per_block = (1, 3) if cls.centralized else (3, 1)
-        return 16.0 * k.mem_layout(n_blocks, resolve_options(options, cls.name, simplified=cls.simplified).hidden, per_block)[3]
+        hidden = resolve_options(options, cls.name, simplified=cls.simplified).hidden
+        return 16.0 * k.mem_layout(n_blocks, hidden, per_block)[3]
 
     def _input_matrix(self) -> np.ndarray:
         """Mhat of the law: nominal M, its diagonal, or the identity (Eq. 18, 28, 36, 38)."""
