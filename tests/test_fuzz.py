@@ -249,6 +249,14 @@ BAD_NAMES = st.text("abcxyz,", min_size=1, max_size=10).filter(
     lambda t: any(n.strip() not in controller_names() for n in t.split(",")) or not t.strip(","))
 
 
+def _valid_mismatch(text: str) -> bool:
+    """`--mismatch` as documented: comma-separated mass=F, friction=F, payload=F with F > 0 (empty
+    items allowed)."""
+    items = [item for item in text.split(",") if item]
+    return all(re.fullmatch(r"(mass|friction|payload)=(\d+\.?\d*|\.\d+)", item) and float(item.split("=")[1]) > 0
+               for item in items)
+
+
 def _is_float(text: str) -> bool:
     try:
         float(text)
@@ -266,7 +274,7 @@ def bad_options(draw) -> list[str]:
         "reproduce": [("--duration", BAD_NUMBER), ("--seed", st.sampled_from(["-1", str(2**64), "x"])),
                       ("--controllers", BAD_NAMES), ("--plant", st.text(max_size=5)),
                       ("--mismatch", st.text("massfriction=0.x-,", min_size=1, max_size=14).filter(
-                          lambda t: not re.fullmatch(r"((mass|friction|payload)=\d+(\.\d+)?,?)*", t)))],
+                          lambda t: not _valid_mismatch(t)))],
         "compare": [("--controllers", BAD_NAMES), ("--seed", st.sampled_from(["-3", str(2**63)])),
                     ("--mismatch", st.sampled_from(["mass=0", "mass=-1", "friction=inf", "payload=nan", "x=1"]))],
         "bench": [("--repeats", st.sampled_from(["0", "99", "-1", "many"])), ("--runs", st.sampled_from(["0", "x"])),
