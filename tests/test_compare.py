@@ -54,7 +54,7 @@ def test_compare_bad_input_exits_2(tmp_path):
 
 
 def test_compare_progress_names_each_run_by_scenario_and_controller_and_reaches_the_total(tmp_path):
-    from nnsmc.cli import _progress_bar
+    from nnsmc.cli import _ProgressBar
     from nnsmc.experiment import COMPARE_SCENARIOS, run_comparison
     from nnsmc.scenarios import scenario
 
@@ -63,9 +63,9 @@ def test_compare_progress_names_each_run_by_scenario_and_controller_and_reaches_
     labels = list(dict.fromkeys(label for label, _, _ in calls))
     assert labels == ["paper/pd", "paper/ctc", "circle/pd", "circle/ctc"]
     total = 2 * sum(scenario(s).n_samples for s in COMPARE_SCENARIOS)
-    bar, update = _progress_bar(total)
+    bar = _ProgressBar(total)
     for call in calls:
-        update(*call)
+        bar.update(*call)
     assert bar.n == total
     bar.close()
     circle = (tmp_path / "circle" / "summary.md").read_text()

@@ -29,7 +29,7 @@ from nnsmc import experiment
 from nnsmc.cli import main
 from nnsmc.controllers import controller_names
 from nnsmc.errors import ConfigError
-from nnsmc.schema import INT64_MAX, matches
+from nnsmc.schema import INT64_MAX, matches, understood
 from nnsmc.sweeps.executors import SCHEDULER_ADDRESS
 from nnsmc.sweeps.spec import Sweep
 from nnsmc.sweeps.store import SweepStore
@@ -87,6 +87,14 @@ def _tables(controller: str, scenario: str, plant: str) -> dict[str, dict]:
 
 def _numeric(annotation) -> bool:
     return matches(1.5, annotation)
+
+
+def test_every_built_in_declaration_has_a_checked_type():
+    for controller in controller_names():
+        for scenario in nnsmc.scenario_names():
+            for plant in experiment.PLANTS:
+                for table, keys in _tables(controller, scenario, plant).items():
+                    assert all(understood(a) for a in keys.values()), (controller, scenario, plant, table, keys)
 
 
 @st.composite

@@ -136,6 +136,11 @@ class _ProgressBar:
             self._bar.update(reached - self._done.get(label, 0))
             self._done[label] = reached
 
+    @property
+    def n(self) -> int:
+        """Samples counted so far."""
+        return 0 if self._bar is None else self._bar.n
+
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()

@@ -11,7 +11,10 @@ Types understood (TOML has no null: an optional value is simply left out):
     int      an integer of 64 bits, not a boolean
     float    a finite number (integer or float), not a boolean
     tuple[float, float, float]   a list of 3 finite numbers, or one for all three
+    list[X]  a list whose elements are each an X (list[list[float]]: a list of lists of numbers)
     X | None, X | Y              any of the members
+Any other declared type (a plug-in's, or none at all) is not checked here but by the code using it;
+every built-in declaration is of the kinds above (tests/test_fuzz.py checks this).
 """
 
 from __future__ import annotations
@@ -30,16 +33,23 @@ INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
 
 
 def option_types(options_type: type) -> dict[str, Any]:
-    """{field: type} of an Options dataclass."""
-    hints = typing.get_type_hints(options_type)
-    return {f.name: hints[f.name] for f in dataclasses.fields(options_type)}
+    """{field: type} of an Options dataclass (Any where a plug-in declares none)."""
+    hints = _hints(options_type)
+    return {f.name: hints.get(f.name, Any) for f in dataclasses.fields(options_type)}
 
 
 def parameter_types(factory: Callable[..., Any]) -> dict[str, Any]:
     """{keyword-only parameter: type} of a factory (its positional parameters are not options)."""
-    hints = typing.get_type_hints(factory)
-    return {name: hints[name] for name, p in inspect.signature(factory).parameters.items()
+    hints = _hints(factory)
+    return {name: hints.get(name, Any) for name, p in inspect.signature(factory).parameters.items()
             if p.kind is inspect.Parameter.KEYWORD_ONLY}
+
+
+def _hints(declaration: Any) -> dict[str, Any]:
+    try:
+        return typing.get_type_hints(declaration)
+    except Exception:  # noqa: BLE001 - a plug-in's annotations may not resolve: its values go unchecked
+        return {}
 
 
 def describe(annotation: Any) -> str:
@@ -57,11 +67,15 @@ def describe(annotation: Any) -> str:
         return "a string"
     if typing.get_origin(annotation) is tuple:
         return f"a list of {len(typing.get_args(annotation))} finite numbers (or one)"
+    if typing.get_origin(annotation) is list:
+        return f"a list, each element {describe(typing.get_args(annotation)[0])}"
     raise TypeError(f"no file type for {annotation!r}")
 
 
 def matches(value: Any, annotation: Any) -> bool:
     """True when `value` (as read from TOML, or given as plain Python data) has the declared type."""
+    if not understood(annotation):
+        return True
     members = _members(annotation)
     if members is not None:
         return any(matches(value, m) for m in members)
@@ -75,13 +89,25 @@ def matches(value: Any, annotation: Any) -> bool:
         return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     if annotation is str:
         return isinstance(value, str)
-    if typing.get_origin(annotation) is tuple:
-        args = typing.get_args(annotation)
-        if matches(value, float):
-            return True
-        return (isinstance(value, (list, tuple)) and len(value) == len(args)
-                and all(matches(v, a) for v, a in zip(value, args)))
-    raise TypeError(f"no file type for {annotation!r}")
+    args = typing.get_args(annotation)
+    if typing.get_origin(annotation) is list:
+        return isinstance(value, list) and all(matches(v, args[0]) for v in value)
+    if matches(value, float):      # tuple[float, ...], the last kind understood
+        return True
+    return (isinstance(value, (list, tuple)) and len(value) == len(args)
+            and all(matches(v, a) for v, a in zip(value, args)))
+
+
+def understood(annotation: Any) -> bool:
+    """True for the types above; any other (Any, or a plug-in's own) is left to the code using it."""
+    members = _members(annotation)
+    if members is not None:
+        return all(understood(m) for m in members)
+    if annotation in (bool, int, float, str, type(None)):
+        return True
+    if typing.get_origin(annotation) is list:
+        return understood(typing.get_args(annotation)[0])
+    return typing.get_origin(annotation) is tuple and all(a is float for a in typing.get_args(annotation))
 
 
 def _members(annotation: Any) -> tuple | None:
