@@ -222,10 +222,12 @@ class NNSMCController(Controller):
 
     @classmethod
     def memory_bytes(cls, options: NNSMCOptions) -> float:
-        """The kernel's memory (weights, filter and scratch, _nnsmc_kernel.mem_layout) and NumPy's views."""
+        """The weights of the networks (hidden and output layers, biases included) and the kernel's
+        scratch, twice (NumPy's views); in Python integers, which cannot overflow for any `hidden`."""
         n_blocks, per_block = (1, 3) if cls.centralized else (3, 1)
-        hidden = resolve_options(options, cls.name, simplified=cls.simplified).hidden
-        return 16.0 * k.mem_layout(n_blocks, hidden, per_block)[3]
+        hidden = int(resolve_options(options, cls.name, simplified=cls.simplified).hidden)
+        weights = n_blocks * (hidden * (3 * per_block + 1) + 2 * per_block * (hidden + 1))
+        return 16.0 * (weights + 2 * hidden + k.N_PAR)
 
     def _input_matrix(self) -> np.ndarray:
         """Mhat of the law: nominal M, its diagonal, or the identity (Eq. 18, 28, 36, 38)."""
