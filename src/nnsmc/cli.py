@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import errno
 import sys
+import warnings
 from datetime import datetime
 from pathlib import Path
+from typing import NoReturn
 
 import click
 
 from .errors import NnsmcError
+from .interrupts import stop_requests
 from .robots import DEFAULT_ROBOT, robot_names
 
 ROBOT_NAMES = robot_names()
@@ -33,14 +37,43 @@ def _style(figure_format: str, dpi: int):
 
 
 class _Group(click.Group):
-    """Turns the package's own errors into `error: ...` and exit status 2."""
+    """Every refusal is one line `error: ...` on stderr with exit status 2: click's own usage errors,
+    the package's errors, and an operating system's refusal (a folder that cannot be written).
+    The first SIGINT or SIGTERM stops any command (interrupts.stop_requests; later ones are
+    ignored), with one line `interrupted` and status 130 unless the command reports its own stop.
+    Warnings are one line `warning: ...`."""
 
-    def invoke(self, ctx: click.Context):
+    def main(self, *args, standalone_mode: bool = True, **kwargs):
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        warnings.showwarning = _show_warning
         try:
-            return super().invoke(ctx)
+            with stop_requests():
+                status = super().main(*args, standalone_mode=False, **kwargs)
+        except click.UsageError as exc:
+            hint = f"; see '{exc.ctx.command_path} --help'" if exc.ctx is not None else ""
+            _refuse(exc.format_message().rstrip(".") + hint)
+        except click.ClickException as exc:
+            _refuse(exc.format_message())
         except NnsmcError as exc:
-            click.echo(f"error: {exc}", err=True)
-            sys.exit(2)
+            _refuse(str(exc))
+        except OSError as exc:
+            if exc.errno == errno.EPIPE:    # the reader of our output went away
+                sys.exit(1)
+            _refuse(f"{exc.filename}: {exc.strerror}" if exc.filename else str(exc))
+        except (click.Abort, KeyboardInterrupt):
+            click.echo("interrupted", err=True)
+            sys.exit(130)
+        sys.exit(status if isinstance(status, int) else 0)
+
+
+def _refuse(message: str) -> NoReturn:
+    click.echo(f"error: {' '.join(message.split())}", err=True)
+    sys.exit(2)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    click.echo(f"warning: {message}", err=True)
 
 
 @click.group(cls=_Group)
@@ -54,13 +87,13 @@ def main() -> None:
               help="Output folder (default: results/demo-TIMESTAMP).")
 @click.option("--duration", type=float, default=None, help="Simulated seconds (default: the scenario's).")
 @_figure_options
-def demo(out: Path | None, duration: float | None, figure_format: str, dpi: int) -> None:
+@click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
+def demo(out: Path | None, duration: float | None, figure_format: str, dpi: int, force: bool) -> None:
     """PD control through a PTP move to 1 rad on all joints and a payload step; writes a plot."""
-    from .experiment import run_demo
+    from .experiment import demo_config, demo_report
 
     out = out if out is not None else _default_out("demo")
-    report = run_demo(out, duration_s=duration, style=_style(figure_format, dpi))
-    click.echo(report)
+    click.echo(demo_report(_run_with_progress([demo_config(duration)], out, _style(figure_format, dpi), force)))
     click.echo(f"wrote {out}")
 
 
@@ -81,32 +114,52 @@ def _controller_list(text: str | None) -> list[str] | None:
     return names
 
 
-def _progress_bar(total: int):
+class _ProgressBar:
     """A tqdm bar over all samples of all runs, labelled with the running one; `update(label, k, n)`
-    needs a label per run (compare's are SCENARIO/CONTROLLER), and k = n - 1 completes the run."""
-    from tqdm import tqdm
+    needs a label per run (compare's are SCENARIO/CONTROLLER), and k = n - 1 completes the run. It
+    appears at the first sample, so that a refusal before any run prints nothing but its error line."""
 
-    bar = tqdm(total=total, unit="sample", unit_scale=True, dynamic_ncols=True, mininterval=0.5)
-    done: dict[str, int] = {}
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self._bar = None
+        self._done: dict[str, int] = {}
 
-    def update(label: str, k: int, n: int) -> None:
+    def update(self, label: str, k: int, n: int) -> None:
         if k % 250 == 0 or k == n - 1:
+            if self._bar is None:
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=self.total, unit="sample", unit_scale=True, dynamic_ncols=True,
+                                 mininterval=0.5)
             reached = n if k == n - 1 else k
-            bar.set_description(label)
-            bar.update(reached - done.get(label, 0))
-            done[label] = reached
-    return bar, update
+            self._bar.set_description(label)
+            self._bar.update(reached - self._done.get(label, 0))
+            self._done[label] = reached
+
+    @property
+    def n(self) -> int:
+        """Samples counted so far."""
+        return 0 if self._bar is None else self._bar.n
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
 
 
-def _run_and_report(configs, out: Path, style) -> None:
+def _run_with_progress(configs, out: Path, style, force: bool) -> dict:
+    """run_experiments under a progress bar; the summary."""
     from .experiment import Prepared, run_experiments
 
     total = sum(Prepared(c).scenario.n_samples for c in configs)
-    bar, update = _progress_bar(total)
+    bar = _ProgressBar(total)
     try:
-        summary = run_experiments(configs, out, progress=update, style=style)
+        return run_experiments(configs, out, progress=bar.update, style=style, force=force)
     finally:
         bar.close()
+
+
+def _run_and_report(configs, out: Path, style, force: bool) -> None:
+    summary = _run_with_progress(configs, out, style, force)
     click.echo((out / "summary.md").read_text())
     diverged = [n for n, s in summary["controllers"].items() if s["diverged"]]
     if diverged:
@@ -131,8 +184,9 @@ def _run_and_report(configs, out: Path, style) -> None:
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/reproduce-TIMESTAMP).")
 @_figure_options
+@click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
 def reproduce(controllers: str, duration: float | None, preset: str, robot: str, seed: int, plant: str,
-              mismatch: str, out: Path | None, figure_format: str, dpi: int) -> None:
+              mismatch: str, out: Path | None, figure_format: str, dpi: int, force: bool) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
     from .controllers.nnsmc import NNSMCOptions
     from .experiment import ExperimentConfig
@@ -143,7 +197,7 @@ def reproduce(controllers: str, duration: float | None, preset: str, robot: str,
     configs = [ExperimentConfig(n, seed=seed, robot={"name": robot}, scenario=scen, plant=plant_spec,
                                 controller_options={"preset": preset} if _takes_preset(n, NNSMCOptions) else {})
                for n in names]
-    _run_and_report(configs, out if out is not None else _default_out("reproduce"), _style(figure_format, dpi))
+    _run_and_report(configs, out if out is not None else _default_out("reproduce"), _style(figure_format, dpi), force)
 
 
 def _parse_mismatch(text: str) -> dict[str, float]:
@@ -182,8 +236,9 @@ def _takes_preset(name: str, options_type: type) -> bool:
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/compare-TIMESTAMP).")
 @_figure_options
+@click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
 def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot: str, out: Path | None,
-            figure_format: str, dpi: int) -> None:
+            figure_format: str, dpi: int, force: bool) -> None:
     """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
     from .controllers import controller_names
     from .experiment import COMPARE_SCENARIOS, run_comparison
@@ -194,10 +249,10 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
     out = out if out is not None else _default_out("compare")
     total = len(names) * sum(scenario(s, builtin_robot(robot)).n_samples for s in COMPARE_SCENARIOS)
-    bar, update = _progress_bar(total)
+    bar = _ProgressBar(total)
     try:
-        run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=update,
-                       style=_style(figure_format, dpi))
+        run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=bar.update,
+                       style=_style(figure_format, dpi), force=force)
     finally:
         bar.close()
     click.echo((out / "compare.md").read_text())
@@ -209,12 +264,13 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/run-TIMESTAMP).")
 @_figure_options
-def run(config: Path, out: Path | None, figure_format: str, dpi: int) -> None:
+@click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
+def run(config: Path, out: Path | None, figure_format: str, dpi: int, force: bool) -> None:
     """Run one experiment described in a TOML file (see the README for an example)."""
     from .experiment import ExperimentConfig
 
     _run_and_report([ExperimentConfig.from_toml(config)], out if out is not None else _default_out("run"),
-                    _style(figure_format, dpi))
+                    _style(figure_format, dpi), force)
 
 
 @main.command()
@@ -232,24 +288,41 @@ def run(config: Path, out: Path | None, figure_format: str, dpi: int) -> None:
 def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: str | None, max_runs: int | None,
           yes: bool, figure_format: str, dpi: int) -> None:
     """Run every variation of a base experiment given in a sweep file (see docs/SWEEPS.md)."""
-    from tqdm import tqdm
-
     from ._extras import require
+    from .outputs import FolderLock
     from .sweeps.executors import DaskCluster, LocalPool
-    from .sweeps.run import run_sweep, validate
+    from .sweeps.run import check_size, validate
     from .sweeps.spec import Sweep
+    from .sweeps.store import SweepStore
 
     require("pyarrow", "sweeps", "nnsmc sweep")
 
     if scheduler is not None and workers is not None:
         raise click.UsageError("--workers applies to the local pool; a Dask cluster brings its own workers")
     spec = Sweep.from_toml(sweep_file)
+    check_size(spec, max_runs=max_runs, yes=yes)
     runs = spec.runs()
     validate(spec, runs, max_runs=max_runs, yes=yes)
-    executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)
     out = out if out is not None else Path("results") / f"sweep-{sweep_file.stem}"
-    click.echo(f"{len(runs)} runs on a {executor.description}; writing {out}")
-    bar = tqdm(total=len(runs), unit="run", dynamic_ncols=True)
+    executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)
+    try:
+        with FolderLock(out):
+            SweepStore(out, spec)      # a folder of another plan is refused before anything is printed
+            _run_sweep_with_progress(spec, out, executor, f"Sweep `{sweep_file.name}`",
+                                     _style(figure_format, dpi))
+    finally:
+        executor.close()
+
+
+def _run_sweep_with_progress(spec, out: Path, executor, title: str, style) -> None:
+    """run_sweep under a progress bar of runs (figures in `style`); then its report, or status 130 if
+    interrupted."""
+    from tqdm import tqdm
+
+    from .sweeps.run import run_sweep
+
+    click.echo(f"{spec.size} runs on a {executor.description}; writing {out}")
+    bar = tqdm(total=spec.size, unit="run", dynamic_ncols=True)
     failed = 0
 
     def update(row: dict) -> None:
@@ -259,11 +332,9 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
         bar.set_postfix(failed=failed)
 
     try:
-        outcome = run_sweep(spec, out, executor, title=f"Sweep `{sweep_file.name}`", progress=update,
-                            validated=True, style=_style(figure_format, dpi))
+        outcome = run_sweep(spec, out, executor, title=title, progress=update, validated=True, style=style)
     finally:
         bar.close()
-        executor.close()
     done = len(outcome.table)
     click.echo(f"{done} of {outcome.planned} runs finished ({outcome.ran} now, {outcome.failed} failed or "
                f"diverged); table: {out / 'sweep.parquet'}, {out / 'sweep.csv'}")
@@ -296,6 +367,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     from tqdm import tqdm
 
     from .controllers import controller_names
+    from .outputs import FolderLock
     from .sweeps.executors import LocalPool
     from .tuning import SCORED_SCENARIOS, Procedure, runs_per_controller, write_results
     from .tuning import check as check_result
@@ -310,25 +382,26 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     check_seeds = list(range(max(procedure.seeds) + 1, max(procedure.seeds) + 1 + check))
     executor = LocalPool(workers)
     results = []
-    try:
-        for name in names:
-            with tqdm(total=runs_per_controller(procedure), desc=name, unit="run", dynamic_ncols=True) as bar:
-                result = tune_controller(name, executor, procedure, robot=robot, log=out / f"{name}.jsonl",
-                                         progress=bar.update)
-                bar.total = bar.n
-            if check_seeds:
-                with tqdm(total=2 * len(check_seeds) * len(SCORED_SCENARIOS), desc=f"{name} held out", unit="run",
-                          dynamic_ncols=True) as bar:
-                    check_result(result, executor, check_seeds, progress=bar.update)
-            results.append(result)
-            click.echo(f"{name}: {result.start_score:.1f} -> {result.score:.1f}")
-    except KeyboardInterrupt:
-        click.echo(f"interrupted: every finished candidate is in {out}; run the same command again to resume",
-                   err=True)
-        sys.exit(130)
-    finally:
-        executor.close()
-    click.echo(write_results(out, results, procedure))
+    with FolderLock(out):
+        try:
+            for name in names:
+                with tqdm(total=runs_per_controller(procedure), desc=name, unit="run", dynamic_ncols=True) as bar:
+                    result = tune_controller(name, executor, procedure, robot=robot, log=out / f"{name}.jsonl",
+                                             progress=bar.update)
+                    bar.total = bar.n
+                if check_seeds:
+                    with tqdm(total=2 * len(check_seeds) * len(SCORED_SCENARIOS), desc=f"{name} held out", unit="run",
+                              dynamic_ncols=True) as bar:
+                        check_result(result, executor, check_seeds, progress=bar.update)
+                results.append(result)
+                click.echo(f"{name}: {result.start_score:.1f} -> {result.score:.1f}")
+        except KeyboardInterrupt:
+            click.echo(f"interrupted: every finished candidate is in {out}; run the same command again to resume",
+                       err=True)
+            sys.exit(130)
+        finally:
+            executor.close()
+        click.echo(write_results(out, results, procedure))
     click.echo(f"wrote {out}")
 
 
@@ -408,8 +481,11 @@ def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no
 
     from .bench import format_report, run_benchmarks, stages
     from .experiment import write_json
+    from .outputs import check_file
 
     names = _controller_list(controllers)
+    if out is not None:
+        check_file(out)
     with tqdm(total=len(stages(names, startup=not no_startup)), unit="stage", dynamic_ncols=True) as bar:
         def begin(stage: str) -> None:
             if bar.desc:                    # a stage has run before this one: it is done

@@ -16,24 +16,55 @@ from typing import Any
 
 from . import metrics
 from ._validation import integer, read_toml, reject_unknown
-from .controllers import controller_names, make_controller
+from .controllers import controller_names, controller_options, make_controller
 from .errors import ConfigError
 from .paper import PAPER_REPORTED, paper_distance
+from .outputs import claim_folder
 from .plant import AnalyticPlant, Plant
 from .plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_error, plot_tip_error_multiples
 from .report_page import write_report_page
 from .result import Result
 from .robot import Robot
 from .robots import DEFAULT_ROBOT, builtin_robot
-from .scenarios import scenario, with_payload_scale
+from .scenarios import scenario, scenario_factory, with_payload_scale
+from .schema import check_table, option_types, parameter_types
 from .sensors import SensorConfig
-from .simulation import simulate
+from .simulation import require_memory_for, simulate
 
 MISMATCH = ("mass_scale", "friction_scale", "payload_scale")
-PLANT_OPTIONS = {"analytic": ("substeps", *MISMATCH), "mujoco": ("substeps", "coulomb", *MISMATCH)}
+PLANT_OPTIONS: dict[str, dict[str, Any]] = {
+    "analytic": {"substeps": int, **dict.fromkeys(MISMATCH, float)},
+    "mujoco": {"substeps": int, "coulomb": bool, **dict.fromkeys(MISMATCH, float)},
+}
 PLANTS = tuple(PLANT_OPTIONS)
-CONFIG_KEYS = ("controller", "seed", "robot", "controller_options", "scenario", "plant", "sensor")
-ROBOT_KEYS = ("name",)
+TOP_KEYS: dict[str, Any] = {"controller": str, "seed": int}
+
+
+def _named(data: dict[str, Any], table: str, default: str) -> str:
+    """The `name` key of a table (a string), or the default."""
+    name = data.get(table, {}).get("name", default)
+    if not isinstance(name, str):
+        raise ConfigError(f"name in [{table}] must be a string, got {name!r}")
+    return name
+
+
+def plant_options(name: str) -> dict[str, Any]:
+    """{option: type} of the plant `name`."""
+    if name not in PLANTS:
+        raise ConfigError(f"unknown plant {name!r}; known: {list(PLANTS)}")
+    return PLANT_OPTIONS[name]
+
+
+# The tables of an experiment file: each maps the file's data to the {key: type} of that table
+# (schema.py); a new table, or a new key of one, is declared here or where its type lives.
+TABLES: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
+    "robot": lambda data: {"name": str},
+    "controller_options": lambda data: option_types(controller_options(data["controller"])),
+    "scenario": lambda data: {"name": str, **parameter_types(scenario_factory(_named(data, "scenario", "paper")))},
+    "plant": lambda data: {"name": str, **plant_options(_named(data, "plant", "analytic"))},
+    "sensor": lambda data: option_types(SensorConfig),
+}
+
 
 @dataclass(frozen=True)
 class ExperimentConfig:
@@ -50,19 +81,21 @@ class ExperimentConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "configuration") -> ExperimentConfig:
-        reject_unknown("key", data, CONFIG_KEYS, f" in {source}")
+        reject_unknown("key", data, [*TOP_KEYS, *TABLES], f" in {source}")
         if "controller" not in data:
             raise ConfigError(f"{source} must name a controller (one of {controller_names()})")
-        for table in ("robot", "controller_options", "scenario", "plant", "sensor"):
-            if table in data and not isinstance(data[table], dict):
-                raise ConfigError(f"[{table}] in {source} must be a table, got {data[table]!r}")
+        check_table("", {k: v for k, v in data.items() if k in TOP_KEYS}, TOP_KEYS, source)
+        for table, keys in TABLES.items():
+            if table in data:
+                if not isinstance(data[table], dict):
+                    raise ConfigError(f"[{table}] in {source} must be a table, got {data[table]!r}")
+                check_table(table, data[table], keys(data), source)
         seed = integer("seed", data.get("seed", 0), low=0)
         scen = dict(data.get("scenario", {"name": "paper"}))
         scen.setdefault("name", "paper")
         plant = dict(data.get("plant", {}))
         plant.setdefault("name", "analytic")
         robot = dict(data.get("robot", {}))
-        reject_unknown("key", robot, ROBOT_KEYS, f" in [robot] of {source}")
         robot.setdefault("name", DEFAULT_ROBOT)
         return cls(controller=str(data["controller"]), seed=seed, robot=robot,
                    controller_options=dict(data.get("controller_options", {})),
@@ -78,9 +111,7 @@ def build_plant(robot: Robot, spec: dict[str, Any], sample_time_s: float) -> Pla
     """The plant named in spec["name"] on the true robot, with its remaining keys as options."""
     options = dict(spec)
     name = options.pop("name", "analytic")
-    if name not in PLANTS:
-        raise ConfigError(f"unknown plant {name!r}; known: {list(PLANTS)}")
-    reject_unknown("option", options, PLANT_OPTIONS[name], f" for plant {name!r}")
+    reject_unknown("option", options, plant_options(name), f" for plant {name!r}")
     for key in MISMATCH:
         options.pop(key, None)
     if name == "mujoco":
@@ -116,6 +147,7 @@ class Prepared:
         scen_options = dict(self.config.scenario)
         self.scenario = with_payload_scale(scenario(scen_options.pop("name"), robot=self.robot, **scen_options),
                                            self.config.plant.get("payload_scale", 1.0))
+        require_memory_for(self.scenario)
         self.plant_robot = true_robot(self.robot, self.config.plant)
         self.controller = make_controller(self.config.controller, self.robot, seed=self.config.seed,
                                           sample_time_s=self.scenario.sample_time_s,
@@ -163,14 +195,15 @@ def write_json(path: Path, data: Any) -> Path:
 
 def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
                     progress: Callable[[str, int, int], None] | None = None,
-                    style: FigureStyle = FigureStyle()) -> dict[str, Any]:
-    """Run each configuration (validated all first), write every output into `out`, return the summary.
+                    style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
+    """Run each configuration (validated all first), write every output into `out` (new or empty;
+    `force`: an earlier output there is replaced, outputs.claim_folder), return the summary.
     progress(name, k, n) gets the controller's name; figures are written in `style`."""
     prepared = [Prepared(c) for c in configs]
     names = [p.config.controller for p in prepared]
     if len(set(names)) != len(names):
         raise ConfigError(f"each controller may appear once, got {names}")
-    out.mkdir(parents=True, exist_ok=True)
+    claim_folder(out, force=force)
     results: dict[str, Result] = {}
     summary: dict[str, Any] = {"scenario": prepared[0].scenario.name,
                                "robot": prepared[0].config.robot.get("name", DEFAULT_ROBOT),
@@ -280,12 +313,14 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_demo(out: Path, *, duration_s: float | None = None, style: FigureStyle = FigureStyle()) -> str:
+def demo_config(duration_s: float | None = None) -> ExperimentConfig:
     """The foundation's demo: PD with gravity compensation on the `ptp` scenario."""
-    scen: dict[str, Any] = {"name": "ptp"}
-    if duration_s is not None:
-        scen["duration_s"] = duration_s
-    summary = run_experiments([ExperimentConfig("pd", scenario=scen)], out, style=style)
+    return ExperimentConfig("pd", scenario={"name": "ptp"} if duration_s is None
+                            else {"name": "ptp", "duration_s": duration_s})
+
+
+def demo_report(summary: dict[str, Any]) -> str:
+    """The demo's one-line report from its summary."""
     s = summary["controllers"]["pd"]
     return (f"pd on ptp: status {s['status']}; PTP peak tip error {_fmt(s['ptp_peak_error_mm'])} mm; "
             f"load-step peak {_fmt(s['load_peak_error_mm'])} mm; "
@@ -351,9 +386,9 @@ def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]
 
 def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, Any], seed: int = 0,
                    robot: str = DEFAULT_ROBOT, progress: Callable[[str, int, int], None] | None = None,
-                   style: FigureStyle = FigureStyle()) -> dict[str, Any]:
+                   style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
     """Each controller (its default preset) through each comparison scenario; each scenario's outputs
-    in out/SCENARIO/ as for reproduce, and out/compare.md. progress(label, k, n) gets
+    in out/SCENARIO/ as for reproduce, and out/compare.md (`out` new or empty, or `force`). progress(label, k, n) gets
     "SCENARIO/CONTROLLER": a run is named by both (a controller runs once per scenario)."""
     summaries = {}
     configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, robot={"name": robot}, scenario={"name": scen},
@@ -363,6 +398,7 @@ def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, An
     for configs in configs_by_scenario.values():     # validate everything before the first run
         for c in configs:
             Prepared(c)
+    claim_folder(out, force=force)
     for scen, configs in configs_by_scenario.items():
         label = None if progress is None else (lambda name, k, n, _scen=scen: progress(f"{_scen}/{name}", k, n))
         summaries[scen] = run_experiments(configs, out / scen, progress=label, style=style)

@@ -11,6 +11,7 @@ from typing import Any
 import pandas as pd
 
 from ..errors import ConfigError
+from ..outputs import FolderLock
 from ..plotting import FigureStyle
 from .executors import DaskCluster, LocalPool
 from .report import log_axes, write_report
@@ -19,6 +20,7 @@ from .spec import Run, Sweep, prepare
 from .store import SweepStore
 
 Progress = Callable[[dict], None]
+MAX_PLAN_RUNS = 1_000_000    # a plan of this size takes about 0.7 GB and 6 s to expand
 
 
 @dataclass
@@ -31,13 +33,22 @@ class SweepOutcome:
     report: Path | None
 
 
-def validate(sweep: Sweep, runs: list[Run], *, max_runs: int | None = None, yes: bool = False) -> None:
-    """Every run's configuration is built once (nothing is simulated); the first bad one is named.
-    More runs than max_runs (default: the sweep file's) need `yes`."""
+def check_size(sweep: Sweep, *, max_runs: int | None = None, yes: bool = False) -> None:
+    """Refuse, before the plan is expanded, more runs than max_runs (default: the sweep file's)
+    without `yes`, and more than MAX_PLAN_RUNS in any case."""
     limit = sweep.max_runs if max_runs is None else max_runs
-    if len(runs) > limit and not yes:
-        raise ConfigError(f"the sweep has {len(runs)} runs, more than the maximum {limit}; pass --yes to run "
+    if sweep.size > MAX_PLAN_RUNS:
+        raise ConfigError(f"the sweep has {sweep.size} runs, more than the {MAX_PLAN_RUNS} one sweep can "
+                          f"plan; split it into several sweeps")
+    if sweep.size > limit and not yes:
+        raise ConfigError(f"the sweep has {sweep.size} runs, more than the maximum {limit}; pass --yes to run "
                           f"it anyway, or raise --max-runs / max_runs")
+
+
+def validate(sweep: Sweep, runs: list[Run], *, max_runs: int | None = None, yes: bool = False) -> None:
+    """The size (check_size), then every run's configuration is built once (nothing is simulated);
+    the first bad one is named."""
+    check_size(sweep, max_runs=max_runs, yes=yes)
     for run in runs:
         try:
             prepare(sweep.base, run.values)
@@ -50,32 +61,35 @@ def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progre
               style: FigureStyle = FigureStyle()) -> SweepOutcome:
     """Run the sweep into `out` (validated first unless the caller already did: `validated`); figures
     in `style`."""
+    if not validated:
+        check_size(sweep, max_runs=max_runs, yes=yes)
     runs = sweep.runs()
     if not validated:
         validate(sweep, runs, max_runs=max_runs, yes=yes)
-    store = SweepStore(out, sweep)
-    earlier = {row["run"]: row for row in store.rows()}      # the last record of a run wins
-    todo = [run for run in runs if run.index not in earlier]
-    failed = sum(1 for row in earlier.values() if row.get("error"))
-    ran = 0
-    interrupted = False
-    try:
-        for row in executor.results(run_one, sweep.base, todo):
-            store.append(row)
-            ran += 1
-            failed += bool(row.get("error"))
-            if progress is not None:
-                progress(row)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        table = store.write_tables() if (ran or earlier) else pd.DataFrame()
-    report = None
-    if not interrupted and len(table):
-        report = write_report(table, sweep.axes, out, title, log=log_axes(sweep), style=style,
-                              configuration={"base": sweep.base, "grid": sweep.grid, "random_axes": sweep.random_axes,
-                                             "samples": sweep.samples, "random_seed": sweep.random_seed,
-                                             "runs": len(runs)})
+    with FolderLock(out):
+        store = SweepStore(out, sweep)
+        earlier = {row["run"]: row for row in store.rows()}      # the last record of a run wins
+        todo = [run for run in runs if run.index not in earlier]
+        failed = sum(1 for row in earlier.values() if row.get("error"))
+        ran = 0
+        interrupted = False
+        try:
+            for row in executor.results(run_one, sweep.base, todo):
+                store.append(row)
+                ran += 1
+                failed += bool(row.get("error"))
+                if progress is not None:
+                    progress(row)
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            table = store.write_tables() if (ran or earlier) else pd.DataFrame()
+        report = None
+        if not interrupted and len(table):
+            report = write_report(table, sweep.axes, out, title, log=log_axes(sweep), style=style,
+                                  configuration={"base": sweep.base, "grid": sweep.grid,
+                                                 "random_axes": sweep.random_axes, "samples": sweep.samples,
+                                                 "random_seed": sweep.random_seed, "runs": len(runs)})
     return SweepOutcome(table, len(runs), ran, failed, interrupted, report)
 
 
@@ -90,6 +104,7 @@ def sweep(spec: Sweep | dict[str, Any] | str | Path, client: Any = None, *, out:
         spec = Sweep.from_toml(Path(spec))
     elif isinstance(spec, dict):
         spec = Sweep.from_dict(spec)
+    check_size(spec, max_runs=max_runs, yes=yes)
     out = Path(out) if out is not None else Path("results") / f"sweep-{spec.fingerprint()}"
     runs = spec.runs()
     validate(spec, runs, max_runs=max_runs, yes=yes)

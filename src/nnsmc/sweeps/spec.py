@@ -25,6 +25,7 @@ ends included) and {choice = [v1, v2, ...]}.
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import itertools
 import json
@@ -37,6 +38,7 @@ import numpy as np
 
 from .._validation import integer, read_toml, reject_unknown
 from ..errors import ConfigError
+from ..schema import matches
 from ..experiment import ExperimentConfig, Prepared
 
 TABLES = ("robot", "controller_options", "scenario", "plant", "sensor")
@@ -66,13 +68,12 @@ def _check_distribution(name: str, spec: Any) -> None:
         raise ConfigError(f"random axis {name!r}: {kind} needs a non-empty list, got {args!r}")
     if kind == "choice":
         return
-    if len(args) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                                 for v in args) or args[0] > args[1]:
+    if len(args) != 2 or not all(matches(v, float) for v in args) or args[0] > args[1]:
         raise ConfigError(f"random axis {name!r}: {kind} needs [lo, hi] with finite lo <= hi, got {args!r}")
     if kind == "loguniform" and args[0] <= 0:
         raise ConfigError(f"random axis {name!r}: loguniform needs lo > 0, got {args!r}")
-    if kind == "integers" and not all(isinstance(v, int) for v in args):
-        raise ConfigError(f"random axis {name!r}: integers needs integer bounds, got {args!r}")
+    if kind == "integers" and not all(matches(v, int) for v in args):
+        raise ConfigError(f"random axis {name!r}: integers needs 64-bit integer bounds, got {args!r}")
 
 
 def _draw(rng: np.random.Generator, spec: dict) -> Any:
@@ -149,14 +150,23 @@ class Sweep:
     def axes(self) -> list[str]:
         return [*self.grid, *self.random_axes]
 
+    @property
+    def size(self) -> int:
+        """The number of runs of the plan, counted without expanding it."""
+        return math.prod(len(values) for values in self.grid.values()) * max(self.samples, 1)
+
     def runs(self) -> list[Run]:
         """The plan: every grid point (in the order written, last axis fastest), each combined with
-        every random draw; a pure function of the sweep file."""
+        every random draw; a pure function of the sweep file (expanded once)."""
+        return list(self._plan)
+
+    @functools.cached_property
+    def _plan(self) -> tuple[Run, ...]:
         rng = np.random.default_rng(self.random_seed)
         draws = [{name: _draw(rng, spec) for name, spec in self.random_axes.items()} for _ in range(self.samples)]
         points = [dict(zip(self.grid, combo)) for combo in itertools.product(*self.grid.values())]
         combined = [{**point, **draw} for point in points for draw in (draws or [{}])]
-        return [Run(i, values) for i, values in enumerate(combined)]
+        return tuple(Run(i, values) for i, values in enumerate(combined))
 
     def fingerprint(self) -> str:
         """Hash of the plan: an output folder belongs to one plan."""
