@@ -154,16 +154,6 @@ def damaged_files(draw, data: dict) -> bytes:
     return text
 
 
-@EXAMPLES
-@given(st.data())
-def test_run_refuses_every_bad_configuration_file(data):
-    config = data.draw(bad_experiments())
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "bad.toml"
-        path.write_bytes(data.draw(damaged_files(config)))
-        _refused_cleanly(["run", str(path), "--out", str(Path(tmp) / "out")], "run: configuration file", Path(tmp))
-
-
 @st.composite
 def bad_sweeps(draw) -> dict:
     """A sweep file with one defect in its base, its axes or its size."""
@@ -200,14 +190,16 @@ def bad_sweeps(draw) -> dict:
                                            "axes": {"plant.mass_scale": {"uniform": [0.5, 1]}}}}
 
 
+@pytest.mark.parametrize("command, contents, kind", [("run", bad_experiments, "configuration file"),
+                                                     ("sweep", bad_sweeps, "sweep file")])
 @EXAMPLES
-@given(st.data())
-def test_sweep_refuses_every_bad_sweep_file(data):
-    sweep = data.draw(bad_sweeps())
+@given(data=st.data())
+def test_every_bad_file_is_refused(command, contents, kind, data):
+    """`nnsmc run` on a bad configuration file, `nnsmc sweep` on a bad sweep file."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bad.toml"
-        path.write_bytes(data.draw(damaged_files(sweep)))
-        _refused_cleanly(["sweep", str(path), "--out", str(Path(tmp) / "out")], "sweep: sweep file", Path(tmp))
+        path.write_bytes(data.draw(damaged_files(data.draw(contents()))))
+        _refused_cleanly([command, str(path), "--out", str(Path(tmp) / "out")], f"{command}: {kind}", Path(tmp))
 
 
 SHORT_SWEEP = {"base": {"controller": "pd", "scenario": {"name": "hold", "duration_s": 0.1}}, "grid": {"seed": [0, 1]}}
