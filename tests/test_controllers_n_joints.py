@@ -5,6 +5,8 @@ reference, per-joint options of the wrong length refused."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -103,10 +105,39 @@ def test_paper_presets_on_another_arm_need_the_gains():
     assert ctrl.options.kp == (5.0,) * 7 and ctrl.options.learning_order == "learn_first"
 
 
-def test_three_joint_arms_keep_their_tuned_defaults():
+def test_the_arms_of_the_presets_keep_them_and_any_other_takes_the_rule():
     for robot in (nnsmc.default_robot(), nnsmc.robots.builtin_robot("puma560")):
         assert nnsmc.make_controller("pd", robot).options.kp == TUNED_3["kp"]
+        assert nnsmc.make_controller("cnnsmc", robot).options.nominal_inertia == "constant"
     assert nnsmc.make_controller("cnnsmc").options.nominal_pose_rad == (0.5, 0.5, 0.5)
+    other = replace(nnsmc.default_robot(), name="custom")      # a 3-joint arm the presets were not tuned on
+    assert nnsmc.make_controller("pd", other).options.kp == gain_rule.pd_gains(other, 0.002)["kp"]
+    assert nnsmc.make_controller("cnnsmc", other).options.kp == tuple(gain_rule.bandwidth(other, 0.002) / 2.0)
+    assert nnsmc.make_controller("cnnsmc", other, preset="paper").options.kp == (100.0, 100.0, 100.0)
+
+
+def test_the_rule_takes_the_input_matrix_from_the_model_and_slows_learning_by_the_coupling():
+    robot = ROBOTS[7]
+    m = gain_rule.nominal_inertia(robot)
+    assert gain_rule.coupling(robot, centralized=True, simplified=False) == pytest.approx(1.0, rel=1e-9)
+    for name in ("cnnsmc", "dnnsmc"):           # the planar arm's inertia varies little: the paper's constant
+        assert gain_rule.coupling(ROBOTS[2], centralized=name == "cnnsmc", simplified=False,
+                                  nominal_inertia="constant") <= gain_rule.KAPPA_CONSTANT
+        assert nnsmc.make_controller(name, ROBOTS[2]).options.nominal_inertia == "constant"
+    for name in NN:
+        centralized, simplified = name in ("cnnsmc", "scnnsmc"), name.startswith("s")
+        options = nnsmc.make_controller(name, robot).options
+        kappa = gain_rule.coupling(robot, centralized=centralized, simplified=simplified)
+        if simplified:
+            assert options.identity_inertia == m.min()
+            np.testing.assert_allclose(options.d, 2.0 * np.array(options.kp) * 2.0 * m / m.min(), rtol=1e-12)
+        else:                                    # this chain's constant kappa is above KAPPA_CONSTANT
+            assert options.nominal_inertia == "configuration"
+            if not centralized:
+                assert kappa > 1.5             # the diagonal misses the coupling of this chain
+        tuned = nnsmc.make_controller(name).options
+        assert gain_rule.learning_signal(options.kp, options.kv, options.d, options.eta) == pytest.approx(
+            gain_rule.ETA_FRACTION / kappa**2 * gain_rule.learning_signal(tuned.kp, tuned.kv, tuned.d, tuned.eta))
 
 
 def test_the_rule_reproduces_the_3_joint_bandwidths_and_places_critical_poles():
@@ -119,10 +150,8 @@ def test_the_rule_reproduces_the_3_joint_bandwidths_and_places_critical_poles():
     np.testing.assert_allclose(np.square(pd.kd), 4.0 * m * np.array(pd.kp), rtol=1e-12)   # zeta = 1
     ctc = nnsmc.make_controller("ctc", robot).options
     np.testing.assert_allclose(np.square(ctc.kd), 4.0 * np.array(ctc.kp), rtol=1e-12)
-    nn = nnsmc.make_controller("cnnsmc", robot).options
-    signal = gain_rule.learning_signal(nn.kp, nn.kv, nn.d, nn.eta)
-    tuned = nnsmc.make_controller("cnnsmc").options
-    assert signal == pytest.approx(gain_rule.ETA_FRACTION * gain_rule.learning_signal(tuned.kp, tuned.kv, tuned.d, tuned.eta))
+    adaptive = nnsmc.make_controller("adaptive", robot).options      # Kv r: stiffness kv lam, damping kv
+    np.testing.assert_allclose(np.square(adaptive.kv), 4.0 * m * np.multiply(adaptive.kv, adaptive.lam), rtol=1e-12)
 
 
 @pytest.mark.parametrize("n", ROBOTS)

@@ -16,97 +16,7 @@ import nnsmc
 from nnsmc.errors import ConfigError, NnsmcWarning
 from nnsmc.loading import _mujoco_engine, _pinocchio_engine, load_robot, verify_against_engines
 
-# A 4-joint MJCF arm: quat and euler placements, a joint pos off the body origin, an oblique axis, a
-# slide, full and rotated inertias, a massive side body (a fixed branch merged into link 2), a
-# massive tool body behind the last joint with a site, every limit convention (gear * ctrlrange,
-# forcerange, actuatorfrcrange, none) and the speed-limit numeric.
-ARM4_XML = """<mujoco model="arm4">
-  <compiler angle="radian" autolimits="true"/>
-  <option gravity="0 0 -9.81"/>
-  <worldbody>
-    <body name="base" pos="0 0 0.05">
-      <body name="l1" pos="0 0 0.1" quat="0.96 0 0 0.28">
-        <joint name="j1" axis="0 0 1" range="-2.5 2.5" armature="0.05" damping="0.4" frictionloss="0.3"/>
-        <inertial pos="0.01 0.02 0.15" mass="3" fullinertia="0.05 0.06 0.02 0.001 -0.002 0.003"/>
-        <body name="l2" pos="0.05 0 0.3" euler="1.2 0.1 -0.3">
-          <joint name="j2" pos="0.02 0.01 0" axis="0.6 0 0.8" range="-1.5 1.5" armature="0.02" damping="0.2"/>
-          <inertial pos="0.2 0 0.01" quat="0.9 0.1 0.2 0.3" mass="2" diaginertia="0.01 0.04 0.045"/>
-          <body name="counterweight" pos="-0.1 0 0" euler="0.3 0 0">
-            <inertial pos="0 0.01 0" mass="0.7" diaginertia="0.001 0.002 0.0025"/>
-          </body>
-          <body name="l3" pos="0.4 0 0" quat="0.7 0.7 0 0">
-            <joint name="j3" type="slide" axis="1 0 0" range="-0.1 0.2" damping="3"/>
-            <inertial pos="0.1 0 0" mass="1.2" fullinertia="0.002 0.01 0.011 0.0002 0 -0.0003"/>
-            <body name="l4" pos="0.25 0.01 0" euler="0 0.4 0.2">
-              <joint name="j4" pos="0 0 0.03" axis="0 1 0" range="-2 2" frictionloss="0.1" actuatorfrcrange="-15 15"/>
-              <inertial pos="0.05 0 0" mass="0.8" fullinertia="0.001 0.002 0.0025 0 0.0001 0"/>
-              <body name="tool" pos="0.1 0 0.02" quat="0.5 0.5 0.5 0.5">
-                <inertial pos="0 0 0.03" mass="0.4" diaginertia="0.0004 0.0004 0.0002"/>
-                <site name="tcp" pos="0 0 0.08"/>
-              </body>
-            </body>
-          </body>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <motor name="m1" joint="j1" gear="50" ctrlrange="-2 2"/>
-    <motor joint="j2" ctrlrange="-80 80" forcerange="-60 60"/>
-    <motor joint="j3" ctrlrange="-200 200"/>
-  </actuator>
-  <custom><numeric name="speed_limit_rad_s" data="3 4 0.5 6"/></custom>
-</mujoco>
-"""
-
-# A 4-joint URDF arm: rpy origins, a continuous joint on an oblique axis, a prismatic joint, rotated
-# inertials with products of inertia, missing mesh files, a massive tool link and a massless tcp link
-# behind fixed joints.
-ARM4_URDF = """<robot name="arm4u">
-  <link name="base_link"/>
-  <joint name="a1" type="revolute"><parent link="base_link"/><child link="u1"/>
-    <origin xyz="0 0 0.2" rpy="0 0 0.3"/><axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" effort="120" velocity="2.5"/><dynamics damping="0.5" friction="0.2"/></joint>
-  <link name="u1"><inertial><origin xyz="0 0.01 0.1" rpy="0.2 0.1 0"/><mass value="4"/>
-    <inertia ixx="0.05" iyy="0.06" izz="0.03" ixy="0.002" ixz="-0.001" iyz="0.003"/></inertial>
-    <visual><geometry><mesh filename="package://nowhere/u1.stl"/></geometry></visual>
-    <collision><geometry><mesh filename="meshes/u1_collision.stl"/></geometry></collision></link>
-  <joint name="a2" type="continuous"><parent link="u1"/><child link="u2"/>
-    <origin xyz="0.1 0 0.3" rpy="1.5708 0 0"/><axis xyz="0 0.6 0.8"/><limit effort="90" velocity="3"/></joint>
-  <link name="u2"><inertial><origin xyz="0.2 0 0" rpy="0 0.3 0.1"/><mass value="2.5"/>
-    <inertia ixx="0.01" iyy="0.05" izz="0.052" ixy="-0.001" ixz="0.002" iyz="0"/></inertial></link>
-  <joint name="a3" type="prismatic"><parent link="u2"/><child link="u3"/>
-    <origin xyz="0.4 0 0" rpy="0 0.5 0.2"/><axis xyz="1 0 0"/><limit lower="-0.1" upper="0.3" effort="300" velocity="0.4"/></joint>
-  <link name="u3"><inertial><origin xyz="0.05 0.01 0" rpy="0.1 0 0"/><mass value="1.1"/>
-    <inertia ixx="0.002" iyy="0.008" izz="0.009" ixy="0.0001" ixz="0" iyz="0.0002"/></inertial></link>
-  <joint name="a4" type="revolute"><parent link="u3"/><child link="u4"/>
-    <origin xyz="0.2 0 0.05" rpy="-0.3 0.2 0.1"/><axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="30" velocity="5"/></joint>
-  <link name="u4"><inertial><origin xyz="0 0 0.04"/><mass value="0.6"/>
-    <inertia ixx="0.001" iyy="0.0012" izz="0.0008" ixy="0" ixz="0.0001" iyz="0"/></inertial></link>
-  <joint name="flange" type="fixed"><parent link="u4"/><child link="tool"/><origin xyz="0 0 0.1" rpy="0 1.5708 0"/></joint>
-  <link name="tool"><inertial><origin xyz="0.02 0 0" rpy="0 0 0.4"/><mass value="0.5"/>
-    <inertia ixx="0.0005" iyy="0.0006" izz="0.0007" ixy="0.00005" ixz="0" iyz="0"/></inertial></link>
-  <joint name="tcp_joint" type="fixed"><parent link="tool"/><child link="tcp"/><origin xyz="0 0 0.05"/></joint>
-  <link name="tcp"/>
-</robot>
-"""
-
-ARM2_XML = """<mujoco model="arm2">
-  <worldbody>
-    <body name="l1" pos="0 0 0.1" euler="0.1 0.2 0.3">
-      <joint name="j1" axis="0 0.6 0.8" pos="0.05 0 0" armature="0.1" damping="0.3" range="-1 1"/>
-      <inertial pos="0.1 0.02 0" mass="2" fullinertia="0.1 0.2 0.25 0.01 0.0 0.02"/>
-      <body name="l2" pos="0.3 0 0" quat="0.9 0.1 0.3 0.2">
-        <joint name="j2" type="slide" axis="1 0 0" range="-0.2 0.2"/>
-        <inertial pos="0 0.1 0" mass="1" diaginertia="0.01 0.02 0.015"/>
-        <site name="tip" pos="0 0 0.2"/>
-      </body>
-    </body>
-  </worldbody>
-  <actuator><motor joint="j1" gear="2" ctrlrange="-10 10"/><motor joint="j2" ctrlrange="-40 40"/></actuator>
-  <custom><numeric name="speed_limit_rad_s" data="3 1"/></custom>
-</mujoco>
-"""
+from _helpers import ARM2_XML, ARM3_URDF, ARM4_URDF, ARM4_XML
 
 ARM2_URDF = """<robot name="arm2u">
   <link name="base"/>
@@ -124,27 +34,6 @@ ARM2_URDF = """<robot name="arm2u">
 </robot>
 """
 
-# Three revolute joints with every link frame parallel to the base at q = 0 (the shape the 3-joint
-# kernels take), a rotated inertial and a fixed tool link.
-ARM3_URDF = """<robot name="arm3">
-  <link name="base"/>
-  <joint name="waist" type="revolute"><parent link="base"/><child link="a"/><origin xyz="0 0 0.1"/>
-    <axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="100" velocity="3"/><dynamics damping="1"/></joint>
-  <link name="a"><inertial><origin xyz="0 0 0.2" rpy="INERTIAL_RPY"/><mass value="5"/>
-    <inertia ixx="0.1" iyy="0.12" izz="0.05" ixy="0.01" ixz="0" iyz="0.005"/></inertial></link>
-  <joint name="shoulder" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0 0 0.4"/>
-    <axis xyz="0 -1 0"/><limit lower="-1.5" upper="2" effort="80" velocity="3"/></joint>
-  <link name="b"><inertial><origin xyz="0.2 0.05 0" rpy="0 0 0.3"/><mass value="3"/>
-    <inertia ixx="0.01" iyy="0.05" izz="0.05" ixy="0.001" ixz="0.002" iyz="0"/></inertial></link>
-  <joint name="elbow" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0.4 0.1 0"/>
-    <axis xyz="0 1 0"/><limit lower="-2.5" upper="2.5" effort="40" velocity="4"/></joint>
-  <link name="c"><inertial><origin xyz="0.15 0 0"/><mass value="1.5"/>
-    <inertia ixx="0.002" iyy="0.02" izz="0.02" ixy="0" ixz="0.001" iyz="0"/></inertial></link>
-  <joint name="flange" type="fixed"><parent link="c"/><child link="tool"/><origin xyz="0.35 0 0.02"/></joint>
-  <link name="tool"><inertial><origin xyz="0.02 0 0"/><mass value="0.4"/>
-    <inertia ixx="0.0004" iyy="0.0003" izz="0.0003" ixy="0" ixz="0" iyz="0"/></inertial></link>
-</robot>
-"""
 
 
 def write(tmp_path: Path, name: str, text: str) -> Path:

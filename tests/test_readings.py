@@ -1,6 +1,7 @@
 """The reading options of the four controllers (docs/CONTROLLERS.md): output scaling per block, input
-normalisation, the order of learning and control, the acceleration estimate; each option's effect,
-and options without effect refused."""
+normalisation, the order of learning and control, the acceleration estimate, the input matrix (a
+configuration nominal inertia, the simplified laws' identity unit); each option's effect, and options
+without effect refused."""
 
 from __future__ import annotations
 
@@ -119,6 +120,12 @@ def test_acceleration_estimate_raw_or_filtered(acceleration, expected):
     ("cnnsmc", {"learning": False, "learning_order": "learn_first"}, "'learning_order' has no effect"),
     ("dnnsmc", {"acceleration": "raw", "accel_cutoff_hz": 20.0}, "'accel_cutoff_hz' has no effect with acceleration = 'raw'"),
     ("scnnsmc", {"nominal_pose_rad": (0.1, 0.2, 0.3)}, "'nominal_pose_rad' has no effect with a simplified"),
+    ("sdnnsmc", {"nominal_inertia": "configuration"}, "'nominal_inertia' has no effect with a simplified"),
+    ("cnnsmc", {"identity_inertia": 0.5}, "'identity_inertia' has no effect with a full controller"),
+    ("dnnsmc", {"nominal_inertia": "configuration", "nominal_pose_rad": (0.1, 0.2, 0.3)},
+     "'nominal_pose_rad' has no effect with nominal_inertia = 'configuration'"),
+    ("cnnsmc", {"nominal_inertia": "exact"}, "nominal_inertia must be one of"),
+    ("scnnsmc", {"identity_inertia": 0.0}, "identity_inertia must be > 0"),
     ("cnnsmc", {"learning_order": "later"}, "learning_order must be one of"),
     ("cnnsmc", {"acceleration": "exact"}, "acceleration must be one of"),
     ("cnnsmc", {"output_scale": (1.0, 2.0, 3.0)}, "output_scale must have 2 elements"),
@@ -143,3 +150,34 @@ def test_presets_carry_their_reading():
     assert paper.eta == si.eta == (1e-8,) * 3
     tanh = nnsmc.make_controller("cnnsmc", output_activation="tanh").options
     assert tanh.output_scale == (1000.0, 1000.0)
+
+
+@pytest.mark.parametrize("name", ["cnnsmc", "dnnsmc"])
+def test_a_configuration_inertia_is_the_nominal_m_at_each_measured_q(name):
+    """nominal_inertia = "configuration": Mhat is M(q) of the nominal model (its diagonal for the
+    decentralized law) at the sample's q, in the compiled kernel and the NumPy reference alike."""
+    robot = nnsmc.default_robot()
+    compiled = nnsmc.make_controller(name, nominal_inertia="configuration", seed=4)
+    reference = nnsmc.make_controller(name, nominal_inertia="configuration", seed=4)
+    constant = nnsmc.make_controller(name, seed=4)
+    for x in zip(*_inputs(8, n=6)):
+        u = compiled.step(*x)
+        np.testing.assert_allclose(reference.reference_step(*x), u, rtol=1e-9, atol=1e-9 * np.abs(u).max())
+        m = nnsmc.mass_matrix(robot, x[0])
+        expected = m if name == "cnnsmc" else np.diag(np.diag(m))
+        np.testing.assert_allclose(compiled.m_hat, expected, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(reference.m_hat, expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(compiled.state, reference.state, rtol=1e-9, atol=1e-12)
+    assert not np.allclose(constant.m_hat, compiled.m_hat)      # the constant Mhat stays at the nominal pose
+    np.testing.assert_array_equal(constant.m_hat, nnsmc.make_controller(name).m_hat)
+
+
+@pytest.mark.parametrize("name", ["scnnsmc", "sdnnsmc"])
+def test_the_identity_inertia_scales_the_simplified_law(name):
+    """identity_inertia mu: the input matrix is mu I, so the first torque (before any learning reaches
+    the law, control_first) is mu times the SI identity's."""
+    unit = nnsmc.make_controller(name, seed=5)
+    scaled = nnsmc.make_controller(name, seed=5, identity_inertia=0.3)
+    np.testing.assert_array_equal(scaled.m_hat, 0.3 * np.eye(3))
+    x = [a[0] for a in _inputs(9)]
+    np.testing.assert_allclose(scaled.step(*x), 0.3 * unit.step(*x), rtol=1e-12)

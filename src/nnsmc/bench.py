@@ -31,7 +31,7 @@ import numpy as np
 
 from ._jit import kernel
 from .controllers import controller_names, make_controller
-from .controllers._nnsmc_kernel import nnsmc_step
+from .controllers.compiled import controller_step
 from .plant import AnalyticPlant
 from .result import SERIES
 from .robot import Robot
@@ -64,16 +64,17 @@ def _empty_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
 
 
 @kernel
-def _repeated_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau, n: int) -> None:
+def _repeated_step(kind, mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau, n: int) -> None:
     for _ in range(n):
-        nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
+        controller_step(kind, mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau)
 
 
 def step_anatomy(ctrl, inputs: tuple[np.ndarray, ...], repeats: int) -> dict[str, float]:
     """Where a neural-network step's time goes: the call from Python of an empty compiled function
     with the same arguments (plus the output array), and the step's own compute inside a compiled
     loop (median of 20 blocks of `repeats` // 20 steps)."""
-    mem = ctrl.mem.copy()
+    kind, own_mem, par, nominal = ctrl.compiled()
+    mem = own_mem.copy()
     n = ctrl.robot.n_joints
 
     def floor(q, qd, q_ref, qd_ref, qdd_ref):
@@ -83,7 +84,7 @@ def step_anatomy(ctrl, inputs: tuple[np.ndarray, ...], repeats: int) -> dict[str
 
     floor(*(x[0] for x in inputs))
     call = percentiles_us(time_steps(floor, inputs, repeats))["median_us"]
-    args = (mem, *(x[len(x) // 2].copy() for x in inputs), np.empty(n))
+    args = (kind, mem, par, nominal, (0.0,) * n, *(x[len(x) // 2].copy() for x in inputs), np.empty(n))
     block = max(1, repeats // 20)
     _repeated_step(*args, 1)
     compute = np.median([_wall(lambda: _repeated_step(*args, block)) for _ in range(20)]) / block * 1e6

@@ -9,7 +9,8 @@ header's B, H and m:
 
     [0, N_PAR)                  header: the parameters that are not per joint (indices P_* below)
     KP, KV, D, ETA + (0..n-1)   per-joint gains
-    MHAT + (0..n^2-1)           Mhat, row-major
+    MHAT + (0..n^2-1)           Mhat, row-major (rewritten each period by `configuration_inertia`
+                                when the header's P_CONFIGURATION is set)
     [W_HIDDEN, W_OUT)           w_hidden, stored (B, I + 1, H): the transpose of nn.py's (B, H, I + 1)
     [W_OUT, FILTER)             w_out, stored (B, H + 1, O): the transpose of nn.py's (B, O, H + 1)
     FILTER + (0..n-1)           previous measured velocity
@@ -27,15 +28,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _vecn as vn
 from .._jit import inline_kernel, kernel
+from ..dynamics import _frames, _mass_frames, _model
 from ._screen import finite, hold, keep
 
 # indices into the header, mem[:N_PAR]
 P_XSCALE = 0                   # 3 values: divisors of q, qd, q_ref - q
 P_OUT_SCALE = 3                # 2 values: scale of the position block N_p, of the velocity block N_v
 (P_ACCEL_GAIN, P_TS, P_LINEAR, P_LEARNING, P_LEARN_FIRST, P_BLOCKS, P_HIDDEN,
- P_PER_BLOCK) = range(5, 13)
-N_PAR = 13
+ P_PER_BLOCK, P_CONFIGURATION) = range(5, 14)
+N_PAR = 14
 
 
 def filter_size(n_joints: int) -> int:
@@ -59,6 +62,26 @@ def mem_layout(n_blocks: int, n_hidden: int, per_block: int):
     work = held + n + 1
     size = work + (n_in + 1) + (n_hidden + 1) + n_out + n_hidden + 4 * n
     return kp, kp + n, kp + 2 * n, kp + 3 * n, mhat, w_hidden, w_out, filt, held, work, size
+
+
+@kernel
+def configuration_inertia(mem, nominal, like, q) -> None:
+    """Mhat = M(q) of the nominal model at the measured q (its diagonal for a decentralized law),
+    written into mem for the step that follows; a non-finite q leaves Mhat as it was (the step holds
+    its torque). `like`, a joint tuple, gives n."""
+    for j in range(len(like)):
+        if not np.isfinite(q[j]):
+            return
+    par = mem[:N_PAR]
+    n = len(like)
+    p_mhat = mem_layout(int(par[P_BLOCKS]), int(par[P_HIDDEN]), int(par[P_PER_BLOCK]))[4]
+    qt = vn.of(like, q)
+    arm = _model(nominal, like)
+    m = _mass_frames(arm, _frames(arm, qt), qt)
+    centralized = int(par[P_PER_BLOCK]) == n
+    for r in range(n):
+        for c in range(n):
+            mem[p_mhat + n * r + c] = m[n * r + c] if centralized or r == c else 0.0
 
 
 @inline_kernel

@@ -4,8 +4,8 @@ A controller is built by `make_controller(name, robot=None, seed=0, **options)` 
 robot model (never the plant's), runs at a fixed sampling time, and is called once per sample:
 `step(q, qd, q_ref, qd_ref, qdd_ref) -> tau`, all float64 arrays of shape (n,) for an arm of n joints,
 tau in N m, with the measured position and the estimated velocity. Per-joint options left unset are
-filled when the controller is built, for its robot (`resolve`): the tuned 3-joint values on a 3-joint
-arm, the default-gain rule (gain_rule.py) on any other. It may keep internal state; `reset()` restores the
+filled when the controller is built, for its robot (`resolve`): the tuned 3-joint values on the arms
+they were tuned on (PRESET_ARMS), the default-gain rule (gain_rule.py) on any other. It may keep internal state; `reset()` restores the
 state it had when built (same seed, same weights). A law that needs the time between samples uses
 `period_s` (the nominal sample time, unless `set_period` gave the period measured in a real-time run).
 
@@ -199,12 +199,23 @@ def _as_input(name: str, value: Any, shape: tuple[int]) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=np.float64)
 
 
+# The arms the tuned presets and defaults were found and checked on (docs/TUNING.md); every other arm,
+# of any number of joints, takes the default-gain rule (gain_rule.py, docs/CONTROLLERS.md).
+PRESET_ARMS = ("direct-drive", "puma560")
+
+
+def has_presets(robot: Robot) -> bool:
+    """Whether the tuned 3-joint presets are this robot's defaults: a 3-joint arm named in PRESET_ARMS."""
+    return robot.n_joints == 3 and robot.name in PRESET_ARMS
+
+
 def fill_per_joint(options: Any, robot: Robot, names: tuple[str, ...], tuned_3: Mapping[str, Any],
                    rule: Callable[[], Mapping[str, Any]]) -> Any:
-    """`options` with each per-joint option of `names` left as None taken from tuned_3 (a 3-joint
-    arm) or rule() (any other), each checked to be n values > 0 (a number: one for every joint)."""
+    """`options` with each per-joint option of `names` left as None taken from tuned_3 (an arm with
+    presets, has_presets) or rule() (any other), each checked to be n values > 0 (a number: one for
+    every joint)."""
     n = robot.n_joints
-    source = tuned_3 if n == 3 else None
+    source = tuned_3 if has_presets(robot) else None
     values = {}
     for name in names:
         value = getattr(options, name)

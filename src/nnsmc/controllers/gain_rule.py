@@ -1,8 +1,9 @@
-"""The default-gain rule of every controller on an arm other than the 3-joint ones (docs/CONTROLLERS.md).
+"""The default-gain rule of every controller on an arm without tuned presets (docs/CONTROLLERS.md).
 
-The tuned defaults and presets of the controllers are for the 3-joint arms (direct-drive, puma560;
-docs/TUNING.md) and stay theirs for any 3-joint robot. For an arm of n != 3 joints the values left
-unset come from one per-joint bandwidth w_j (rad/s), taken from the nominal model:
+The tuned defaults and presets of the controllers are for the 3-joint arms they were tuned and checked
+on (direct-drive, puma560: base.PRESET_ARMS; docs/TUNING.md). On any other arm, of any number of
+joints, the values left unset come from one per-joint bandwidth w_j (rad/s), taken from the nominal
+model:
 
     M_jj  = diag M(q_mid)_j,  q_mid the middle of the position limits      (kg m^2)
     w_j   = min( sqrt(tau_max_j / (M_jj E_SAT)),  W_TS / Ts )             (rad/s)
@@ -15,10 +16,15 @@ design (kp = 2500, 2500, 900). Each law then places its poles at w_j (critical d
     PD         kp = M_jj w^2,   kd = 2 M_jj w                  (N m/rad, N m s/rad)
     CTC        kp = w^2,        kd = 2 w                       (1/s^2, 1/s)
     SMC        lam = w,  kd = M_jj w,  k = K_FRACTION tau_max   (s decays at w on the surface)
-    adaptive   lam = w,  kv = M_jj w;  f, g, hidden as on the 3-joint arm
-    NNSMC      kv = 1,  kp = w / 2 (the surface e_dot + (w/2) e),  d = 2 w  (d = 2 M_jj w for the
-               simplified laws, whose input matrix is the identity),
-               eta_j = ETA_FRACTION L / (|(kp_j, kv_j)| kp_j d_j)
+    adaptive   lam = w / 2,  kv = 2 M_jj w (Kv r a PD of stiffness M_jj w^2, damping 2 M_jj w);
+               f, g, hidden as on the 3-joint arm
+    NNSMC      kv = 1,  kp = w / 2 (the surface e_dot + (w/2) e),  d = 2 w  (d = 2 (M_jj / mu) w for
+               the simplified laws, whose input matrix is mu I),
+               eta_j = ETA_FRACTION L / (kappa^2 |(kp_j, kv_j)| kp_j d_j);
+               the full laws keep the paper's constant Mhat = M(q_mid) (or its diagonal) where its
+               kappa <= KAPPA_CONSTANT, and take M(q) (its diagonal) at the measured q elsewhere
+               (nominal_inertia = "configuration"); the simplified ones mu = min_j M_jj
+               (identity_inertia)
 
 so that, with the network's estimate exact, the law is a PD of stiffness M_jj w^2 and damping
 2 M_jj w (critical) about the reference. L is the learning-signal magnitude of the controller's tuned
@@ -27,6 +33,16 @@ so that, with the network's estimate exact, the law is a PD of stiffness M_jj w^
 L is its mean over the preset's joints. ETA_FRACTION = 0.1: at the full magnitude the networks
 diverge on the test arms of 2 and 7 joints (the rule's surface, w / 2 = 12..25 1/s, is far steeper
 than the presets' 1.7..9 1/s); a tenth holds them (tests/test_controllers_n_joints.py).
+
+kappa, the coupling factor, is the median over N_POSES poses drawn uniformly in the position limits
+(seeded) of the largest eigenvalue of M(q)^-1 Mhat(q), Mhat the law's input matrix at q: 1 for the
+centralized law with a configuration inertia on its exact nominal model, above 1 where a constant,
+the diagonal or mu I misses the arm's variation or coupling. KAPPA_CONSTANT = 2 is the stability
+condition of time-delay estimation, |I - M^-1 Mhat| < 1, i.e. eig(M^-1 Mhat) in (0, 2): the error of
+an estimate made with Mhat does not grow from one sample to the next.
+A change dN of the network's estimate changes the learning signal by -Kv M^-1 Mhat Kv^-1 dN (the
+estimate also stands in for dB u, Eq. 12), so a learning rate safe at kappa = 1 is kappa times too
+fast along the most coupled direction, whose error then also feeds kappa times back.
 """
 
 from __future__ import annotations
@@ -40,6 +56,8 @@ E_SAT_RAD = 0.1        # position error at which the stiffness M_jj w^2 reaches 
 W_TS = 0.1             # the cap on w Ts
 K_FRACTION = 0.01      # SMC switching gain, a fraction of the torque limit
 ETA_FRACTION = 0.1     # NNSMC learning rate, a fraction of the 3-joint presets' learning-signal magnitude
+N_POSES = 64           # poses of the coupling factor's median
+KAPPA_CONSTANT = 2.0   # the largest coupling factor at which the rule keeps the paper's constant Mhat
 
 
 def nominal_inertia(robot: Robot) -> np.ndarray:
@@ -70,7 +88,7 @@ def smc_gains(robot: Robot, sample_time_s: float) -> dict[str, tuple[float, ...]
 
 def adaptive_gains(robot: Robot, sample_time_s: float) -> dict[str, tuple[float, ...]]:
     m, w = nominal_inertia(robot), bandwidth(robot, sample_time_s)
-    return {"lam": _t(w), "kv": _t(m * w)}
+    return {"lam": _t(w / 2.0), "kv": _t(2.0 * m * w)}
 
 
 def learning_signal(kp, kv, d, eta) -> float:
@@ -79,13 +97,47 @@ def learning_signal(kp, kv, d, eta) -> float:
     return float(np.mean(eta * np.hypot(kp, kv) * d * kp))
 
 
-def nnsmc_gains(robot: Robot, sample_time_s: float, signal: float, *, simplified: bool) -> dict[str, tuple[float, ...]]:
-    """kp, kv, d, eta of the rule, eta from the preset's learning-signal magnitude `signal` (L)."""
+def identity_inertia(robot: Robot) -> float:
+    """mu = min_j M_jj, the simplified laws' input matrix mu I, kg m^2."""
+    return float(nominal_inertia(robot).min())
+
+
+def coupling(robot: Robot, *, centralized: bool, simplified: bool, nominal_inertia: str = "configuration") -> float:
+    """kappa = median over N_POSES seeded poses q of max eig(M(q)^-1 Mhat(q)), Mhat the law's input
+    matrix at q: M (centralized) or diag M (decentralized) at q ("configuration") or at the middle of
+    the limits ("constant"), mu I (simplified)."""
+    low, high = robot.position_limits_rad.T
+    poses = np.random.default_rng(0).uniform(low, high, (N_POSES, robot.n_joints))
+    mu = identity_inertia(robot)
+    middle = mass_matrix(robot, robot.position_limits_rad.mean(axis=1))
+    largest = []
+    for q in poses:
+        m = mass_matrix(robot, q)
+        nominal = m if nominal_inertia == "configuration" else middle
+        m_hat = mu * np.eye(robot.n_joints) if simplified else nominal if centralized else np.diag(np.diag(nominal))
+        largest.append(np.linalg.eigvals(np.linalg.solve(m, m_hat)).real.max())
+    return float(np.median(largest))
+
+
+def nnsmc_gains(robot: Robot, sample_time_s: float, signal: float, *, centralized: bool,
+                simplified: bool) -> dict[str, object]:
+    """kp, kv, d, eta and the input matrix's reading of the rule, eta from the preset's
+    learning-signal magnitude `signal` (L)."""
     w = bandwidth(robot, sample_time_s)
     kv = np.ones_like(w)
     kp = w / 2.0
-    d = 2.0 * w * (nominal_inertia(robot) if simplified else 1.0)
-    return {"kp": _t(kp), "kv": _t(kv), "d": _t(d), "eta": _t(ETA_FRACTION * signal / (np.hypot(kp, kv) * kp * d))}
+    mu = identity_inertia(robot)
+    d = 2.0 * w * (nominal_inertia(robot) / mu if simplified else 1.0)
+    if simplified:
+        reading = {"identity_inertia": mu}
+        kappa = coupling(robot, centralized=centralized, simplified=True)
+    else:
+        kappa = coupling(robot, centralized=centralized, simplified=False, nominal_inertia="constant")
+        reading = {"nominal_inertia": "constant" if kappa <= KAPPA_CONSTANT else "configuration"}
+        if reading["nominal_inertia"] == "configuration":
+            kappa = coupling(robot, centralized=centralized, simplified=False)
+    eta = ETA_FRACTION * signal / (kappa * kappa * np.hypot(kp, kv) * kp * d)
+    return {"kp": _t(kp), "kv": _t(kv), "d": _t(d), "eta": _t(eta), **reading}
 
 
 def _t(x: np.ndarray) -> tuple[float, ...]:

@@ -72,7 +72,8 @@ def _screened_smc_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.
 @dataclass(frozen=True)
 class CTCOptions:
     """Outer-loop gains in acceleration units: kp (1/s^2) and kd (1/s) per joint, > 0. Unset: on a
-    3-joint arm CTC_TUNED_3 (`nnsmc tune`, docs/TUNING.md), on any other the rule (gain_rule.py)."""
+    preset arm (base.has_presets) CTC_TUNED_3 (`nnsmc tune`, docs/TUNING.md), on any other the rule
+    (gain_rule.py)."""
 
     kp: tuple[float, ...] | None = None
     kd: tuple[float, ...] | None = None
@@ -103,7 +104,7 @@ class ComputedTorque(KernelLaw):
 class SMCOptions:
     """lam (1/s): slope of the sliding surface s = (qd - qd_ref) + lam (q - q_ref); kd (N m s/rad):
     linear gain on s; k (N m): switching gain; phi (rad/s): boundary-layer width of sat(s / phi).
-    Unset: on a 3-joint arm SMC_TUNED_3 (`nnsmc tune`, docs/TUNING.md), on any other the rule
+    Unset: on a preset arm (base.has_presets) SMC_TUNED_3 (`nnsmc tune`, docs/TUNING.md), on any other the rule
     (gain_rule.py)."""
 
     lam: tuple[float, ...] | None = None

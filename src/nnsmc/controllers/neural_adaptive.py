@@ -138,7 +138,7 @@ class NeuralAdaptiveOptions:
     """lam (1/s) and kv (N m s/rad) per joint, > 0; hidden neurons; learning rates f (output layer)
     and g (hidden layer), > 0; kappa >= 0 (e-modification); init_range of the hidden weights (the
     output weights start at zero, as in the paper). kv, f, g: `nnsmc tune` (docs/TUNING.md). lam, kv
-    unset: on a 3-joint arm ADAPTIVE_TUNED_3, on any other the rule (gain_rule.py)."""
+    unset: on a preset arm (base.has_presets) ADAPTIVE_TUNED_3, on any other the rule (gain_rule.py)."""
 
     lam: tuple[float, ...] | None = None
     kv: tuple[float, ...] | None = None

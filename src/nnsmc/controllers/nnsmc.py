@@ -9,6 +9,9 @@ N = [N_p; N_v] is the network's estimate of Z = f + dB u + d (Eq. 12-14). Mhat i
   CNNSMC   the constant nominal inertia matrix M(q_nominal) (n x n) of the controller's own robot model;
   DNNSMC   diag(Jhat_k), Jhat_k = M(q_nominal)_kk: n independent single-axis laws (Eq. 25-34);
   SCNNSMC  the identity (Eq. 36-37);   SDNNSMC  1 per joint (Eq. 38-39).
+Beyond the paper, for arms whose inertia varies more than its direct-drive arm's (docs/CONTROLLERS.md):
+nominal_inertia "configuration" takes M(q) (its diagonal) of the nominal model at the measured q each
+period instead of the constant, and the simplified laws' identity is in units of identity_inertia.
 Centralized: one network, inputs (q, qd, q_ref - q) (3n), outputs N (2n). Decentralized: one network per
 joint, inputs (q_k, qd_k, q_ref_k - q_k) (3), outputs (N_p_k, N_v_k) (2). For an arm of n joints.
 
@@ -34,12 +37,13 @@ from ..nn import OUTPUT_ACTIVATIONS, forward, init_weights, learn
 from ..robot import Robot
 from . import _nnsmc_kernel as k
 from . import gain_rule
-from .base import Controller, register_controller
+from .base import Controller, has_presets, register_controller
 
 GAIN_FIELDS = ("kp", "kv", "d", "eta")
 READING_FIELDS = ("output_activation", "output_scale", "input_scale", "learning_order", "acceleration",
-                  "accel_cutoff_hz")
+                  "accel_cutoff_hz", "nominal_inertia", "identity_inertia")
 LEARNING_ORDERS = ("control_first", "learn_first")
+NOMINAL_INERTIAS = ("constant", "configuration")
 ACCELERATION_ESTIMATES = ("filtered", "raw")
 CONTROLLER_NNSMC = 1  # the kind in the compiled loop (_loop.py)
 
@@ -49,8 +53,10 @@ class NNSMCOptions:
     """Options of the four controllers (docs/CONTROLLERS.md). Values left as None come from `preset`
     ("tuned", "paper" or "paper-si"), then from the defaults below; an option given explicitly that
     has no effect in the resulting configuration is a ConfigError. The presets' gains are for the
-    3-joint arms; on an arm of n != 3 joints "tuned" takes kp, kv, d and eta from the default-gain
-    rule (gain_rule.py) and "paper" / "paper-si" only their reading (the gains must then be given).
+    3-joint arms; "tuned" holds on the arms it was tuned on (direct-drive, puma560: base.has_presets) and
+    takes kp, kv, d, eta and the input matrix's reading from the default-gain rule (gain_rule.py) on any
+    other; "paper" / "paper-si" keep only their reading on an arm of n != 3 joints (the gains must then
+    be given).
 
     Gains: kp, kv, d (n,) > 0: G = [Kp Kv] and D of Eq. (20) / (30); eta (3,) > 0: learning rate per
     joint (n: the arm's joints); hidden: hidden neurons per network (CNNSMC 60 in Eq. 23-24, 80 in Section 2.2; DNNSMC 5).
@@ -64,8 +70,12 @@ class NNSMCOptions:
         "learn_first" (the learning step, then u from the updated weights) (Fig. 1);
       acceleration "filtered" (backward difference of the estimated velocity, first-order low-pass
         at accel_cutoff_hz, default 40 Hz) or "raw" (the backward difference alone), for sigma_dot.
+      nominal_inertia "constant" (the paper: Mhat = M(nominal_pose_rad)) or "configuration" (Mhat =
+        M(q) of the nominal model at the measured q, each period); full controllers only;
+      identity_inertia mu > 0: the simplified laws' input matrix mu I, kg m^2 (default 1: SI units).
     nominal_pose_rad (n,): the pose whose M(q) gives the constant Mhat / Jhat_k (default 0.5 rad each
-    on a 3-joint arm, the middle of the position limits on any other; full controllers only); learning: False freezes the initial random weights; init_range: weights
+    on the preset arms, the middle of the position limits on any other; full controllers, constant
+    nominal inertia only); learning: False freezes the initial random weights; init_range: weights
     uniform in +-init_range.
     """
 
@@ -81,6 +91,8 @@ class NNSMCOptions:
     learning_order: str | None = None
     acceleration: str | None = None
     accel_cutoff_hz: float | None = None
+    nominal_inertia: str | None = None
+    identity_inertia: float | None = None
     nominal_pose_rad: tuple[float, ...] | None = None
     learning: bool = True
     init_range: float = 1.0
@@ -95,14 +107,15 @@ _PAPER_DECENTRALIZED = {"kp": (115.0, 150.0, 180.0), "kv": (25.0, 40.0, 20.0), "
 # the acceleration filtered at 40 Hz: the defaults of every option left open.
 SI_READING: dict[str, Any] = {"output_activation": "linear", "input_scale": (1.0, 1.0, 1.0),
                               "learning_order": "control_first", "acceleration": "filtered",
-                              "accel_cutoff_hz": 40.0}
+                              "accel_cutoff_hz": 40.0, "nominal_inertia": "constant", "identity_inertia": 1.0}
 _DEFAULT_OUTPUT_SCALE = {"linear": (1.0, 1.0), "tanh": (1000.0, 1000.0)}
 # The reading under which the published gains are used ("paper"), chosen by the reading search
 # (examples/study-readings*.toml, docs/RESULTS.md): inputs normalised, learning before control, the
 # raw acceleration, linear outputs scaled per block, with scales per network family (no common scale
 # serves both families' published learning rates).
 PAPER_READING: dict[str, Any] = {"output_activation": "linear", "input_scale": (1.0, 2.0, 0.1),
-                                 "learning_order": "learn_first", "acceleration": "raw"}
+                                 "learning_order": "learn_first", "acceleration": "raw",
+                                 "nominal_inertia": "constant", "identity_inertia": 1.0}
 PAPER_OUTPUT_SCALE = {"centralized": (3.0, 50.0), "decentralized": (1.0, 5.0)}
 
 
@@ -141,6 +154,15 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 
+# "tuned" on a built-in arm without presets: the default-gain rule's values but these, where the rule's
+# do not complete the `paper` scenario (docs/CONTROLLERS.md: on the Pelican the rule's learning rate
+# diverges SCNNSMC at the first payload step for seeds 0-3; 0.03 times it, the largest of 1, 0.3, 0.1,
+# 0.03 that completed seeds 0-3, is written to the last digit).
+ARM_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "pelican": {"scnnsmc": {"eta": (3.5800695378837714e-09, 1.0160275841529747e-07)}},
+}
+
+
 def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
     if value not in allowed:
         raise ConfigError(f"{name} must be one of {list(allowed)}, got {value!r}")
@@ -155,25 +177,33 @@ def _reject_without_effect(given: dict[str, Any], values: dict[str, Any], simpli
     if values["acceleration"] == "raw":
         unused.append(("accel_cutoff_hz", "acceleration = 'raw'"))
     if simplified:
-        unused.append(("nominal_pose_rad", "a simplified controller (its input matrix is the identity)"))
+        unused += [(n, "a simplified controller (its input matrix is the identity)")
+                   for n in ("nominal_pose_rad", "nominal_inertia")]
+    else:
+        unused.append(("identity_inertia", "a full controller (its input matrix is the nominal inertia)"))
+        if values["nominal_inertia"] == "configuration":
+            unused.append(("nominal_pose_rad", "nominal_inertia = 'configuration'"))
     for name, why in unused:
         if given.get(name) is not None:
             raise ConfigError(f"option {name!r} has no effect with {why}; remove it")
 
 
 def _preset_values(options: NNSMCOptions, controller: str, robot: Robot, sample_time_s: float,
-                   simplified: bool) -> dict[str, Any]:
-    """The preset's values for this arm: as written on a 3-joint arm; on any other, "tuned" with the
-    gains of the default-gain rule, "paper" / "paper-si" without gains (they must be given)."""
+                   centralized: bool, simplified: bool) -> dict[str, Any]:
+    """The preset's values for this arm. "tuned": as written on the arms it was tuned on (has_presets),
+    on any other the gains of the default-gain rule (and ARM_PRESETS' for a built-in arm). "paper" /
+    "paper-si": as written on a 3-joint arm, without gains on any other (they must be given)."""
     if options.preset not in PRESETS:
         raise ConfigError(f"preset must be one of {sorted(PRESETS)}, got {options.preset!r}")
     base = PRESETS[options.preset][controller]
     n = robot.n_joints
+    if options.preset == "tuned" and not has_presets(robot):
+        signal = gain_rule.learning_signal(*(base[name] for name in GAIN_FIELDS))
+        return {**base, **gain_rule.nnsmc_gains(robot, sample_time_s, signal, centralized=centralized,
+                                                simplified=simplified),
+                **ARM_PRESETS.get(robot.name, {}).get(controller, {})}
     if n == 3:
         return base
-    if options.preset == "tuned":
-        signal = gain_rule.learning_signal(*(base[name] for name in GAIN_FIELDS))
-        return {**base, **gain_rule.nnsmc_gains(robot, sample_time_s, signal, simplified=simplified)}
     missing = [name for name in GAIN_FIELDS if getattr(options, name) is None]
     if missing:
         raise ConfigError(f"preset {options.preset!r} holds the paper's gains of a 3-joint arm, and this arm has "
@@ -183,10 +213,10 @@ def _preset_values(options: NNSMCOptions, controller: str, robot: Robot, sample_
 
 
 def resolve_options(options: NNSMCOptions, controller: str, robot: Robot, sample_time_s: float, *,
-                    simplified: bool = False) -> NNSMCOptions:
+                    centralized: bool = True, simplified: bool = False) -> NNSMCOptions:
     """Fill values left as None from the controller's preset for this arm, then the defaults, and
     validate them."""
-    base = _preset_values(options, controller, robot, sample_time_s, simplified)
+    base = _preset_values(options, controller, robot, sample_time_s, centralized, simplified)
     n = robot.n_joints
     given = {f.name: getattr(options, f.name) for f in fields(options)}
     values = {name: base.get(name) if value is None else value for name, value in given.items()}
@@ -201,6 +231,8 @@ def resolve_options(options: NNSMCOptions, controller: str, robot: Robot, sample
     values["output_scale"] = as_tuple(vector("output_scale", values["output_scale"], 2, positive=True))
     values["input_scale"] = as_tuple(vector("input_scale", values["input_scale"], 3, positive=True))
     values["learning_order"] = _choice("learning_order", values["learning_order"], LEARNING_ORDERS)
+    values["nominal_inertia"] = _choice("nominal_inertia", values["nominal_inertia"], NOMINAL_INERTIAS)
+    values["identity_inertia"] = positive_float("identity_inertia", values["identity_inertia"])
     values["acceleration"] = _choice("acceleration", values["acceleration"], ACCELERATION_ESTIMATES)
     if values["acceleration"] == "raw":
         values["accel_cutoff_hz"] = None
@@ -208,7 +240,7 @@ def resolve_options(options: NNSMCOptions, controller: str, robot: Robot, sample
         values["accel_cutoff_hz"] = positive_float("accel_cutoff_hz", values["accel_cutoff_hz"]
                                                    if values["accel_cutoff_hz"] is not None else 40.0)
     if values["nominal_pose_rad"] is None:
-        values["nominal_pose_rad"] = 0.5 if n == 3 else robot.position_limits_rad.mean(axis=1)
+        values["nominal_pose_rad"] = 0.5 if has_presets(robot) else robot.position_limits_rad.mean(axis=1)
     values["nominal_pose_rad"] = as_tuple(per_joint("nominal_pose_rad", values["nominal_pose_rad"], n))
     values["init_range"] = finite_float("init_range", values["init_range"], low=0.0)
     _reject_without_effect(given, values, simplified)
@@ -237,17 +269,22 @@ class NNSMCController(Controller):
     Options = NNSMCOptions
     screens_inputs = True
     learned = ("w_hidden", "w_out")
-    state_options = ("hidden", "input_scale", "output_scale", "output_activation")
+    # options that give the arrays their meaning (the estimated Z = f + dB u + d depends on Mhat)
+    state_options = ("hidden", "input_scale", "output_scale", "output_activation", "nominal_inertia",
+                     "identity_inertia")
 
     def resolve(self, options: NNSMCOptions) -> NNSMCOptions:
-        return resolve_options(options, self.name, self.robot, self.sample_time_s, simplified=self.simplified)
+        return resolve_options(options, self.name, self.robot, self.sample_time_s, centralized=self.centralized,
+                               simplified=self.simplified)
 
     def __init__(self, robot, options: NNSMCOptions, **kwargs) -> None:
         super().__init__(robot, options, **kwargs)
         o = self.options
         n = robot.n_joints
         self.kp, self.kv, self.d, self.eta = (np.array(getattr(o, name)) for name in GAIN_FIELDS)
-        self.m_hat = self._input_matrix()
+        self._configuration = not self.simplified and o.nominal_inertia == "configuration"
+        self.nominal = robot.arrays
+        self._like = (0.0,) * n
         # block b drives joints blocks[b]; centralized: one block of all n joints
         self.blocks = np.arange(n).reshape((1, n) if self.centralized else (n, 1))
         n_blocks, per_block = self.blocks.shape
@@ -257,6 +294,9 @@ class NNSMCController(Controller):
         self.mem = np.zeros(size)
         self.par = self.mem[:w_hidden_at]     # the header and the per-joint gains
         self._set_parameters(n_blocks, per_block)
+        p_mhat = k.mem_layout(n_blocks, o.hidden, per_block)[4]
+        # Mhat of the latest period (constant, or rewritten each period with a configuration inertia)
+        self.m_hat = self.par[p_mhat:p_mhat + n * n].reshape(n, n)
         # views in nn.py's shapes of the kernel's transposed storage
         self.w_hidden = self.mem[w_hidden_at:w_out_at].reshape(n_blocks, 3 * per_block + 1, o.hidden).transpose(0, 2, 1)
         self.w_out = self.mem[w_out_at:filter_at].reshape(n_blocks, o.hidden + 1, 2 * per_block).transpose(0, 2, 1)
@@ -277,11 +317,12 @@ class NNSMCController(Controller):
         scratch = 3 * per_block + 2 * hidden + 2 * per_block + 2 + 4 * n_joints
         return 16.0 * (parameters + weights + k.filter_size(n_joints) + n_joints + 1 + scratch)
 
-    def _input_matrix(self) -> np.ndarray:
-        """Mhat of the law: nominal M, its diagonal, or the identity (Eq. 18, 28, 36, 38)."""
+    def _input_matrix(self, q: np.ndarray | None = None) -> np.ndarray:
+        """Mhat of the law: nominal M, its diagonal, or mu times the identity (Eq. 18, 28, 36, 38); M
+        at the nominal pose, or at q with nominal_inertia = "configuration"."""
         if self.simplified:
-            return np.eye(self.robot.n_joints)
-        m = mass_matrix(self.robot, np.array(self.options.nominal_pose_rad))
+            return self.options.identity_inertia * np.eye(self.robot.n_joints)
+        m = mass_matrix(self.robot, np.array(self.options.nominal_pose_rad if q is None else q))
         return m if self.centralized else np.diag(np.diag(m))
 
     def _set_parameters(self, n_blocks: int, per_block: int) -> None:
@@ -293,7 +334,7 @@ class NNSMCController(Controller):
         par[p_kv:p_kv + n] = self.kv
         par[p_d:p_d + n] = self.d
         par[p_eta:p_eta + n] = self.eta
-        par[p_mhat:p_mhat + n * n] = self.m_hat.ravel()
+        par[p_mhat:p_mhat + n * n] = self._input_matrix().ravel()
         par[k.P_XSCALE:k.P_XSCALE + 3] = o.input_scale
         par[k.P_OUT_SCALE:k.P_OUT_SCALE + 2] = o.output_scale
         par[k.P_ACCEL_GAIN] = lowpass_gain(o.accel_cutoff_hz, self.sample_time_s)
@@ -302,6 +343,7 @@ class NNSMCController(Controller):
         par[k.P_LEARNING] = float(o.learning)
         par[k.P_LEARN_FIRST] = float(o.learning_order == "learn_first")
         par[k.P_BLOCKS], par[k.P_HIDDEN], par[k.P_PER_BLOCK] = n_blocks, o.hidden, per_block
+        par[k.P_CONFIGURATION] = float(self._configuration)
 
     def _reset(self) -> None:
         rng = np.random.default_rng(self.seed)
@@ -347,11 +389,13 @@ class NNSMCController(Controller):
 
     def _step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         tau = np.empty(self.robot.n_joints)
+        if self._configuration:
+            k.configuration_inertia(self.mem, self.nominal, self._like, q)
         k.nnsmc_step(self.mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
         return tau
 
     def compiled(self):
-        return CONTROLLER_NNSMC, self.mem, self.par, self.robot.arrays
+        return CONTROLLER_NNSMC, self.mem, self.par, self.nominal
 
     def reference_step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         """The same step in NumPy, on the same state (the oracle of the compiled kernel)."""
@@ -375,6 +419,8 @@ class NNSMCController(Controller):
             if self.options.learning_order == "learn_first":
                 _, n_p, n_v = self.estimate(q, qd, q_ref)
         v = self.kp * (n_p - qd_ref) + self.kv * (n_v - qdd_ref) + self.d * sigma
+        if self._configuration:
+            self.m_hat[...] = self._input_matrix(q)
         return -self.m_hat @ (v / self.kv)
 
 

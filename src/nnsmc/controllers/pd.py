@@ -20,8 +20,8 @@ CONTROLLER_PD = 0  # the kind in the compiled loop (_loop.py)
 @dataclass(frozen=True)
 class PDOptions:
     """kp (N m/rad) and kd (N m s/rad) per joint, > 0; gravity_compensation from the nominal model.
-    Unset: on a 3-joint arm TUNED_3 (`nnsmc tune`, docs/TUNING.md, from the design rule kp = (2500,
-    2500, 900), kd = (120, 100, 30)), on any other the default-gain rule (gain_rule.py)."""
+    Unset: on a preset arm (base.has_presets) TUNED_3 (`nnsmc tune`, docs/TUNING.md, from the design
+    rule kp = (2500, 2500, 900), kd = (120, 100, 30)), on any other the default-gain rule (gain_rule.py)."""
 
     kp: tuple[float, ...] | None = None
     kd: tuple[float, ...] | None = None
