@@ -4,11 +4,12 @@ The kernels call MuJoCo's own `mj_step` (the C function of the libmujoco the muj
 bound by name so that the kernels stay in Numba's cache) on the plant's model and data, and read and
 write its qpos, qvel, ctrl and qfrc_applied in place. A controller with a compiled step (every
 built-in one: controllers/compiled.py) runs every sample between two payload changes in one kernel call; any other
-controller is called from Python between two kernel calls per sample (`_sense`, `_act`), and timed.
+controller is called from Python between two kernel calls per sample (`sense_sample`, `_act`), and
+timed.
 
-Per sample these are the operations of SampleLoop, in its order and with its kernels (the stop rules
-`_state_status`, the sensor's `measure_into`), so the record is the Python engine's bit for bit (a test
-compares them); payload changes go through `MuJoCoPlant.set_payload` as there.
+Per sample these are the operations of SampleLoop, in its order and with its kernels (`sense_sample`:
+the stop rules and the sensor; `command_sample`: the motors), so the record is the Python engine's
+bit for bit (a test compares them); payload changes go through `MuJoCoPlant.set_payload` as there.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ from . import _loop
 from ._jit import kernel
 from .controllers.compiled import controller_step
 from .mujoco_plant import MuJoCoPlant
-from .sensors import Sensor, measure_into
-from .simulation import _Run, _state_status
+from .sensors import Sensor
+from .simulation import _Run, command_sample, sense_sample
 
 
 def _libmujoco() -> str:
@@ -42,30 +43,12 @@ _mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
 
 
 @kernel
-def _sense(k, qpos, qvel, rec_q, rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper, geometry,
-           max_tip_error, ideal, noise, noisy, resolution, gain, ts, sensor_state):
-    """SampleLoop.sense at sample k: record the true state, apply the stop rules, measure into the
-    record; returns (status, joint or -1), status a _loop.STATUS_* code."""
-    q, qd = rec_q[k], rec_qd[k]
-    q[:] = qpos
-    qd[:] = qvel
-    status, joint, _ = _state_status(q, qd, lower, upper, geometry, tip_ref[k], max_tip_error)
-    if status != _loop.STATUS_COMPLETED:
-        return status, joint
-    measure_into(q, qd, ideal, noise[k], noisy, resolution, gain, ts, sensor_state, rec_q_meas[k], rec_qd_meas[k])
-    return _loop.STATUS_COMPLETED, -1
-
-
-@kernel
 def _act(k, last, rec_tau_cmd, rec_tau, torque_limits, external, ctrl, qfrc_applied, model, data, steps):
     """SampleLoop.act at sample k for the command recorded in rec_tau_cmd[k]: record the clipped
     torque and, unless k is the last sample, hold it (plus the disturbance) over `steps` MuJoCo
     steps; returns a _loop.STATUS_* code."""
-    for j in range(rec_tau.shape[1]):
-        rec_tau[k, j] = _loop._clip(rec_tau_cmd[k, j], torque_limits[j])
-    for j in range(rec_tau.shape[1]):
-        if not np.isfinite(rec_tau_cmd[k, j]):
-            return _loop.STATUS_NON_FINITE_TORQUE
+    if command_sample(k, rec_tau_cmd, rec_tau, torque_limits) != _loop.STATUS_COMPLETED:
+        return _loop.STATUS_NON_FINITE_TORQUE
     if k != last:
         ctrl[:] = rec_tau[k]
         qfrc_applied[:] = external[k]
@@ -82,8 +65,9 @@ def _stretch(start, stop, last, qpos, qvel, ctrl, qfrc_applied, model, data, ste
     """Samples start .. stop - 1 with the controller's compiled step (as _loop.py calls it); returns
     (last sample run, status, joint or -1)."""
     for k in range(start, stop):
-        status, joint = _sense(k, qpos, qvel, rec_q, rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper,
-                               geometry, max_tip_error, ideal, noise, noisy, resolution, gain, ts, sensor_state)
+        status, joint, _ = sense_sample(k, qpos, qvel, rec_q, rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper,
+                                        geometry, max_tip_error, ideal, noise, noisy, resolution, gain, ts,
+                                        sensor_state)
         if status != _loop.STATUS_COMPLETED:
             return k, status, joint
         controller_step(controller_kind, ctrl_mem, ctrl_par, nominal, like, rec_q_meas[k], rec_qd_meas[k], q_ref[k],
@@ -112,7 +96,7 @@ def closed_loop(robot, controller, plant: MuJoCoPlant, sensor_config, seed: int,
     sensor_model = (sensor_config.mode == "ideal", sensor.noise_sequence(n, robot.n_joints), sensor.noisy,
                     sensor_config.resolution_rad, sensor.velocity_gain, sample_time_s,
                     sensor.filter_state(robot.n_joints))
-    stop_rules = (prepared.tip_ref, lower, upper, robot.arrays, max_tip_error_m)
+    stop_rules = (prepared.tip_ref, lower, upper, robot.arrays.packed(), max_tip_error_m)
     changes = [k for k in range(1, n) if index[k] != index[k - 1]]
     compiled = controller.compiled()
     if compiled is not None:
@@ -135,7 +119,7 @@ def closed_loop(robot, controller, plant: MuJoCoPlant, sensor_config, seed: int,
     for k in range(n):
         if k == 0 or k in changed:
             plant.set_payload(prepared.payloads[index[k]])
-        status, joint = _sense(k, *sensing)
+        status, joint, _ = sense_sample(k, *sensing)
         if status != _loop.STATUS_COMPLETED:
             return k, status, joint, step_ns[:k + 1]
         started = time.perf_counter_ns()

@@ -4,7 +4,8 @@
     import gymnasium as gym
     env = gym.make("nnsmc.envs:nnsmc/ArmPayload-v0")      # imports this module, then makes the env
 
-One step is one control sample of the closed loop of simulation.py (the same code: SampleLoop).
+One step is one control sample of the closed loop of simulation.py (the same code: SampleLoop; its
+`act` is one compiled call on the analytic plant, and the plant and record are kept across episodes).
 Action: joint torque (n,) N m, a Box with the motor limits (clipped as the motors clip). Observation:
 what the controllers see, a Dict of (n,) arrays `q` (measured angles), `qd` (velocity estimate),
 `q_ref`, `qd_ref`, `qdd_ref`. Reward: minus the tip error of Eq. (40) in mm after the step, minus
@@ -22,14 +23,15 @@ from typing import Any
 
 import numpy as np
 
+from ._jit import kernel
 from .errors import ConfigError
-from .plant import AnalyticPlant, Plant
+from .plant import AnalyticPlant
 from .result import Result
 from .robot import Robot
 from .robots import default_robot
 from .scenarios import Scenario, scenario as make_scenario
 from .sensors import SensorConfig
-from .simulation import MAX_TIP_ERROR_M, SampleLoop, _prepare, _record, empty_record
+from .simulation import MAX_TIP_ERROR_M, SampleLoop, _prepare, _record
 
 try:
     import gymnasium as gym
@@ -40,6 +42,14 @@ except ImportError:  # pragma: no cover - exercised only without the extra
 ENV_ID = "nnsmc/ArmPayload-v0"
 OBSERVED = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
 AGENT = {"name": "gymnasium agent"}     # the controller named in an episode's Result
+
+
+@kernel
+def _observe(k, q_meas, qd_meas, references, out) -> None:
+    """out (5, n) = the measurement and the references (N, 3, n) at sample k, in OBSERVED's order."""
+    out[0] = q_meas[k]
+    out[1] = qd_meas[k]
+    out[2:] = references[k]
 
 
 class ArmPayloadEnv(gym.Env):
@@ -59,23 +69,22 @@ class ArmPayloadEnv(gym.Env):
         self.torque_penalty = float(torque_penalty)
         self.max_tip_error_m = max_tip_error_m
         self.plant_substeps = plant_substeps
-        limits = self.robot.torque_limits_Nm
+        self._limits = limits = self.robot.torque_limits_Nm
         self.action_space = spaces.Box(-limits, limits, dtype=np.float64)
         unbounded = spaces.Box(-np.inf, np.inf, shape=(self.robot.n_joints,), dtype=np.float64)
         self.observation_space = spaces.Dict({name: unbounded for name in OBSERVED})
-        self._prepared = _prepare(self.scenario, self.robot)    # references and events, once
+        self._prepared = _prepare(self.scenario, self.robot)    # references, events and record, once
         self._payload_kg = [float(p.mass_kg) for p in self._prepared.payloads]
+        self._references = np.stack((self._prepared.q_ref, self._prepared.qd_ref, self._prepared.qdd_ref), axis=1)
         self._loop: SampleLoop | None = None
         self._seed = 0
-        self._last = 0
 
-    def _plant(self) -> Plant:
-        return AnalyticPlant(self.robot.with_payload(self.scenario.initial_payload), substeps=self.plant_substeps)
-
-    def _observation(self, measured: tuple[np.ndarray, np.ndarray]) -> dict[str, np.ndarray]:
-        q_ref, qd_ref, qdd_ref = self._loop.reference()
-        return {"q": measured[0], "qd": measured[1], "q_ref": q_ref.copy(), "qd_ref": qd_ref.copy(),
-                "qdd_ref": qdd_ref.copy()}
+    def _observation(self, k: int) -> dict[str, np.ndarray]:
+        """What the controllers see at sample k, in fresh arrays (the record's rows are reused)."""
+        values = np.empty((len(OBSERVED), self.robot.n_joints))
+        rec = self._loop.run.rec
+        _observe(k, rec["q_meas"], rec["qd_meas"], self._references, values)
+        return dict(zip(OBSERVED, values))
 
     def _info(self) -> dict[str, Any]:
         loop = self._loop
@@ -85,47 +94,32 @@ class ArmPayloadEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         self._seed = seed if seed is not None else int(self.np_random.integers(2 ** 31))
-        run = replace(self._prepared, rec=self._fresh_record())
-        self._loop = SampleLoop(self.robot, self.scenario, self._plant(), self.sensor, self._seed,
-                                self.max_tip_error_m, run)
-        measured = self._loop.sense()
-        if measured is None:
+        if self._loop is None:          # the plant and the record are kept across episodes
+            plant = AnalyticPlant(self.robot.with_payload(self.scenario.initial_payload), substeps=self.plant_substeps)
+            self._loop = SampleLoop(self.robot, self.scenario, plant, self.sensor, self._seed, self.max_tip_error_m,
+                                    self._prepared)
+        else:
+            self._loop.restart(self._seed)
+        if not self._loop.sense():
             raise ConfigError(f"the scenario cannot start: {self._loop.message}")
-        self._last = 0
-        return self._observation(measured), self._info()
-
-    def _fresh_record(self) -> dict[str, np.ndarray]:
-        """The record for a new episode: the last one's buffers with the rows it wrote reset to NaN
-        (episodes of random actions are short: allocating 12,501 rows each time would dominate)."""
-        if self._loop is None:
-            return empty_record(self.scenario.n_samples, self.robot.n_joints)
-        record = self._loop.run.rec
-        for values in record.values():
-            values[:self._last + 2] = np.nan
-        return record
+        return self._observation(0), self._info()
 
     def step(self, action):
         loop = self._loop
         if loop is None or loop.message or loop.at_end:
             raise RuntimeError("call reset() before step(): the episode has ended or not begun")
+        k = loop.k
         worst = -1e3 * self.max_tip_error_m
-        tau = loop.act(np.asarray(action, dtype=np.float64).reshape(self.robot.n_joints))
-        if tau is None:                         # a non-finite torque: the run stops at this sample
-            return self._observation(self._measurement(loop.k)), worst, True, False, self._info()
-        measured = loop.sense()
-        self._last = loop.k
-        penalty = (self.torque_penalty * float(np.sum((tau / self.robot.torque_limits_Nm) ** 2))
+        going = loop.act(np.asarray(action, dtype=np.float64).reshape(self.robot.n_joints))
+        if loop.k == k:                         # a non-finite torque: the run stops at this sample
+            return self._observation(k), worst, True, False, self._info()
+        penalty = (self.torque_penalty * float(np.sum((loop.run.rec["tau"][k] / self._limits) ** 2))
                    if self.torque_penalty else 0.0)
-        if measured is None:                    # a stop rule: the last measurement is the observation
-            error_mm = 1e3 * loop.tip_error_m
-            reward = (-error_mm if np.isfinite(error_mm) else worst) - penalty
-            return self._observation(self._measurement(loop.k - 1)), float(reward), True, False, self._info()
-        reward = -1e3 * loop.tip_error_m - penalty
-        return self._observation(measured), float(reward), False, loop.at_end, self._info()
-
-    def _measurement(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        rec = self._loop.run.rec
-        return rec["q_meas"][k].copy(), rec["qd_meas"][k].copy()
+        error_mm = 1e3 * loop.tip_error_m
+        reward = (-error_mm if np.isfinite(error_mm) else worst) - penalty
+        if not going:                           # a stop rule: the last measurement is the observation
+            return self._observation(k), float(reward), True, False, self._info()
+        return self._observation(k + 1), float(reward), False, loop.at_end, self._info()
 
     def result(self) -> Result:
         """The episode so far as the Result `simulate` records (controller named "gymnasium agent");
@@ -134,7 +128,7 @@ class ArmPayloadEnv(gym.Env):
             raise RuntimeError("call reset() first")
         loop = self._loop
         run = replace(loop.run, rec={name: values.copy() for name, values in loop.run.rec.items()})
-        return _record(self.robot, AGENT, self.scenario, loop.plant, self.sensor, self._seed, run, self._last,
+        return _record(self.robot, AGENT, self.scenario, loop.plant, self.sensor, self._seed, run, loop.k,
                        loop.message, None, "python", self.max_tip_error_m)
 
 

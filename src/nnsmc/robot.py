@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._jit import kernel
 from ._validation import as_tuple, finite_float, positive_float, vector
 from .errors import ConfigError
 
@@ -204,6 +205,23 @@ class RobotArrays(NamedTuple):
     coulomb_eps: float      # rad/s, smoothing velocity of the Coulomb term
     gravity: np.ndarray     # (3,) gravity acceleration in the base frame, m/s^2
     tip: np.ndarray         # (3,) tip point in the link-n frame, m
+
+    def packed(self) -> np.ndarray:
+        """The fields in order, flattened into one array (33 n + 7,), for kernels called once a sample
+        from Python: passing one array costs a fraction of a microsecond, this namedtuple about 10 us."""
+        return np.concatenate([np.ravel(field) for field in self])
+
+
+@kernel
+def unpacked(flat) -> RobotArrays:
+    """RobotArrays.packed() inverted: the fields as views of `flat` (n = (len - 7) / 33 joints)."""
+    n = (flat.shape[0] - 7) // 33
+    e = 33 * n                              # the joints' fields end here
+    return RobotArrays(flat[0:3 * n].reshape((n, 3)), flat[3 * n:12 * n].reshape((n, 3, 3)), flat[12 * n:13 * n],
+                       flat[13 * n:16 * n].reshape((n, 3)), flat[16 * n:17 * n], flat[17 * n:18 * n],
+                       flat[18 * n:21 * n].reshape((n, 3)), flat[21 * n:30 * n].reshape((n, 3, 3)),
+                       flat[30 * n:31 * n], flat[31 * n:32 * n], flat[32 * n:e], flat[e], flat[e + 1:e + 4],
+                       flat[e + 4:e + 7])
 
 
 @dataclass(frozen=True)

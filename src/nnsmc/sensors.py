@@ -96,7 +96,10 @@ class Sensor:
         self._seed = seed
         self.reset()
 
-    def reset(self) -> None:
+    def reset(self, seed: int | None = None) -> None:
+        """Back to the first sample, the noise seeded anew (by `seed`, when given, from now on)."""
+        if seed is not None:
+            self._seed = seed
         self._rng = np.random.default_rng([self._seed, 0x5E45])
         self._state: np.ndarray | None = None
 

@@ -29,11 +29,11 @@ from .controllers.base import Controller
 from .errors import ConfigError
 from .estimators import lowpass_gain
 from .kinematics import _tip_point, _tip_position, tip_positions
-from .plant import AnalyticPlant, Plant
+from .plant import AnalyticPlant, Plant, advance_state
 from .result import Result
-from .robot import Robot
+from .robot import Robot, unpacked
 from .scenarios import Scenario
-from .sensors import Sensor, SensorConfig
+from .sensors import Sensor, SensorConfig, measure_into
 
 ProgressCallback = Callable[[int, int], None]
 MAX_TIP_ERROR_M = 0.25
@@ -94,8 +94,18 @@ def _limit_message(robot: Robot, j: int, q: np.ndarray) -> str:
     return f"joint {j + 1} left its position limits [{lo}, {hi}] rad (q = {q[j]:.4f} rad)"
 
 
-def _tip_message(error: float, max_tip_error_m: float) -> str:
-    return f"the tip error {error * 1e3:.1f} mm exceeds {max_tip_error_m * 1e3:.1f} mm (diverged)"
+def _reason(robot: Robot, status: int, joint: int, q: np.ndarray, tip_error_m: float,
+            max_tip_error_m: float) -> str | None:
+    """Why a run stops at state q with _loop's `status` (None: STATUS_COMPLETED, it goes on)."""
+    if status == _loop.STATUS_NON_FINITE_STATE:
+        return "the state became non-finite"
+    if status == _loop.STATUS_JOINT_LIMIT:
+        return _limit_message(robot, joint, q)
+    if status == _loop.STATUS_TIP_ERROR:
+        return f"the tip error {tip_error_m * 1e3:.1f} mm exceeds {max_tip_error_m * 1e3:.1f} mm (diverged)"
+    if status == _loop.STATUS_NON_FINITE_TORQUE:
+        return "the controller returned a non-finite torque"
+    return None
 
 
 @kernel
@@ -113,6 +123,50 @@ def _state_status(q, qd, lower, upper, arm, tip_ref, max_tip_error: float):
     return (_loop.STATUS_TIP_ERROR if error > max_tip_error else _loop.STATUS_COMPLETED), -1, error
 
 
+@kernel
+def sense_sample(k, q_true, qd_true, rec_q, rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper, geometry,
+                 max_tip_error, ideal, noise, noisy, resolution, gain, ts, sensor_state):
+    """SampleLoop.sense at sample k for the plant's true state (n,) each: record it, apply the stop
+    rules, measure into the record (noise (N, n): the encoder noise of every sample, counts; geometry:
+    RobotArrays.packed()); returns (status, joint or -1, tip error m), status a _loop.STATUS_* code."""
+    q, qd = rec_q[k], rec_qd[k]
+    q[:] = q_true
+    qd[:] = qd_true
+    status, joint, error = _state_status(q, qd, lower, upper, unpacked(geometry), tip_ref[k], max_tip_error)
+    if status == _loop.STATUS_COMPLETED:
+        measure_into(q, qd, ideal, noise[k], noisy, resolution, gain, ts, sensor_state, rec_q_meas[k],
+                     rec_qd_meas[k])
+    return status, joint, error
+
+
+@kernel
+def command_sample(k, rec_tau_cmd, rec_tau, torque_limits) -> int:
+    """SampleLoop.act's motors at sample k for the command recorded in rec_tau_cmd[k]: record the
+    clipped torque; returns STATUS_NON_FINITE_TORQUE for a non-finite command, else STATUS_COMPLETED."""
+    for j in range(rec_tau.shape[1]):
+        rec_tau[k, j] = _loop._clip(rec_tau_cmd[k, j], torque_limits[j])
+    for j in range(rec_tau.shape[1]):
+        if not np.isfinite(rec_tau_cmd[k, j]):
+            return _loop.STATUS_NON_FINITE_TORQUE
+    return _loop.STATUS_COMPLETED
+
+
+@kernel
+def _act_analytic(k, tau_cmd, rec_tau_cmd, rec_tau, torque_limits, external, model, x, like, substeps, rec_q,
+                  rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper, geometry, max_tip_error, ideal, noise, noisy,
+                  resolution, gain, ts, sensor_state):
+    """SampleLoop.act at sample k (not the last) on the analytic plant, in one call: record tau_cmd
+    and the clipped torque, advance the plant's state x over Ts, then sense_sample at k + 1; returns
+    sense_sample's (status, joint, tip error), or (STATUS_NON_FINITE_TORQUE, -1, NaN) at sample k."""
+    rec_tau_cmd[k] = tau_cmd
+    if command_sample(k, rec_tau_cmd, rec_tau, torque_limits) != _loop.STATUS_COMPLETED:
+        return _loop.STATUS_NON_FINITE_TORQUE, -1, np.nan
+    advance_state(model, x, like, rec_tau[k], external[k], ts, substeps)
+    n = len(like)
+    return sense_sample(k + 1, x[:n], x[n:], rec_q, rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper,
+                        geometry, max_tip_error, ideal, noise, noisy, resolution, gain, ts, sensor_state)
+
+
 class StopRules:
     """The loop's stop rules for one robot (non-finite state, a joint outside its position limits, a
     tip error beyond max_tip_error_m), in the compiled loop's order."""
@@ -126,21 +180,17 @@ class StopRules:
         """(why the run must stop at this state, or None; the tip error in m, NaN if not reached)."""
         status, joint, error = _state_status(q, qd, self._lower, self._upper, self._arm, tip_ref,
                                              self.max_tip_error_m)
-        if status == _loop.STATUS_NON_FINITE_STATE:
-            return "the state became non-finite", error
-        if status == _loop.STATUS_JOINT_LIMIT:
-            return _limit_message(self.robot, joint, q), error
-        if status == _loop.STATUS_TIP_ERROR:
-            return _tip_message(error, self.max_tip_error_m), error
-        return None, error
+        return _reason(self.robot, status, joint, q, error, self.max_tip_error_m), error
 
 
 class SampleLoop:
     """The Python engine, one sample at a time (simulate's loop, and the Gymnasium environment's).
 
     At sample k, `sense()` puts the scheduled payload in force, records the true state, applies the
-    stop rules and returns the measurement; `act(tau_cmd)` records the command and the clipped torque
-    and, unless k is the last sample, advances the plant to k + 1. `message` says why a run stopped.
+    stop rules and measures (`measurement()`); `act(tau_cmd)` records the command and the clipped
+    torque and, unless k is the last sample, advances the plant to k + 1 and senses there (on the
+    analytic plant, all in one compiled call). Both say whether the run goes on; `message` says why it
+    stopped; `restart(seed)` begins again.
     """
 
     def __init__(self, robot: Robot, scenario: Scenario, plant: Plant, sensor_config: SensorConfig, seed: int,
@@ -149,14 +199,34 @@ class SampleLoop:
         self.robot, self.plant, self.max_tip_error_m = robot, plant, max_tip_error_m
         self.sample_time_s = scenario.sample_time_s
         self.run = run if run is not None else _prepare(scenario, robot)
+        self._q0 = scenario.q0_rad
+        self._shape = (robot.n_joints,)
         self.meter = Sensor(sensor_config, scenario.sample_time_s, seed=seed)
+        self._analytic = type(plant) is AnalyticPlant
+        rec = self.run.rec
+        lower, upper = robot.position_limits_rad.T.copy()
+        self._acting = (rec["tau_cmd"], rec["tau"], robot.torque_limits_Nm, self.run.external)
+        self._rules = (self.run.tip_ref, lower, upper, robot.arrays.packed(), max_tip_error_m)
+        self._begin(seed)
+
+    def _begin(self, seed: int) -> None:
         self.k = 0
         self.message = ""
-        self.tip_error_m = math.nan        # Eq. (40) at sample k, once sense() has checked it
-        self._rules = StopRules(robot, max_tip_error_m)
-        self._limit = robot.torque_limits_Nm
-        self._minus_limit = -self._limit
-        plant.reset(scenario.q0_rad, np.zeros(robot.n_joints))
+        self.tip_error_m = math.nan        # Eq. (40) at sample k, once it has been sensed
+        meter, rec, n = self.meter, self.run.rec, self.robot.n_joints
+        meter.reset(seed)
+        noise = meter.noise_sequence(self.n_samples, n)       # the draws `measure` would make, sample by sample
+        self._sensing = (rec["q"], rec["qd"], rec["q_meas"], rec["qd_meas"], *self._rules,
+                         meter.config.mode == "ideal", noise, meter.noisy, meter.config.resolution_rad,
+                         meter.velocity_gain, self.sample_time_s, meter.filter_state(n))
+        self.plant.reset(self._q0, np.zeros(n))
+
+    def restart(self, seed: int) -> None:
+        """Back to sample 0 (the next sense() is its) with the record's rows written so far NaN again,
+        the plant at rest at the scenario's q0 and the sensor's noise seeded by `seed`."""
+        for values in self.run.rec.values():
+            values[:self.k + 1] = np.nan
+        self._begin(seed)
 
     @property
     def n_samples(self) -> int:
@@ -171,53 +241,73 @@ class SampleLoop:
         """q_ref, qd_ref, qdd_ref at sample k."""
         return self.run.q_ref[self.k], self.run.qd_ref[self.k], self.run.qdd_ref[self.k]
 
-    def sense(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """(q_meas, qd_est) at sample k, or None when a stop rule ends the run here."""
+    def measurement(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q_meas, qd_est) sensed at sample k, copies."""
+        rec = self.run.rec
+        return rec["q_meas"][self.k].copy(), rec["qd_meas"][self.k].copy()
+
+    def _set_payload(self) -> None:
         run, k = self.run, self.k
         if k == 0 or run.plant_index[k] != run.plant_index[k - 1]:
             self.plant.set_payload(run.payloads[run.plant_index[k]])
-        q_true, qd_true = self.plant.state
-        run.rec["q"][k], run.rec["qd"][k] = q_true, qd_true
-        reason, self.tip_error_m = self._rules.check(q_true, qd_true, run.tip_ref[k])
-        if reason is not None:
-            self.message = f"stopped at t = {run.t[k]:.3f} s: {reason}"
-            return None
-        q_meas, qd_meas = self.meter.measure(q_true, qd_true)
-        run.rec["q_meas"][k], run.rec["qd_meas"][k] = q_meas, qd_meas
-        return q_meas, qd_meas
 
-    def act(self, tau_cmd: np.ndarray) -> np.ndarray | None:
-        """The torque applied over [t_k, t_k+1) (tau_cmd clipped to the motor limits), or None when the
-        command is not finite (the run stops here)."""
-        run, k = self.run, self.k
-        tau = np.minimum(np.maximum(tau_cmd, self._minus_limit), self._limit)     # np.clip, NaN kept
-        run.rec["tau_cmd"][k], run.rec["tau"][k] = tau_cmd, tau
-        if not np.isfinite(tau_cmd).all():
-            self.message = f"stopped at t = {run.t[k]:.3f} s: the controller returned a non-finite torque"
-            return None
-        if not self.at_end:
-            self.plant.advance(tau, self.sample_time_s, run.external[k])
-            self.k += 1
-        return tau
+    def _sensed(self, status: int, joint: int, tip_error_m: float) -> bool:
+        """True when `status` lets the run go on past sample k; else False, with `message` set."""
+        self.tip_error_m = tip_error_m
+        if status == _loop.STATUS_COMPLETED:
+            return True
+        reason = _reason(self.robot, status, joint, self.run.rec["q"][self.k], tip_error_m, self.max_tip_error_m)
+        self.message = f"stopped at t = {self.run.t[self.k]:.3f} s: {reason}"
+        return False
+
+    def sense(self) -> bool:
+        """Sense sample k; False when a stop rule ends the run here."""
+        self._set_payload()
+        q_true, qd_true = self.plant.state
+        return self._sensed(*sense_sample(self.k, q_true, qd_true, *self._sensing))
+
+    def act(self, tau_cmd: np.ndarray) -> bool:
+        """Apply tau_cmd (n,) clipped to the motor limits over [t_k, t_k+1) and sense at k + 1; False
+        when the run ends instead: a non-finite command at k (k stays), a stop rule at k + 1, or k the
+        last sample (its command is only recorded)."""
+        tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
+        if tau_cmd.shape != self._shape:
+            raise ConfigError(f"the torque command must have shape {self._shape}, got {tau_cmd.shape}")
+        k = self.k
+        if self._analytic and not self.at_end:
+            plant = self.plant
+            result = _act_analytic(k, tau_cmd, *self._acting, plant.model, plant.x, plant.like, plant.substeps,
+                                   *self._sensing)
+            if result[0] != _loop.STATUS_NON_FINITE_TORQUE:
+                self.k = k + 1
+                self._set_payload()
+            return self._sensed(*result)
+        rec_tau_cmd, rec_tau, limits, external = self._acting
+        rec_tau_cmd[k] = tau_cmd
+        status = command_sample(k, rec_tau_cmd, rec_tau, limits)
+        if status != _loop.STATUS_COMPLETED:
+            return self._sensed(status, -1, math.nan)
+        if self.at_end:
+            return False
+        self.plant.advance(rec_tau[k], self.sample_time_s, external[k])
+        self.k = k + 1
+        return self.sense()
 
 
 def _run_python(controller: Controller, loop: SampleLoop, progress) -> tuple[int, str, np.ndarray]:
     n = loop.n_samples
     step_ns = np.zeros(n, dtype=np.int64)
-    while True:
+    going = loop.sense()
+    while going:
         k = loop.k
-        measured = loop.sense()
-        if measured is None:
-            return k, loop.message, step_ns[:k + 1]
+        measured = loop.measurement()
         started = time.perf_counter_ns()
-        tau_cmd = np.asarray(controller.step(*measured, *loop.reference()), dtype=np.float64)
+        tau_cmd = controller.step(*measured, *loop.reference())
         step_ns[k] = time.perf_counter_ns() - started
-        if loop.act(tau_cmd) is None:
-            return k, loop.message, step_ns[:k + 1]
-        if k == n - 1:
-            return k, "", step_ns
-        if progress is not None:
+        going = loop.act(tau_cmd)
+        if progress is not None and going:
             progress(k + 1, n)
+    return loop.k, loop.message, step_ns[:loop.k + 1]
 
 
 def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_config, seed, max_tip_error_m,
@@ -242,16 +332,10 @@ def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_conf
 
 def _stop_message(robot: Robot, run: _Run, last: int, status: int, joint: int, max_tip_error_m: float) -> str:
     """Why a compiled run ended at sample `last` with _loop's `status` ("" when it completed)."""
-    at = f"stopped at t = {run.t[last]:.3f} s: "
-    if status == _loop.STATUS_NON_FINITE_STATE:
-        return at + "the state became non-finite"
-    if status == _loop.STATUS_JOINT_LIMIT:
-        return at + _limit_message(robot, joint, run.rec["q"][last])
-    if status == _loop.STATUS_TIP_ERROR:
-        return at + _tip_message(_tip_error(robot, run.rec["q"][last], run.q_ref[last]), max_tip_error_m)
-    if status == _loop.STATUS_NON_FINITE_TORQUE:
-        return at + "the controller returned a non-finite torque"
-    return ""
+    q = run.rec["q"][last]
+    error = _tip_error(robot, q, run.q_ref[last]) if status == _loop.STATUS_TIP_ERROR else math.nan
+    reason = _reason(robot, status, joint, q, error, max_tip_error_m)
+    return "" if reason is None else f"stopped at t = {run.t[last]:.3f} s: {reason}"
 
 
 def _run_mujoco(robot, controller, scenario, plant, sensor_config, seed, max_tip_error_m, run: _Run,
