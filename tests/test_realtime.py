@@ -27,7 +27,7 @@ from nnsmc.realtime import protocol
 from nnsmc.realtime.clock import now_ns, period_ns
 from nnsmc.realtime.faults import Faults
 from nnsmc.realtime.load import start_load, stop_load
-from nnsmc.realtime.rehearsal import RehearsalConfig, rehearse
+from nnsmc.realtime.rehearsal import ControllerProcess, RehearsalConfig, rehearse
 from nnsmc.realtime.shm import ShmLink
 from nnsmc.realtime.timing import PeriodLog
 from nnsmc.realtime.udp import UdpLink, parse_address
@@ -168,6 +168,7 @@ def test_without_faults_the_rehearsal_is_the_in_process_run_up_to_its_first_miss
     np.testing.assert_array_equal(rehearsed.tau[:first_miss], in_process.tau[:first_miss])
     if first_miss == len(log.missed):
         assert timing["metrics"]["difference"]["max_tip_error_difference_mm"] == 0.0
+    assert timing["controller_process"]["rejected_samples"] == 0
 
 
 def test_seeded_faults_hit_exactly_the_drawn_periods_with_no_real_time_setting_granted(tmp_path):
@@ -300,6 +301,19 @@ def test_the_controller_process_holds_the_torque_for_a_non_finite_measurement_an
     np.testing.assert_array_equal(replies[1], replies[0])
     np.testing.assert_array_equal(replies[0], local.step(q, zeros, q, zeros, zeros))
     np.testing.assert_array_equal(replies[2], local.step(q, zeros, q, zeros, zeros))
+
+
+def test_the_rehearsal_reads_the_count_of_rejected_samples_from_the_controllers_ended_line():
+    process = ControllerProcess(RehearsalConfig(period="nominal", realtime=False), "127.0.0.1:0", None)
+    q, bad, zeros = np.full(3, 0.5), np.array([np.nan, 0.5, 0.5]), np.zeros(3)
+    with UdpLink(peer=parse_address(process.ready["address"])) as plant:
+        for seq, angle in enumerate((q, bad, bad, q)):
+            plant.send(protocol.encode(protocol.Measurement(seq, now_ns(), now_ns(), 2_000_000, angle, zeros, q,
+                                                            zeros, zeros)))
+            assert plant.receive(now_ns() + 10 * 10**9) is not None
+        plant.send(protocol.encode(protocol.Stop(protocol.STOP_ENDED, 3, 2_000_000)))
+    assert process.end() == 0
+    assert process.ended == {"outcome": "ended", "rejected_samples": 2}
 
 
 def test_load_processes_start_and_are_all_ended():

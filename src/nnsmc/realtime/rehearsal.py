@@ -122,6 +122,7 @@ class ControllerProcess:
                 "--rt" if config.realtime else "--no-rt"]
         if cpu is not None:
             args += ["--cpu", str(cpu)]
+        self.ended: dict[str, Any] = {}     # its `ended {...}` line, once it has ended
         self._stderr = tempfile.TemporaryFile()
         # its own session: a Ctrl-C at the terminal reaches the plant, which stops it over the link
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=self._stderr, start_new_session=True)
@@ -159,7 +160,8 @@ class ControllerProcess:
         return f"; the controller process has exited ({how})"
 
     def end(self) -> int:
-        """Wait for it to leave (it was told to stop), else terminate, else kill; its exit code."""
+        """Wait for it to leave (it was told to stop), else terminate, else kill; its exit code. Its
+        `ended {...}` line, if it printed one, is kept in `ended`."""
         for stop in (None, self.proc.terminate, self.proc.kill):
             if stop is not None:
                 stop()
@@ -168,6 +170,9 @@ class ControllerProcess:
                 break
             except subprocess.TimeoutExpired:
                 continue
+        for line in self.proc.stdout.read().decode(errors="replace").splitlines():
+            if line.startswith("ended "):
+                self.ended = json.loads(line[len("ended "):])
         self.proc.stdout.close()
         self._stderr.close()
         return code
@@ -265,7 +270,8 @@ def _write(config: RehearsalConfig, prepared: Prepared, plant, outcome: PlantRun
               "seed": config.seed,
               "period": config.period, "faults": asdict(config.faults), "load": config.load,
               "realtime_settings": {"plant": granted, "controller": controller_proc.ready["settings"]},
-              "controller_process": {"pid": controller_proc.pid, "exit_code": exit_code},
+              "controller_process": {"pid": controller_proc.pid, "exit_code": exit_code,
+                                     "rejected_samples": controller_proc.ended.get("rejected_samples")},
               "metrics": {"rehearsed": _compared(metrics.summary(rehearsed, limits)),
                           "in_process": _compared(metrics.summary(in_process, limits)),
                           "difference": _difference(rehearsed, in_process)}}
