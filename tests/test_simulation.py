@@ -378,3 +378,19 @@ def test_compiled_engine_refuses_a_controller_without_a_compiled_step():
     with pytest.raises(nnsmc.ConfigError, match="compiled engine"):
         nnsmc.simulate(ROBOT, ctrl, nnsmc.scenario("hold"), engine="compiled")
     assert nnsmc.simulate(ROBOT, ctrl, nnsmc.scenario("hold")).meta["engine"] == "python"
+
+
+def test_a_compiled_step_of_a_kind_no_loop_knows_is_refused_before_any_loop_starts(robot):
+    """The compiled loops' dispatcher knows the built-in kinds only: another used to run the PD law."""
+    class UnknownKind(ConstantTorque):
+        name = "unknown-kind-test"
+
+        def compiled(self):
+            return 99, np.zeros(1), np.zeros(4), robot.arrays
+
+    controller = UnknownKind(robot, np.zeros(3))
+    for engine in ("auto", "compiled", "python"):
+        with pytest.raises(nnsmc.ConfigError, match="'unknown-kind-test': compiled\\(\\) gives kind 99, which no "
+                                                    "compiled loop runs"):
+            nnsmc.simulate(robot, controller, hold_scenario(duration_s=0.1), engine=engine)
+    assert controller.calls == 0

@@ -26,6 +26,7 @@ from . import _vec3 as v3
 from ._jit import kernel
 from ._validation import positive_float, require_memory
 from .controllers.base import Controller
+from .controllers.compiled import compiled_step
 from .errors import ConfigError
 from .estimators import lowpass_gain
 from .kinematics import _tip_point, _tip_position, tip_positions
@@ -385,7 +386,8 @@ def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant:
 def _choose_engine(engine: str, plant: Plant, controller: Controller) -> str:
     """The engine that runs `engine` ("auto": the fastest one that can) on this plant and controller."""
     mujoco_plant = sys.modules.get(f"{__package__}.mujoco_plant")    # loaded once a MuJoCoPlant exists
-    can_compile = type(plant) is AnalyticPlant and controller.compiled() is not None
+    has_compiled_step = compiled_step(controller) is not None      # a ConfigError for an unknown kind
+    can_compile = type(plant) is AnalyticPlant and has_compiled_step
     on_mujoco = mujoco_plant is not None and type(plant) is mujoco_plant.MuJoCoPlant
     if engine == "compiled" and not can_compile:
         raise ConfigError("the compiled engine needs the analytic plant and a controller with a compiled "
