@@ -394,3 +394,13 @@ def test_a_compiled_step_of_a_kind_no_loop_knows_is_refused_before_any_loop_star
                                                     "compiled loop runs"):
             nnsmc.simulate(robot, controller, hold_scenario(duration_s=0.1), engine=engine)
     assert controller.calls == 0
+
+
+def test_the_python_loop_refuses_a_torque_command_of_the_wrong_shape(robot):
+    from nnsmc.simulation import SampleLoop
+
+    loop = SampleLoop(robot, hold_scenario(duration_s=0.1), nnsmc.AnalyticPlant(robot), nnsmc.SensorConfig(), 0, 0.25)
+    assert loop.sense()
+    with pytest.raises(nnsmc.ConfigError, match=r"the torque command must have shape \(3,\), got \(2,\)"):
+        loop.act(np.zeros(2))
+    assert loop.act(np.zeros(3)) and loop.k == 1

@@ -18,6 +18,7 @@ measurement. The scenario's payload changes happen as in `simulate`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -116,7 +117,7 @@ class ArmPayloadEnv(gym.Env):
         penalty = (self.torque_penalty * float(np.sum((loop.run.rec["tau"][k] / self._limits) ** 2))
                    if self.torque_penalty else 0.0)
         error_mm = 1e3 * loop.tip_error_m
-        reward = (-error_mm if np.isfinite(error_mm) else worst) - penalty
+        reward = (-error_mm if math.isfinite(error_mm) else worst) - penalty
         if not going:                           # a stop rule: the last measurement is the observation
             return self._observation(k), float(reward), True, False, self._info()
         return self._observation(k + 1), float(reward), False, loop.at_end, self._info()

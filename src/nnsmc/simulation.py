@@ -200,6 +200,7 @@ class SampleLoop:
         self.robot, self.plant, self.max_tip_error_m = robot, plant, max_tip_error_m
         self.sample_time_s = scenario.sample_time_s
         self.run = run if run is not None else _prepare(scenario, robot)
+        self.n_samples = len(self.run.t)
         self._q0 = scenario.q0_rad
         self._shape = (robot.n_joints,)
         self.meter = Sensor(sensor_config, scenario.sample_time_s, seed=seed)
@@ -228,10 +229,6 @@ class SampleLoop:
         for values in self.run.rec.values():
             values[:self.k + 1] = np.nan
         self._begin(seed)
-
-    @property
-    def n_samples(self) -> int:
-        return len(self.run.t)
 
     @property
     def at_end(self) -> bool:
