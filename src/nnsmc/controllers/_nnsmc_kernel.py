@@ -31,6 +31,7 @@ import numpy as np
 from .. import _vecn as vn
 from .._jit import inline_kernel, kernel
 from ..dynamics import _frames, _mass_frames, _model
+from ..robot import unpacked
 from ._screen import finite, hold, keep
 
 # indices into the header, mem[:N_PAR]
@@ -82,6 +83,13 @@ def configuration_inertia(mem, nominal, like, q) -> None:
     for r in range(n):
         for c in range(n):
             mem[p_mhat + n * r + c] = m[n * r + c] if centralized or r == c else 0.0
+
+
+@kernel
+def configuration_inertia_packed(mem, packed, like, q) -> None:
+    """configuration_inertia with the nominal model as RobotArrays.packed(), for the call from Python
+    (one array passes in a fraction of a microsecond, the RobotArrays tuple in about 10 us)."""
+    configuration_inertia(mem, unpacked(packed), like, q)
 
 
 @inline_kernel

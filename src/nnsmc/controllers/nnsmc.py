@@ -284,6 +284,7 @@ class NNSMCController(Controller):
         self.kp, self.kv, self.d, self.eta = (np.array(getattr(o, name)) for name in GAIN_FIELDS)
         self._configuration = not self.simplified and o.nominal_inertia == "configuration"
         self.nominal = robot.arrays
+        self._packed = robot.arrays.packed() if self._configuration else None
         self._like = (0.0,) * n
         # block b drives joints blocks[b]; centralized: one block of all n joints
         self.blocks = np.arange(n).reshape((1, n) if self.centralized else (n, 1))
@@ -390,7 +391,7 @@ class NNSMCController(Controller):
     def _step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         tau = np.empty(self.robot.n_joints)
         if self._configuration:
-            k.configuration_inertia(self.mem, self.nominal, self._like, q)
+            k.configuration_inertia_packed(self.mem, self._packed, self._like, q)
         k.nnsmc_step(self.mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
         return tau
 
