@@ -15,7 +15,9 @@ TIMER_ABSTIME = 1
 now_ns = time.monotonic_ns
 
 
-class _Timespec(ctypes.Structure):
+class Timespec(ctypes.Structure):
+    """struct timespec: seconds and nanoseconds."""
+
     _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
 
 
@@ -33,7 +35,7 @@ _CLOCK_NANOSLEEP = _libc_nanosleep()
 def sleep_until(deadline_ns: int) -> None:
     """Sleep until the monotonic clock reads deadline_ns (returns at once if it already has)."""
     if _CLOCK_NANOSLEEP is not None:
-        spec = _Timespec(deadline_ns // 1_000_000_000, deadline_ns % 1_000_000_000)
+        spec = Timespec(deadline_ns // 1_000_000_000, deadline_ns % 1_000_000_000)
         while _CLOCK_NANOSLEEP(CLOCK_MONOTONIC, TIMER_ABSTIME, ctypes.byref(spec), None) != 0:
             pass                     # EINTR: a signal arrived; its handler has run, sleep on
         return

@@ -32,7 +32,7 @@ from .link import TRANSPORTS, Link, check_transport
 from .shm import ShmLink
 from .udp import LOOPBACK, UdpLink, parse_address
 
-IDLE_POLL_NS = 50_000_000          # how often an idle controller looks at its signals
+IDLE_POLL_NS = 50_000_000          # the longest a waiting controller goes without looking at its signals
 PERIODS = ("measured", "nominal")
 
 
@@ -46,48 +46,40 @@ def serve(link: Link, controller: Controller, *, period: str = "measured", idle_
     measurements (a lost one makes it two periods); "nominal": its sample time.
     """
     own_ns = int(round(controller.sample_time_s * 1e9))
-    n_joints = len(controller.robot.joints)
+    frame = protocol.Frame(len(controller.robot.joints), link.capacity)
+    measured = period == "measured"
     previous_sample: int | None = None
-    expected: int | None = None
     heard = now_ns()
     spoken = False
     while True:
         if stop_requested():
             if spoken:
-                link.send(protocol.encode(protocol.Stop(protocol.STOP_INTERRUPTED, n_joints, own_ns)))
+                link.send(frame.pack(protocol.KIND_STOP, 0, 0, 0, own_ns, protocol.STOP_INTERRUPTED))
             return "interrupted"
-        if expected is None:
-            data = link.receive(now_ns() + IDLE_POLL_NS)
-        else:
-            # the deadline on this process's clock (a driver's clock may be another one); the hint
-            # serves shared memory, where both ends read the same clock
-            data = link.receive(now_ns() + own_ns, wake_ns=expected)
+        nbytes = link.receive_into(frame.buf, now_ns() + IDLE_POLL_NS)
         received = now_ns()
-        if data is None:
+        if not nbytes:
             if received - heard > (idle_timeout_s if spoken else startup_timeout_s) * 1e9:
                 return "idle"
-            if expected is not None and received - heard > IDLE_POLL_NS:
-                expected = None          # the plant has gone quiet: poll slowly
             continue
         try:
-            msg = protocol.decode(data)
+            kind, n_joints, seq, t_sample, _, plant_period, _ = frame.read(nbytes)
         except protocol.ProtocolError:
             continue
         heard, spoken = received, True
-        if isinstance(msg, protocol.Stop):
+        if kind == protocol.KIND_STOP:
             return "ended"
-        if not isinstance(msg, protocol.Measurement):
+        if kind != protocol.KIND_MEASUREMENT:
             continue
-        if msg.n_joints != n_joints or abs(msg.period_ns - own_ns) > 1:
-            link.send(protocol.encode(protocol.Stop(protocol.STOP_REFUSED, n_joints, own_ns, msg.seq)))
+        if n_joints != frame.n_joints or abs(plant_period - own_ns) > 1:
+            link.send(frame.pack(protocol.KIND_STOP, seq, 0, 0, own_ns, protocol.STOP_REFUSED))
             return "refused"
-        if period == "measured":
-            dt_ns = msg.t_sample_ns - previous_sample if previous_sample is not None else own_ns
+        if measured:
+            dt_ns = t_sample - previous_sample if previous_sample is not None else own_ns
             controller.set_period((dt_ns if dt_ns > 0 else own_ns) / 1e9)
-        previous_sample = msg.t_sample_ns
-        tau = controller.step(msg.q, msg.qd, msg.q_ref, msg.qd_ref, msg.qdd_ref)
-        link.send(protocol.encode(protocol.Torque(msg.seq, received, now_ns(), own_ns, tau)))
-        expected = msg.t_sample_ns + msg.period_ns      # the plant's clock: only a wake-up hint
+        previous_sample = t_sample
+        frame.tau[:] = controller.step(frame.q, frame.qd, frame.q_ref, frame.qd_ref, frame.qdd_ref)
+        link.send(frame.pack(protocol.KIND_TORQUE, seq, received, now_ns(), own_ns))
 
 
 def warm_up(controller: Controller) -> None:
@@ -96,7 +88,8 @@ def warm_up(controller: Controller) -> None:
     zeros = np.zeros(n)
     controller.step(zeros, zeros, zeros, zeros, zeros)
     controller.reset()
-    protocol.decode(protocol.encode(protocol.Torque(0, 0, 0, 0, zeros)))
+    frame = protocol.Frame(n)
+    frame.read(len(frame.pack(protocol.KIND_TORQUE, 0, 0, 0, 0)))
 
 
 def open_link(transport: str, address: str | None) -> Link:

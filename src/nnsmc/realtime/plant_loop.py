@@ -66,36 +66,46 @@ class PlantRun:
 
 class _Exchange:
     """One period's talk over the link: send the measurement, take the matching torque by the deadline;
-    replies to earlier periods that come late are logged and dropped."""
+    replies to earlier periods that come late are logged and dropped. The measurement is written into,
+    and the torque read from, frames kept for the run (protocol.Frame)."""
 
-    def __init__(self, link: Link, log: PeriodLog, delays_ns: np.ndarray) -> None:
-        self.link, self.log, self.delays_ns = link, log, delays_ns
+    def __init__(self, link: Link, log: PeriodLog, delays_ns: np.ndarray, n_joints: int, period_ns: int) -> None:
+        self.link, self.log, self.delays_ns, self.period_ns = link, log, delays_ns, period_ns
+        self.tx = protocol.Frame(n_joints)
+        self.rx = protocol.Frame(n_joints, link.capacity)
+        self.stop: tuple[int, int] = (0, 0)      # the last stop message's code and period_ns
 
-    def __call__(self, k: int, measurement: protocol.Measurement | None, deadline_ns: int) -> \
-            protocol.Torque | protocol.Stop | None:
-        if measurement is not None:
-            measurement.t_sent_ns = self.log.t_sent_ns[k] = now_ns()
-            self.link.send(protocol.encode(measurement))
+    def __call__(self, k: int, t_sample_ns: int, inputs: tuple[np.ndarray, ...] | None, deadline_ns: int) -> \
+            int | None:
+        """Send measurement k of inputs (q, qd, q_ref, qd_ref, qdd_ref; None: it is lost), then wait until
+        deadline_ns: KIND_TORQUE (the torque in self.rx.tau, until the next call), KIND_STOP (self.stop)
+        or None (missed)."""
+        log, tx, rx = self.log, self.tx, self.rx
+        if inputs is not None:
+            tx.q[:], tx.qd[:], tx.q_ref[:], tx.qd_ref[:], tx.qdd_ref[:] = inputs
+            sent = log.t_sent_ns[k] = now_ns()
+            self.link.send(tx.pack(protocol.KIND_MEASUREMENT, k, t_sample_ns, sent, self.period_ns))
         while True:
-            data = self.link.receive(deadline_ns)
-            if data is None:
+            nbytes = self.link.receive_into(rx.buf, deadline_ns)
+            if not nbytes:
                 return None
             arrived = now_ns()
             try:
-                msg = protocol.decode(data)
+                kind, n, seq, t_received, t_sent, period, code = rx.read(nbytes)
             except protocol.ProtocolError:
                 continue
-            if isinstance(msg, protocol.Stop):
-                return msg
-            if not isinstance(msg, protocol.Torque) or msg.seq > k or self.log.t_reply_ns[msg.seq] >= 0:
+            if kind == protocol.KIND_STOP:
+                self.stop = (code, period)
+                return kind
+            if kind != protocol.KIND_TORQUE or n != rx.n_joints or seq > k or log.t_reply_ns[seq] >= 0:
                 continue
-            due = arrived + self.delays_ns[msg.seq]
-            if msg.seq == k and due <= deadline_ns and self.delays_ns[k] > 0:
+            due = arrived + self.delays_ns[seq]
+            if seq == k and due <= deadline_ns and self.delays_ns[k] > 0:
                 sleep_until(due)
-            self.log.t_reply_ns[msg.seq] = max(now_ns(), due)
-            self.log.ctrl_received_ns[msg.seq], self.log.ctrl_sent_ns[msg.seq] = msg.t_received_ns, msg.t_sent_ns
-            if msg.seq == k:
-                return msg if due <= deadline_ns else None
+            log.t_reply_ns[seq] = max(now_ns(), due)
+            log.ctrl_received_ns[seq], log.ctrl_sent_ns[seq] = t_received, t_sent
+            if seq == k:
+                return kind if due <= deadline_ns else None
 
 
 def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock: ClockOptions, *,
@@ -117,7 +127,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
     meter = Sensor(sensor, ts, seed=seed)
     log = PeriodLog.empty(n)
     log.lost[:] = faults.lost(n)
-    exchange = _Exchange(link, log, faults.reply_delays_ns(n))
+    exchange = _Exchange(link, log, faults.reply_delays_ns(n), len(robot.joints), clock.period_ns)
     dog = Watchdog(clock.watchdog_misses)
     limits = robot.torque_limits_Nm
     damping = damping_gains(limits, robot.speed_limits_rad_s)
@@ -139,7 +149,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
             overruns += 1
         log.t_target_ns[k] = target
         sleep_until(target)
-        log.t_sample_ns[k] = now_ns()
+        sampled = log.t_sample_ns[k] = now_ns()
         if k == 0 or run.plant_index[k] != run.plant_index[k - 1]:
             plant.set_payload(run.payloads[run.plant_index[k]])
         q_true, qd_true = plant.state
@@ -154,18 +164,16 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
             break
         q_meas, qd_meas = meter.measure(q_true, qd_true)
         if brake_end is None:
-            measurement = None if log.lost[k] else protocol.Measurement(
-                k, int(log.t_sample_ns[k]), 0, clock.period_ns, q_meas, qd_meas, run.q_ref[k], run.qd_ref[k],
-                run.qdd_ref[k])
-            reply = exchange(k, measurement, target + clock.deadline_ns)
-            if isinstance(reply, protocol.Stop):
-                stop_code, controller_period = reply.code, reply.period_ns
+            inputs = None if log.lost[k] else (q_meas, qd_meas, run.q_ref[k], run.qd_ref[k], run.qdd_ref[k])
+            reply = exchange(k, sampled, inputs, target + clock.deadline_ns)
+            if reply == protocol.KIND_STOP:
+                stop_code, controller_period = exchange.stop
                 tau_cmd = held
             elif reply is None:
                 log.missed[k] = True
                 tau_cmd = held
             else:
-                tau_cmd = reply.tau
+                tau_cmd = exchange.rx.tau.copy()
             if dog.update(bool(log.missed[k])):
                 brake_end = k + brake_periods
                 status = "watchdog"
@@ -208,7 +216,8 @@ def warm_up(robot: Robot, plant: Plant, scenario: Scenario) -> None:
     plant.advance(zeros, scenario.sample_time_s, zeros)
     StopRules(robot, 1.0).check(q0, zeros, np.zeros(3))  # a tip position (3,)
     meter.measure(q0, zeros)
-    protocol.decode(protocol.encode(protocol.Measurement(0, 0, 0, 0, zeros, zeros, zeros, zeros, zeros)))
+    frame = protocol.Frame(len(q0))
+    frame.read(len(frame.pack(protocol.KIND_MEASUREMENT, 0, 0, 0, 0)))
 
 
 STOP_REASONS = {protocol.STOP_ENDED: "it ended", protocol.STOP_INTERRUPTED: "it was interrupted by a signal",

@@ -17,6 +17,9 @@ Every message is a 48-byte little-endian header followed by float64 arrays of `n
 
 A measurement then carries q, qd (the velocity estimate), q_ref, qd_ref, qdd_ref (5 n values), a torque
 carries tau (n values, N m), a stop nothing. Timestamps are each sender's own monotonic clock, in ns.
+
+encode / decode turn messages into bytes and back; a Frame does the same in one buffer kept for the
+whole run (the loops' path: a period allocates nothing and copies each value once).
 """
 
 from __future__ import annotations
@@ -89,10 +92,12 @@ class Stop:
 Message = Measurement | Torque | Stop
 
 
+_VALUES = {KIND_MEASUREMENT: 5, KIND_TORQUE: 1, KIND_STOP: 0}      # float64 values per joint
+
+
 def size(kind: int, n_joints: int) -> int:
     """Bytes of a message of this kind for n_joints."""
-    values = {KIND_MEASUREMENT: 5 * n_joints, KIND_TORQUE: n_joints, KIND_STOP: 0}[kind]
-    return HEADER.size + 8 * values
+    return HEADER.size + 8 * _VALUES[kind] * n_joints
 
 
 def encode(message: Message) -> bytes:
@@ -110,17 +115,26 @@ def encode(message: Message) -> bytes:
                        message.code)
 
 
-def decode(data: bytes | bytearray | memoryview) -> Message:
-    """The message in `data`; ProtocolError if it is not one."""
-    if len(data) < HEADER.size:
-        raise ProtocolError(f"a message has at least {HEADER.size} bytes, got {len(data)}")
+def header(data: bytes | bytearray | memoryview | np.ndarray, nbytes: int | None = None) -> \
+        tuple[int, int, int, int, int, int, int]:
+    """(kind, n_joints, seq, t0_ns, t1_ns, period_ns, code) of the message in the first nbytes of data
+    (default: all of it); ProtocolError if those bytes are not one message."""
+    nbytes = len(data) if nbytes is None else nbytes
+    if nbytes < HEADER.size:
+        raise ProtocolError(f"a message has at least {HEADER.size} bytes, got {nbytes}")
     magic, version, kind, n, seq, t0, t1, period, code = HEADER.unpack_from(data)
     if magic != MAGIC or version != VERSION:
         raise ProtocolError(f"not an nnsmc message (magic {magic!r}, version {version})")
-    if kind not in (KIND_MEASUREMENT, KIND_TORQUE, KIND_STOP):
+    if kind not in _VALUES:
         raise ProtocolError(f"unknown message kind {kind}")
-    if len(data) != size(kind, n):
-        raise ProtocolError(f"a kind-{kind} message for {n} joints has {size(kind, n)} bytes, got {len(data)}")
+    if nbytes != HEADER.size + 8 * _VALUES[kind] * n:
+        raise ProtocolError(f"a kind-{kind} message for {n} joints has {size(kind, n)} bytes, got {nbytes}")
+    return kind, n, seq, t0, t1, period, code
+
+
+def decode(data: bytes | bytearray | memoryview) -> Message:
+    """The message in `data`; ProtocolError if it is not one."""
+    kind, n, seq, t0, t1, period, code = header(data)
     if kind == KIND_STOP:
         return Stop(code, n, period, seq)
     values = np.frombuffer(data, dtype="<f8", offset=HEADER.size).astype(np.float64)
@@ -128,3 +142,31 @@ def decode(data: bytes | bytearray | memoryview) -> Message:
         return Torque(seq, t0, t1, period, values)
     q, qd, q_ref, qd_ref, qdd_ref = values.reshape(5, n)
     return Measurement(seq, t0, t1, period, q, qd, q_ref, qd_ref, qdd_ref)
+
+
+class Frame:
+    """One buffer for the messages of an n-joint exchange, reused every period.
+
+    `buf` (capacity bytes, at least a measurement's) is what a link receives into and sends from; the
+    arrays q, qd, q_ref, qd_ref, qdd_ref (a measurement's) and tau (a torque's) are views of its value
+    area: write them, then pack() the header; or receive into buf, read() the header, then read them
+    (valid until the next receive, and only for a message of n_joints joints).
+    """
+
+    def __init__(self, n_joints: int, capacity: int | None = None) -> None:
+        self.n_joints = n_joints
+        capacity = size(KIND_MEASUREMENT, n_joints) if capacity is None else capacity
+        self.buf = np.zeros(max(capacity, size(KIND_MEASUREMENT, n_joints)), dtype=np.uint8)
+        values = self.buf[HEADER.size:size(KIND_MEASUREMENT, n_joints)].view("<f8")
+        self.q, self.qd, self.q_ref, self.qd_ref, self.qdd_ref = values.reshape(5, n_joints)
+        self.tau = values[:n_joints]
+        self._bytes = {kind: memoryview(self.buf)[:size(kind, n_joints)] for kind in _VALUES}
+
+    def pack(self, kind: int, seq: int, t0_ns: int, t1_ns: int, period_ns: int, code: int = 0) -> memoryview:
+        """Write the header of a kind message; the message's bytes (a view of buf)."""
+        HEADER.pack_into(self.buf, 0, MAGIC, VERSION, kind, self.n_joints, seq, t0_ns, t1_ns, period_ns, code)
+        return self._bytes[kind]
+
+    def read(self, nbytes: int) -> tuple[int, int, int, int, int, int, int]:
+        """header() of the nbytes received into buf."""
+        return header(self.buf, nbytes)

@@ -1,11 +1,14 @@
 """Shared memory: a lock-free, sequence-numbered slot pair in one POSIX segment (same machine only).
 
-Layout (little-endian): a 16-byte header (magic b"NSMCSHM1", uint32 capacity, uint32 the creator's process id), then
+Layout (little-endian): a 16-byte header (magic b"NSMCSHM2", uint32 capacity, uint32 the creator's process id), then
 two slots, slot 0 written by the plant and slot 1 by the controller. A slot is
 [uint64 begin][uint64 length][capacity bytes][uint64 end]. The writer of message number c stores
-begin = c, then the bytes and their length, then end = c; a reader takes end, copies the bytes, then
-reads begin: the copy is whole if begin equals end, and new if end differs from the last one it read.
-Each counter is one aligned 8-byte store, and x86-64 keeps stores in order, so no lock is needed.
+begin = c, then the bytes and their length, then end = c, then wakes the futex on the low 32 bits of
+end (futex.py); a reader takes end, copies the bytes, then reads begin: the copy is whole if begin
+equals end, and new if end differs from the last one it read. With nothing new, the reader waits on
+that futex for the value it last read, so it sleeps in the kernel (its CPU free) until the writer's
+wake-up or its deadline. Each counter is one aligned 8-byte store, and x86-64 keeps stores in order,
+so no lock is needed.
 """
 
 from __future__ import annotations
@@ -17,14 +20,12 @@ from multiprocessing import resource_tracker, shared_memory
 import numpy as np
 
 from ..errors import ConfigError
-from .clock import now_ns, sleep_until
+from .clock import now_ns
+from .futex import Futex
 from .link import Link
 
-MAGIC = b"NSMCSHM1"
+MAGIC = b"NSMCSHM2"         # 2: writers wake the reader's futex (version 1 readers polled)
 HEADER = struct.Struct("<8sII")
-SPIN_GUARD_NS = 300_000     # a reader told when the next message is due starts polling this early
-SPIN_NS = 200_000           # a waiting reader polls without pause this long, then
-NAP_NS = 20_000             # sleeps this long between polls (frees the CPU for the writer)
 
 
 def _slot_bytes(capacity: int) -> int:
@@ -32,13 +33,14 @@ def _slot_bytes(capacity: int) -> int:
 
 
 class _Slot:
-    """Views of one slot of the segment."""
+    """Views of one slot of the segment, and the futex on its end counter."""
 
     def __init__(self, buf: memoryview, offset: int, capacity: int) -> None:
         words = np.frombuffer(buf, dtype="<u8", count=2, offset=offset)
         self.begin, self.length = words[0:1], words[1:2]
         self.data = np.frombuffer(buf, dtype=np.uint8, count=capacity, offset=offset + 16)
         self.end = np.frombuffer(buf, dtype="<u8", count=1, offset=offset + _slot_bytes(capacity) - 8)
+        self.futex = Futex(self.end.ctypes.data)      # little-endian: the low 32 bits come first
 
 
 class ShmLink(Link):
@@ -72,42 +74,33 @@ class ShmLink(Link):
     def address(self) -> str:
         return self._shm.name
 
-    def send(self, data: bytes) -> None:
-        if len(data) > self.capacity:
-            raise ConfigError(f"a {len(data)}-byte message does not fit the {self.capacity}-byte slot")
+    def send(self, data: bytes | memoryview) -> None:
+        nbytes = len(data)
+        if nbytes > self.capacity:
+            raise ConfigError(f"a {nbytes}-byte message does not fit the {self.capacity}-byte slot")
+        tx = self._tx
         self._sent += 1
-        self._tx.begin[0] = self._sent
-        self._tx.data[:len(data)] = np.frombuffer(data, dtype=np.uint8)
-        self._tx.length[0] = len(data)
-        self._tx.end[0] = self._sent
+        tx.begin[0] = self._sent
+        tx.data[:nbytes] = np.frombuffer(data, dtype=np.uint8)
+        tx.length[0] = nbytes
+        tx.end[0] = self._sent
+        tx.futex.wake()
 
-    def _read(self) -> bytes | None:
-        end = int(self._rx.end[0])
-        if end == self._seen:
-            return None
-        data = self._rx.data[:int(self._rx.length[0])].tobytes()
-        if int(self._rx.begin[0]) != end:
-            return None                  # torn: the writer is at work; the next poll gets it whole
-        self._seen = end
-        return data
-
-    def receive(self, deadline_ns: int, wake_ns: int | None = None) -> bytes | None:
-        """Poll the slot: without pause (yielding the CPU) for SPIN_NS, then every NAP_NS."""
-        data = self._read()
-        if data is None and wake_ns is not None:
-            sleep_until(min(wake_ns - SPIN_GUARD_NS, deadline_ns))
-        spin_until = now_ns() + SPIN_NS
-        while data is None:
-            data = self._read()
-            if data is None:
-                now = now_ns()
-                if now >= deadline_ns:
-                    return None
-                if now < spin_until:
-                    os.sched_yield()
-                else:
-                    sleep_until(min(now + NAP_NS, deadline_ns))
-        return data
+    def receive_into(self, buf: np.ndarray, deadline_ns: int) -> int:
+        rx = self._rx
+        while True:
+            end = int(rx.end[0])
+            if end != self._seen:
+                nbytes = int(rx.length[0])
+                buf[:nbytes] = rx.data[:nbytes]
+                if int(rx.begin[0]) == end:
+                    self._seen = end
+                    return nbytes
+                os.sched_yield()         # torn: the writer is at its next message; let it finish
+            elif now_ns() >= deadline_ns:
+                return 0
+            else:
+                rx.futex.wait(end, deadline_ns)
 
     def close(self) -> None:
         self._tx = self._rx = None       # drop the views before the buffer is released

@@ -1,15 +1,20 @@
 """UDP datagrams, one message each: the transport a robot driver on another machine can speak.
 
 The controller binds a port (on the loopback address by default) and answers each measurement to the
-address it came from; the plant binds any free port and sends to the controller.
+address it came from; the plant binds any free port and sends to the controller. A receiving end
+waits in select(2), whose timeout has microsecond resolution (a socket timeout's poll(2) rounds up
+to whole milliseconds, past a 1 kHz plant's torque deadline), then takes the datagram without blocking.
 """
 
 from __future__ import annotations
 
 import errno
+import select
 import socket
 
 from ..errors import ConfigError
+import numpy as np
+
 from .clock import now_ns
 from .link import Link
 
@@ -41,8 +46,12 @@ class UdpLink(Link):
     """A UDP socket bound to (host, port); with `peer` it sends there and hears only it (the plant's
     end), without it answers the sender of the last message (the controller's end)."""
 
+    capacity = MAX_DATAGRAM
+
     def __init__(self, host: str = LOOPBACK, port: int = 0, *, peer: tuple[str, int] | None = None) -> None:
         self._sock = _bound_socket(host, port)
+        self._sock.setblocking(False)
+        self._readable = [self._sock]
         self._peer = peer
         self._answers_sender = peer is None
         if peer is not None:
@@ -53,29 +62,29 @@ class UdpLink(Link):
         host, port = self._sock.getsockname()
         return f"{host}:{port}"
 
-    def send(self, data: bytes) -> None:
+    def send(self, data: bytes | memoryview) -> None:
         if self._peer is None:
             return                      # nobody has spoken to this end yet
         try:
-            self._sock.sendto(data, self._peer)
-        except ConnectionRefusedError:
-            pass                        # the other end is gone: it will show as missed periods
+            if self._answers_sender:
+                self._sock.sendto(data, self._peer)
+            else:
+                self._sock.send(data)   # connected to the peer
+        except (ConnectionRefusedError, BlockingIOError):
+            pass                        # the other end is gone, or its queue is full: missed periods show it
 
-    def receive(self, deadline_ns: int, wake_ns: int | None = None) -> bytes | None:
+    def receive_into(self, buf: np.ndarray, deadline_ns: int) -> int:
         while True:
             remaining = deadline_ns - now_ns()
-            self._sock.settimeout(max(remaining, 0) / 1e9)
+            if not select.select(self._readable, (), (), max(remaining, 0) / 1e9)[0]:
+                return 0
             try:
-                data, sender = self._sock.recvfrom(MAX_DATAGRAM)
-            except (BlockingIOError, TimeoutError):
-                return None
-            except ConnectionRefusedError:  # an earlier datagram found no listener; wait on
-                if remaining <= 0:
-                    return None
-                continue
-            if self._answers_sender:
-                self._peer = sender
-            return data
+                if self._answers_sender:
+                    nbytes, self._peer = self._sock.recvfrom_into(buf)
+                    return nbytes
+                return self._sock.recv_into(buf)
+            except (BlockingIOError, ConnectionRefusedError):
+                continue                # nothing after all, or an earlier datagram found no listener
 
     def close(self) -> None:
         self._sock.close()
