@@ -10,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -26,7 +27,7 @@ from nnsmc.mjcf import to_mjcf
 from nnsmc.realtime import protocol
 from nnsmc.realtime.clock import now_ns, period_ns
 from nnsmc.realtime.faults import Faults
-from nnsmc.realtime.load import start_load, stop_load
+from nnsmc.realtime.load import start_idle_poll, start_load, stop_load
 from nnsmc.realtime.rehearsal import ControllerProcess, RehearsalConfig, rehearse
 from nnsmc.realtime.shm import ShmLink
 from nnsmc.realtime.timing import PeriodLog
@@ -104,6 +105,23 @@ def test_every_message_round_trips_exactly(n, seq, data):
         protocol.Stop(protocol.STOP_REFUSED, n, 7, seq)
 
 
+@given(n=st.integers(1, 12), seq=st.integers(0, 2**63), data=st.data())
+def test_a_frame_writes_and_reads_the_bytes_of_encode_and_decode(n, seq, data):
+    arrays = [np.array(data.draw(st.lists(finite, min_size=n, max_size=n))) for _ in range(5)]
+    frame = protocol.Frame(n)
+    frame.q[:], frame.qd[:], frame.q_ref[:], frame.qd_ref[:], frame.qdd_ref[:] = arrays
+    wire = bytes(frame.pack(protocol.KIND_MEASUREMENT, seq, 11, 12, 2_000_000))
+    assert wire == protocol.encode(protocol.Measurement(seq, 11, 12, 2_000_000, *arrays))
+    back = protocol.Frame(n, capacity=4096)
+    back.buf[:len(wire)] = np.frombuffer(wire, np.uint8)
+    assert back.read(len(wire)) == (protocol.KIND_MEASUREMENT, n, seq, 11, 12, 2_000_000, 0)
+    for name, original in zip(protocol.MEASUREMENT_FIELDS, arrays):
+        np.testing.assert_array_equal(getattr(back, name), original)
+    frame.tau[:] = arrays[1]
+    assert bytes(frame.pack(protocol.KIND_TORQUE, seq, 5, 6, 7)) == \
+        protocol.encode(protocol.Torque(seq, 5, 6, 7, arrays[1]))
+
+
 def test_anything_else_is_refused_as_not_a_message():
     good = protocol.encode(protocol.Torque(1, 0, 0, 0, np.zeros(3)))
     for bad, match in ((b"", "at least"), (b"XXXX" + good[4:], "magic"), (good[:-8], "bytes"),
@@ -136,6 +154,29 @@ def test_both_links_carry_messages_in_order_and_time_out_empty():
     for link in (udp_plant, udp_controller, shm_controller, shm_plant):
         link.close()
     assert not Path("/dev/shm", shm_plant.address.lstrip("/")).exists()
+
+
+@pytest.mark.parametrize("transport", ["udp", "shm"])
+def test_a_waiting_link_leaves_its_cpu_free_and_wakes_when_the_message_comes(transport):
+    if transport == "udp":
+        receiver = UdpLink()
+        sender = UdpLink(peer=parse_address(receiver.address))
+    else:
+        sender = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, 3))
+        receiver = ShmLink(sender.address)
+    buf = np.zeros(receiver.capacity, np.uint8)
+    cpu, wall = time.process_time(), now_ns()
+    assert receiver.receive_into(buf, now_ns() + 200_000_000) == 0
+    waited_s, cpu_s = (now_ns() - wall) / 1e9, time.process_time() - cpu
+    assert waited_s >= 0.2 and cpu_s < 0.25 * waited_s, (waited_s, cpu_s)    # it slept, it did not poll
+    message = protocol.encode(protocol.Torque(4, 0, 0, 0, np.ones(3)))
+    timer = threading.Timer(0.05, sender.send, (message,))
+    timer.start()
+    nbytes = receiver.receive_into(buf, now_ns() + 5_000_000_000)
+    timer.join()
+    assert buf[:nbytes].tobytes() == message
+    for link in (sender, receiver):
+        link.close()
 
 
 def test_a_busy_udp_port_is_a_config_error():
@@ -321,6 +362,15 @@ def test_load_processes_start_and_are_all_ended():
     assert all(p.is_alive() for p in procs)
     stop_load(procs)
     assert not any(p.is_alive() for p in procs)
+
+
+def test_the_idle_poll_spinner_runs_at_the_lowest_priority_on_its_cpu_and_is_ended():
+    cpu = max(os.sched_getaffinity(0))
+    procs, granted = start_idle_poll(cpu)
+    assert granted["granted"] and granted["cpu"] == cpu
+    assert os.sched_getscheduler(procs[0].pid) == os.SCHED_IDLE and os.sched_getaffinity(procs[0].pid) == {cpu}
+    stop_load(procs)
+    assert not procs[0].is_alive()
 
 
 # --- the command's bad input ------------------------------------------------------------------------

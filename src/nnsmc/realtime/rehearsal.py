@@ -31,7 +31,7 @@ from .controller_process import PERIODS
 from .faults import Faults
 from .figure import plot_timing
 from .link import Link, check_transport
-from .load import start_load, stop_load
+from .load import start_idle_poll, start_load, stop_load
 from .plant_loop import ClockOptions, PlantRun, run_plant
 from .shm import ShmLink
 from .timing import timing_summary
@@ -50,7 +50,7 @@ class RehearsalConfig:
     sampled at it); port: the controller's UDP port (0: any free one); period: what the law's time step
     is ("measured" or "nominal"); deadline_fraction: the torque is due this fraction of a period after
     the period's start; realtime: ask for the settings of settings.py; load: busy the CPUs
-    the rehearsal does not use."""
+    the rehearsal does not use; idle_poll: keep the rehearsal's CPU from halting between periods (load.py)."""
 
     controller: str = "cnnsmc"
     robot: str = DEFAULT_ROBOT
@@ -68,6 +68,7 @@ class RehearsalConfig:
     watchdog_misses: int = DEFAULT_MAX_MISSES
     realtime: bool = True
     load: bool = False
+    idle_poll: bool = False
 
     def __post_init__(self) -> None:
         check_transport(self.transport)
@@ -189,7 +190,7 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
     scen = prepared.scenario
     plant = build_plant(prepared.plant_robot.with_payload(scen.initial_payload), prepared.config.plant,
                         scen.sample_time_s)
-    cpu = settings.realtime_cpu() if config.realtime or config.load else None
+    cpu = settings.realtime_cpu() if config.realtime or config.load or config.idle_poll else None
     signals = _Signals()
     load_procs = []
     # shm: the plant creates the segment the controller attaches to; udp: the controller binds first
@@ -207,6 +208,9 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
         if config.load:
             load_procs = start_load(settings.other_cpus(cpu))
         granted = settings.request(cpu, enabled=config.realtime)
+        if config.idle_poll:
+            spinner, granted["idle_poll"] = start_idle_poll(cpu)
+            load_procs += spinner
         try:
             with signals.installed(), settings.gc_frozen(config.realtime):
                 outcome = run_plant(link, prepared.plant_robot, plant, scen, clock, sensor=prepared.sensor,
@@ -269,6 +273,7 @@ def _write(config: RehearsalConfig, prepared: Prepared, plant, outcome: PlantRun
               "robot": config.robot, "controller": config.controller, "scenario": config.scenario,
               "seed": config.seed,
               "period": config.period, "faults": asdict(config.faults), "load": config.load,
+              "idle_poll": config.idle_poll,
               "realtime_settings": {"plant": granted, "controller": controller_proc.ready["settings"]},
               "controller_process": {"pid": controller_proc.pid, "exit_code": exit_code,
                                      "rejected_samples": controller_proc.ended.get("rejected_samples")},
