@@ -1,7 +1,9 @@
 """The plant's process: it owns the clock. Every period Ts, at an absolute deadline on the monotonic
-clock, it samples its sensors, sends the measurement, waits for the torque until the torque deadline,
-applies it (zero-order hold, clipped to the motor limits) and integrates, in the order of the
-in-process loop (simulation.py). A missed deadline holds the last torque; the watchdog stops the run.
+clock, it sends the measurement, waits for the torque until the torque deadline, applies it
+(zero-order hold, clipped to the motor limits) and integrates, in the order of the in-process loop
+(simulation.py). The measurement is that of the state the last integration reached, so its sensors
+are read before the period is due and the period's start has only the exchange to do. A missed
+deadline holds the last torque; the watchdog stops the run.
 """
 
 from __future__ import annotations
@@ -75,14 +77,17 @@ class _Exchange:
         self.rx = protocol.Frame(n_joints, link.capacity)
         self.stop: tuple[int, int] = (0, 0)      # the last stop message's code and period_ns
 
-    def __call__(self, k: int, t_sample_ns: int, inputs: tuple[np.ndarray, ...] | None, deadline_ns: int) -> \
-            int | None:
-        """Send measurement k of inputs (q, qd, q_ref, qd_ref, qdd_ref; None: it is lost), then wait until
-        deadline_ns: KIND_TORQUE (the torque in self.rx.tau, until the next call), KIND_STOP (self.stop)
-        or None (missed)."""
+    def write(self, q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray, qdd_ref: np.ndarray) -> None:
+        """Put the next measurement's values (n,) into the frame."""
+        tx = self.tx
+        tx.q[:], tx.qd[:], tx.q_ref[:], tx.qd_ref[:], tx.qdd_ref[:] = q, qd, q_ref, qd_ref, qdd_ref
+
+    def __call__(self, k: int, t_sample_ns: int, send: bool, deadline_ns: int) -> int | None:
+        """Send measurement k (the values last written; not if `send` is false: it is lost), then wait
+        until deadline_ns: KIND_TORQUE (the torque in self.rx.tau, until the next call), KIND_STOP
+        (self.stop) or None (missed)."""
         log, tx, rx = self.log, self.tx, self.rx
-        if inputs is not None:
-            tx.q[:], tx.qd[:], tx.q_ref[:], tx.qd_ref[:], tx.qdd_ref[:] = inputs
+        if send:
             sent = log.t_sent_ns[k] = now_ns()
             self.link.send(tx.pack(protocol.KIND_MEASUREMENT, k, t_sample_ns, sent, self.period_ns))
         while True:
@@ -140,6 +145,17 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
     last = n - 1
     overruns = 0
     for k in range(n):
+        # the simulated state of period k is known since the last integration: sense it and write the
+        # measurement before the period is due, so that its start has only the exchange to do
+        if k == 0 or run.plant_index[k] != run.plant_index[k - 1]:
+            plant.set_payload(run.payloads[run.plant_index[k]])
+        q_true, qd_true = plant.state
+        rec["q"][k], rec["qd"][k] = q_true, qd_true
+        reason, _ = rules.check(q_true, qd_true, run.tip_ref[k])     # acted on once the period is due
+        q_meas, qd_meas = meter.measure(q_true, qd_true)
+        send = brake_end is None and not log.lost[k]
+        if send:
+            exchange.write(q_meas, qd_meas, run.q_ref[k], run.qd_ref[k], run.qdd_ref[k])
         target = start + k * clock.period_ns
         behind = now_ns() - target
         if behind > clock.period_ns:         # the plant itself overran: keep the rhythm, not the burst
@@ -150,11 +166,6 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
         log.t_target_ns[k] = target
         sleep_until(target)
         sampled = log.t_sample_ns[k] = now_ns()
-        if k == 0 or run.plant_index[k] != run.plant_index[k - 1]:
-            plant.set_payload(run.payloads[run.plant_index[k]])
-        q_true, qd_true = plant.state
-        rec["q"][k], rec["qd"][k] = q_true, qd_true
-        reason, _ = rules.check(q_true, qd_true, run.tip_ref[k])
         if reason is not None:
             if brake_end is None:
                 status, message = "aborted", f"stopped at t = {run.t[k]:.3f} s: {reason}"
@@ -162,10 +173,8 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
                 message += f"; the brake ended at t = {run.t[k]:.3f} s: {reason}"
             last = k
             break
-        q_meas, qd_meas = meter.measure(q_true, qd_true)
         if brake_end is None:
-            inputs = None if log.lost[k] else (q_meas, qd_meas, run.q_ref[k], run.qd_ref[k], run.qdd_ref[k])
-            reply = exchange(k, sampled, inputs, target + clock.deadline_ns)
+            reply = exchange(k, sampled, send, target + clock.deadline_ns)
             if reply == protocol.KIND_STOP:
                 stop_code, controller_period = exchange.stop
                 tau_cmd = held
