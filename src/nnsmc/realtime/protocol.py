@@ -127,7 +127,7 @@ def header(data: bytes | bytearray | memoryview | np.ndarray, nbytes: int | None
         raise ProtocolError(f"not an nnsmc message (magic {magic!r}, version {version})")
     if kind not in _VALUES:
         raise ProtocolError(f"unknown message kind {kind}")
-    if nbytes != HEADER.size + 8 * _VALUES[kind] * n:
+    if nbytes != size(kind, n):
         raise ProtocolError(f"a kind-{kind} message for {n} joints has {size(kind, n)} bytes, got {nbytes}")
     return kind, n, seq, t0, t1, period, code
 
