@@ -22,7 +22,7 @@ LOOP_ROBOTS = {1: random_chain(1), **ROBOTS, 4: random_chain(4)}   # the joint c
 BUILT_IN = ("pd", "cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc", "ctc", "smc", "adaptive")
 NN = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 # the controllers whose rule gains hold the arm in the run below (the others: docs/CONTROLLERS.md)
-HOLDS = {2: ("pd", "ctc", "smc", "adaptive", "cnnsmc", "dnnsmc"), 7: ("pd", "ctc", "smc", "cnnsmc")}
+HOLDS = {2: BUILT_IN, 7: tuple(name for name in BUILT_IN if name != "adaptive")}
 PER_JOINT = {"pd": "kp", "ctc": "kd", "smc": "lam", "adaptive": "kv", "cnnsmc": "eta", "dnnsmc": "d",
              "scnnsmc": "kp", "sdnnsmc": "kv"}
 
