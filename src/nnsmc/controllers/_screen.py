@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import inline_kernel
+from ..robot import unpacked
 
 
 @inline_kernel
@@ -44,10 +45,12 @@ def hold(held, tau) -> None:
 
 
 @inline_kernel
-def screened(law, held, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref):
-    """law(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> tau (n,) behind the screen."""
+def screened(law, held, par, packed, like, q, qd, q_ref, qd_ref, qdd_ref):
+    """law(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> tau (n,) behind the screen, the
+    nominal model given packed (RobotArrays.packed(): one array passes from Python in a fraction of a
+    microsecond, the RobotArrays tuple in about 10 us)."""
     if finite(q, qd, q_ref, qd_ref, qdd_ref):
-        tau = law(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
+        tau = law(par, unpacked(packed), like, q, qd, q_ref, qd_ref, qdd_ref)
         keep(held, tau)
     else:
         tau = np.empty(len(like))

@@ -28,6 +28,7 @@ class KernelLaw(Controller):
         self.par = np.array([*parameters, *np.zeros(robot.n_joints + 1)])
         self._held = self.par[len(parameters):]       # _screen.py's, in the array the kernel already gets
         self.nominal = robot.arrays
+        self._packed = robot.arrays.packed()          # the nominal model as the step from Python passes it
         self._like = (0.0,) * robot.n_joints
 
     @abstractmethod
@@ -38,7 +39,7 @@ class KernelLaw(Controller):
         """Stateless: nothing to reset."""
 
     def _step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
-        return self.screened_step(self.par, self.nominal, self._like, q, qd, q_ref, qd_ref, qdd_ref)
+        return self.screened_step(self.par, self._packed, self._like, q, qd, q_ref, qd_ref, qdd_ref)
 
     def compiled(self):
         return self.kind, np.zeros(1), self.par, self.nominal

@@ -57,16 +57,16 @@ def smc_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
 
 
 @kernel
-def _screened_ctc_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
+def _screened_ctc_step(par, packed, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
     """ctc_step behind the input screen (_screen.py), for the step from Python; the screen's held
     torque and count follow the gains in par."""
-    return screened(ctc_step, par[2 * len(like):], par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
+    return screened(ctc_step, par[2 * len(like):], par, packed, like, q, qd, q_ref, qd_ref, qdd_ref)
 
 
 @kernel
-def _screened_smc_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
+def _screened_smc_step(par, packed, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
     """smc_step behind the input screen, as _screened_ctc_step."""
-    return screened(smc_step, par[3 * len(like) + 1:], par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
+    return screened(smc_step, par[3 * len(like) + 1:], par, packed, like, q, qd, q_ref, qd_ref, qdd_ref)
 
 
 @dataclass(frozen=True)

@@ -46,9 +46,9 @@ def pd_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
 
 
 @kernel
-def _screened_pd_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
+def _screened_pd_step(par, packed, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
     """pd_step behind the input screen (_screen.py), for the step from Python."""
-    return screened(pd_step, par[2 * len(like) + 1:], par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
+    return screened(pd_step, par[2 * len(like) + 1:], par, packed, like, q, qd, q_ref, qd_ref, qdd_ref)
 
 
 @register_controller
