@@ -102,17 +102,24 @@ def identity_inertia(robot: Robot) -> float:
     return float(nominal_inertia(robot).min())
 
 
-def coupling(robot: Robot, *, centralized: bool, simplified: bool, nominal_inertia: str = "configuration") -> float:
-    """kappa = median over N_POSES seeded poses q of max eig(M(q)^-1 Mhat(q)), Mhat the law's input
-    matrix at q: M (centralized) or diag M (decentralized) at q ("configuration") or at the middle of
-    the limits ("constant"), mu I (simplified)."""
+def sampled_inertias(robot: Robot) -> np.ndarray:
+    """(N_POSES, n, n) M(q) at the coupling factor's poses, drawn uniformly in the position limits
+    (seeded)."""
     low, high = robot.position_limits_rad.T
     poses = np.random.default_rng(0).uniform(low, high, (N_POSES, robot.n_joints))
+    return np.array([mass_matrix(robot, q) for q in poses])
+
+
+def coupling(robot: Robot, *, centralized: bool, simplified: bool, nominal_inertia: str = "configuration",
+             inertias: np.ndarray | None = None) -> float:
+    """kappa = median over N_POSES seeded poses q of max eig(M(q)^-1 Mhat(q)), Mhat the law's input
+    matrix at q: M (centralized) or diag M (decentralized) at q ("configuration") or at the middle of
+    the limits ("constant"), mu I (simplified); `inertias`: sampled_inertias(robot), if already known."""
+    inertias = sampled_inertias(robot) if inertias is None else inertias
     mu = identity_inertia(robot)
     middle = mass_matrix(robot, robot.position_limits_rad.mean(axis=1))
     largest = []
-    for q in poses:
-        m = mass_matrix(robot, q)
+    for m in inertias:
         nominal = m if nominal_inertia == "configuration" else middle
         m_hat = mu * np.eye(robot.n_joints) if simplified else nominal if centralized else np.diag(np.diag(nominal))
         largest.append(np.linalg.eigvals(np.linalg.solve(m, m_hat)).real.max())
@@ -128,14 +135,16 @@ def nnsmc_gains(robot: Robot, sample_time_s: float, signal: float, *, centralize
     kp = w / 2.0
     mu = identity_inertia(robot)
     d = 2.0 * w * (nominal_inertia(robot) / mu if simplified else 1.0)
+    inertias = sampled_inertias(robot)
     if simplified:
         reading = {"identity_inertia": mu}
-        kappa = coupling(robot, centralized=centralized, simplified=True)
+        kappa = coupling(robot, centralized=centralized, simplified=True, inertias=inertias)
     else:
-        kappa = coupling(robot, centralized=centralized, simplified=False, nominal_inertia="constant")
+        kappa = coupling(robot, centralized=centralized, simplified=False, nominal_inertia="constant",
+                         inertias=inertias)
         reading = {"nominal_inertia": "constant" if kappa <= KAPPA_CONSTANT else "configuration"}
         if reading["nominal_inertia"] == "configuration":
-            kappa = coupling(robot, centralized=centralized, simplified=False)
+            kappa = coupling(robot, centralized=centralized, simplified=False, inertias=inertias)
     eta = ETA_FRACTION * signal / (kappa * kappa * np.hypot(kp, kv) * kp * d)
     return {"kp": _t(kp), "kv": _t(kv), "d": _t(d), "eta": _t(eta), **reading}
 
