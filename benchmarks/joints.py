@@ -23,10 +23,10 @@ import numba
 import numpy as np
 
 import nnsmc
-from nnsmc.dynamics import _model
-from nnsmc.integrators import _integrate
-from nnsmc.robots import random_chain
-from nnsmc.scenarios import reference_poses
+from nnsmc.model.dynamics import _model
+from nnsmc.sim.integrators import _integrate
+from nnsmc.model.robots import random_chain
+from nnsmc.sim.scenarios import reference_poses
 
 
 @numba.njit

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 from distributed import LocalCluster
 
-from nnsmc.sweeps.executors import DaskCluster, LocalPool
-from nnsmc.sweeps.run import run_sweep
-from nnsmc.sweeps.spec import Sweep
+from nnsmc.studies.sweeps.executors import DaskCluster, LocalPool
+from nnsmc.studies.sweeps.run import run_sweep
+from nnsmc.studies.sweeps.spec import Sweep
 
 CONTROLLERS = ["cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc"]
 

@@ -100,7 +100,7 @@ def hold_scenario(q0=(0.3, 0.6, 1.2), duration_s: float = 1.0, **kwargs) -> nnsm
 
 
 class Serial:
-    """An executor (nnsmc.sweeps.executors) that runs in this process, in reverse order (what uses it
+    """An executor (nnsmc.studies.sweeps.executors) that runs in this process, in reverse order (what uses it
     must not depend on the order); it counts the runs it executed."""
 
     description = "serial"

@@ -3,7 +3,7 @@ measured by the benchmark, not by tests)."""
 
 from __future__ import annotations
 
-from nnsmc.bench import format_report, run_benchmarks, stages
+from nnsmc.studies.bench import format_report, run_benchmarks, stages
 
 
 def test_bench_reports_step_times_and_real_time_factor():
@@ -24,7 +24,7 @@ def test_bench_reports_step_times_and_real_time_factor():
 
 
 def test_record_memory_grows_linearly_with_duration():
-    from nnsmc.bench import record_memory
+    from nnsmc.studies.bench import record_memory
 
     m = record_memory(duration_s=20.0)
     # 36 float64 values per 2 ms sample (docs/RESULTS-FORMAT.md): 144 kB per simulated second

@@ -13,9 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnsmc
-from nnsmc.dynamics import kinetic_energy, potential_energy
-from nnsmc.integrators import _integrate_held
-from nnsmc.robots import random_chain
+from nnsmc.model.dynamics import kinetic_energy, potential_energy
+from nnsmc.sim.integrators import _integrate_held
+from nnsmc.model.robots import random_chain
 from _helpers import box_inertias, close_rel, mujoco_forward, mujoco_model, rotation_from_quaternion
 
 RTOL = 1e-9

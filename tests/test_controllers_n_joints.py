@@ -13,7 +13,7 @@ import pytest
 import nnsmc
 from nnsmc.controllers import gain_rule
 from nnsmc.controllers.pd import TUNED_3
-from nnsmc.robots import random_chain
+from nnsmc.model.robots import random_chain
 
 from _helpers import planar_arm, seven_joint_chain
 
@@ -106,7 +106,7 @@ def test_paper_presets_on_another_arm_need_the_gains():
 
 
 def test_the_arms_of_the_presets_keep_them_and_any_other_takes_the_rule():
-    for robot in (nnsmc.default_robot(), nnsmc.robots.builtin_robot("puma560")):
+    for robot in (nnsmc.default_robot(), nnsmc.model.robots.builtin_robot("puma560")):
         assert nnsmc.make_controller("pd", robot).options.kp == TUNED_3["kp"]
         assert nnsmc.make_controller("cnnsmc", robot).options.nominal_inertia == "constant"
     assert nnsmc.make_controller("cnnsmc").options.nominal_pose_rad == (0.5, 0.5, 0.5)

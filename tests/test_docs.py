@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from nnsmc.cli import main
-from nnsmc.experiment import ExperimentConfig
+from nnsmc.studies.experiment import ExperimentConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,13 +39,13 @@ def test_readme_example_is_the_shipped_example_and_is_valid():
 
 
 def test_readme_sweep_example_is_the_shipped_smoke_sweep_and_every_shipped_sweep_is_valid():
-    from nnsmc.sweeps.spec import Sweep
+    from nnsmc.studies.sweeps.spec import Sweep
 
     readme = (ROOT / "README.md").read_text()
     block = _blocks(readme, "toml")[1]
     assert tomllib.loads(block) == tomllib.loads((ROOT / "examples" / "sweep-smoke.toml").read_text())
     assert len(Sweep.from_dict(tomllib.loads(block)).runs()) == 8
-    from nnsmc.sweeps.run import validate
+    from nnsmc.studies.sweeps.run import validate
 
     studies = sorted((ROOT / "examples").glob("study-*.toml"))
     assert len(studies) >= 7
@@ -71,7 +71,7 @@ def test_every_python_block_of_the_docs_runs(name, code, tmp_path, monkeypatch):
 
 
 def test_every_toml_block_of_the_docs_is_a_valid_experiment_sweep_or_plugin_declaration():
-    from nnsmc.sweeps.spec import Sweep
+    from nnsmc.studies.sweeps.spec import Sweep
 
     blocks = _all_blocks("toml")
     assert blocks

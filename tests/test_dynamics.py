@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnsmc
-from nnsmc.dynamics import kinetic_energy, potential_energy
+from nnsmc.model.dynamics import kinetic_energy, potential_energy
 from _helpers import (ROBOT, box_inertias, close_rel, joint_accelerations, joint_angles, joint_speeds,
                       mujoco_forward, mujoco_model, payloads)
 
@@ -279,7 +279,7 @@ def test_zero_mass_payload_inertia_is_either_rejected_or_modelled():
 
 @given(q=joint_angles())
 def test_mass_matrix_equals_the_newton_euler_unit_acceleration_columns(q):
-    from nnsmc.dynamics import _rnea
+    from nnsmc.model.dynamics import _rnea
 
     robot = ROBOT.with_payload(nnsmc.Payload(4.0, (0.02, 0.025, 0.03, 0.001, 0.0, 0.002)))
     a = robot.arrays

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import nnsmc
-from nnsmc.dynamics import kinetic_energy, potential_energy
-from nnsmc.integrators import _integrate_held
+from nnsmc.model.dynamics import kinetic_energy, potential_energy
+from nnsmc.sim.integrators import _integrate_held
 
 SAMPLE_S = 0.002
 SUBSTEPS = 4            # AnalyticPlant's default

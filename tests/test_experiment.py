@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 import nnsmc
 from nnsmc.cli import main
-from nnsmc.experiment import ExperimentConfig, run_experiments
+from nnsmc.studies.experiment import ExperimentConfig, run_experiments
 
 SHORT = {"name": "paper", "n_changes": 1, "duration_s": 6.0}
 
@@ -107,7 +107,7 @@ def test_the_robot_table_selects_the_arm_everything_is_built_for(tmp_path):
 
 
 def test_the_paper_column_appears_for_the_paper_experiment_alone_and_phases_are_named(tmp_path):
-    from nnsmc.experiment import is_paper_experiment, summary_markdown
+    from nnsmc.studies.experiment import is_paper_experiment, summary_markdown
 
     assert is_paper_experiment({"name": "paper"})
     assert is_paper_experiment({"name": "paper", "duration_s": 25.0})

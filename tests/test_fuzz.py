@@ -25,14 +25,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnsmc
-from nnsmc import experiment
+from nnsmc.studies import experiment
 from nnsmc.cli import main
 from nnsmc.controllers import controller_names
 from nnsmc.errors import ConfigError
 from nnsmc.schema import INT64_MAX, matches, understood
-from nnsmc.sweeps.executors import SCHEDULER_ADDRESS
-from nnsmc.sweeps.spec import Sweep
-from nnsmc.sweeps.store import SweepStore
+from nnsmc.studies.sweeps.executors import SCHEDULER_ADDRESS
+from nnsmc.studies.sweeps.spec import Sweep
+from nnsmc.studies.sweeps.store import SweepStore
 
 TALLY: collections.Counter = collections.Counter()
 EXAMPLES = settings(max_examples=150, deadline=None)
@@ -50,9 +50,9 @@ def _no_run_may_start(monkeypatch):
     def tripwire(*args, **kwargs):
         raise AssertionError("a bad input started a run")
     monkeypatch.setattr(experiment, "simulate", tripwire)
-    monkeypatch.setattr("nnsmc.bench.run_benchmarks", tripwire)
-    monkeypatch.setattr("nnsmc.sweeps.run.run_sweep", tripwire)
-    monkeypatch.setattr("nnsmc.tuning.tune", tripwire)
+    monkeypatch.setattr("nnsmc.studies.bench.run_benchmarks", tripwire)
+    monkeypatch.setattr("nnsmc.studies.sweeps.run.run_sweep", tripwire)
+    monkeypatch.setattr("nnsmc.studies.tuning.tune", tripwire)
 
 
 def _refused_cleanly(args: list[str], kind: str, workdir: Path) -> None:
@@ -305,7 +305,7 @@ def test_every_command_refuses_bad_option_values(args):
 
 def _result_bytes(n: int = 5, **meta) -> bytes:
     arrays = {name: np.zeros(n) if name in ("t", "payload_kg", "tip_error") else np.zeros((n, 3))
-              for name in nnsmc.result.SERIES}
+              for name in nnsmc.analysis.result.SERIES}
     buffer = io.BytesIO()
     np.savez_compressed(buffer, meta=np.array(json.dumps({"format_version": 1, **meta})), **arrays)
     return buffer.getvalue()
@@ -337,8 +337,8 @@ def damaged_results(draw) -> bytes:
                 new.writestr(item, content)
         return buffer.getvalue()
     arrays = {name: np.zeros(5) if name in ("t", "payload_kg", "tip_error") else np.zeros((5, 3))
-              for name in nnsmc.result.SERIES}
-    name = draw(st.sampled_from(nnsmc.result.SERIES))
+              for name in nnsmc.analysis.result.SERIES}
+    name = draw(st.sampled_from(nnsmc.analysis.result.SERIES))
     meta = json.dumps({"format_version": 1})
     if damage == "series length":
         arrays[name] = np.zeros((draw(st.integers(0, 4)),) + arrays[name].shape[1:])
@@ -367,5 +367,5 @@ def test_result_load_refuses_damaged_files_naming_them(content):
             TALLY["result file refused"] += 1
             return
         # a change that left the data intact (a zip header's timestamp): it must load unchanged
-        assert all(np.array_equal(getattr(loaded, n), 0 * getattr(loaded, n)) for n in nnsmc.result.SERIES)
+        assert all(np.array_equal(getattr(loaded, n), 0 * getattr(loaded, n)) for n in nnsmc.analysis.result.SERIES)
         TALLY["result file intact"] += 1

@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import nnsmc
-from nnsmc.integrators import _integrate_held, state_derivative
+from nnsmc.sim.integrators import _integrate_held, state_derivative
 
 TS = 0.002
 STATE_TOL_RAD = 1e-7

@@ -8,7 +8,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import nnsmc
-from nnsmc.kinematics import tip_positions
+from nnsmc.model.kinematics import tip_positions
 from _helpers import ROBOT, joint_angles
 
 G = ROBOT.geometry

@@ -29,7 +29,7 @@ def test_learning_step_is_gradient_descent_on_the_learning_signal(name, activati
     q, qd, q_ref, signal = _frozen_state(1)
     p, n0_p, n0_v = ctrl.estimate(q, qd, q_ref)
     w_hidden0, w_out0 = ctrl.w_hidden.copy(), ctrl.w_out.copy()
-    nnsmc.nn.learn(ctrl.w_hidden, ctrl.w_out, p, ctrl.output_deltas(signal))
+    nnsmc.controllers.nn.learn(ctrl.w_hidden, ctrl.w_out, p, ctrl.output_deltas(signal))
     step_hidden = ctrl.w_hidden - w_hidden0
     step_out = ctrl.w_out - w_out0
 

@@ -14,7 +14,7 @@ import pytest
 
 import nnsmc
 from nnsmc.errors import ConfigError, NnsmcWarning
-from nnsmc.loading import _mujoco_engine, _pinocchio_engine, load_robot, verify_against_engines
+from nnsmc.model.loading import _mujoco_engine, _pinocchio_engine, load_robot, verify_against_engines
 
 from _helpers import ARM2_XML, ARM3_URDF, ARM4_URDF, ARM4_XML
 
@@ -60,7 +60,7 @@ def load_urdf4(path: Path, **kwargs) -> nnsmc.Robot:
 
 def mujoco_tip(path: Path, values: dict[str, float], tip: str) -> np.ndarray:
     """The tip's position in the world by MuJoCo, with the named joints at `values`."""
-    model = nnsmc.loading.compile_file(path)
+    model = nnsmc.model.loading.compile_file(path)
     data = mujoco.MjData(model)
     for name, v in values.items():
         data.joint(name).qpos[0] = v
@@ -147,7 +147,7 @@ def test_urdf_limits_come_from_effort_and_velocity_and_missing_meshes_do_not_mat
     assert robot.joint_names == ("a1", "a2", "a3", "a4")
     assert robot.torque_limits_Nm.tolist() == [120.0, 90.0, 300.0, 30.0]
     assert robot.speed_limits_rad_s.tolist() == [2.5, 3.0, 0.4, 5.0]
-    assert robot.position_limits_rad[1].tolist() == list(nnsmc.loading.DEFAULT_POSITION_LIMITS["revolute"])
+    assert robot.position_limits_rad[1].tolist() == list(nnsmc.model.loading.DEFAULT_POSITION_LIMITS["revolute"])
     assert (robot.joints[0].viscous_Nms, robot.joints[0].coulomb_Nm) == (0.5, 0.2)
     assert robot.joints[2].kind == "prismatic"
     # The default tip is the origin of the last body of the last link: the massless tcp link.
@@ -228,7 +228,7 @@ def test_mujoco_and_pinocchio_agree_on_the_test_files(tmp_path, name, text):
     """The two references agree with each other (the loaded robot is only the list of joints here)."""
     path = write(tmp_path, name, text)
     robot = load_robot(path, check=False)
-    model = nnsmc.loading.compile_file(path)
+    model = nnsmc.model.loading.compile_file(path)
     mj = _mujoco_engine(model, robot.joint_names, {})
     pin = _pinocchio_engine(path, robot, {}, model.opt.gravity.copy())
     for q in states(robot):

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import nnsmc
-from nnsmc import metrics
-from nnsmc.experiment import json_safe
-from nnsmc.metrics import phase_metrics, saturation_time, settling_time, torque_variation
+from nnsmc.analysis import metrics
+from nnsmc.studies.experiment import json_safe
+from nnsmc.analysis.metrics import phase_metrics, saturation_time, settling_time, torque_variation
 
 TOL = metrics.SETTLING_TOLERANCE_M   # 0.1 mm
 

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 import nnsmc
-from nnsmc.experiment import ExperimentConfig, run_experiments
+from nnsmc.studies.experiment import ExperimentConfig, run_experiments
 from nnsmc.controllers.base import Controller
 from nnsmc.controllers.pd import PDController, PDOptions
-from nnsmc.scenarios import Scenario
-from nnsmc.trajectory import Trajectory
-from nnsmc.mujoco_plant import MuJoCoPlant
+from nnsmc.sim.scenarios import Scenario
+from nnsmc.sim.trajectory import Trajectory
+from nnsmc.sim.mujoco_plant import MuJoCoPlant
 
 ROBOT = nnsmc.default_robot()
 # the two friction models made equivalent: no Coulomb term (tanh here, frictionloss in MuJoCo)
@@ -74,7 +74,7 @@ def test_bad_mujoco_plant_options(tmp_path, spec, match):
 
 
 def test_a_model_mujoco_cannot_compile_is_a_clear_error(monkeypatch, tmp_path):
-    import nnsmc.mujoco_plant as mp
+    import nnsmc.sim.mujoco_plant as mp
 
     monkeypatch.setattr(mp, "to_mjcf", lambda robot, **kw: "<mujoco><worldbody><body></mujoco>")
     with pytest.raises(nnsmc.ConfigError, match="MuJoCo could not compile"):

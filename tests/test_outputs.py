@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from nnsmc.cli import main
 from nnsmc.errors import ConfigError
-from nnsmc.outputs import MARKER, FolderLock, check_file, claim_folder
+from nnsmc.studies.outputs import MARKER, FolderLock, check_file, claim_folder
 
 
 def _refused(result, *words):

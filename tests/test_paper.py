@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from nnsmc.paper import MISSING_DECADES, PAPER_FIGURES, decades_outside, figure_distances, paper_distance
+from nnsmc.analysis.paper import MISSING_DECADES, PAPER_FIGURES, decades_outside, figure_distances, paper_distance
 
 
 def _summary(ptp=4.0, ptp_settle=2.0, loads=(4.5,) * 4, settles=(1.0,) * 4, steady=0.01, diverged=False):
@@ -55,7 +55,7 @@ def test_controllers_the_paper_does_not_report_have_no_distance():
 def test_sweep_report_ranks_the_settings_by_their_mean_distance():
     import pandas as pd
 
-    from nnsmc.sweeps.report import closest_to_paper
+    from nnsmc.studies.sweeps.report import closest_to_paper
 
     frame = pd.DataFrame({"controller": ["cnnsmc", "dnnsmc"] * 3,
                           "controller_options.output_scale": ["[1, 1]"] * 2 + ["[1, 10]"] * 2 + ["[10, 100]"] * 2,

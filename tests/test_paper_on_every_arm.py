@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import nnsmc
-from nnsmc import metrics
+from nnsmc.analysis import metrics
 
 from _helpers import ARM3_URDF, ARM4_XML
 

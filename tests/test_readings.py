@@ -54,7 +54,7 @@ def test_scaling_a_block_changes_exactly_that_blocks_outputs_and_output_learning
         p, n_p, n_v = ctrl.estimate(q, qd, q_ref)
         outputs[s_v] = (n_p, n_v)
         w_out0 = ctrl.w_out.copy()
-        nnsmc.nn.learn(ctrl.w_hidden, ctrl.w_out, p, ctrl.output_deltas(signal))
+        nnsmc.controllers.nn.learn(ctrl.w_hidden, ctrl.w_out, p, ctrl.output_deltas(signal))
         steps[s_v] = ctrl.w_out - w_out0
     n = 3 if name in ("cnnsmc", "scnnsmc") else 1           # joints per block: position rows [:n]
     np.testing.assert_array_equal(outputs[7.0][0], outputs[1.0][0])
@@ -108,7 +108,7 @@ def test_acceleration_estimate_raw_or_filtered(acceleration, expected):
     ts = 0.002
     ctrl = nnsmc.make_controller("dnnsmc", acceleration=acceleration, sample_time_s=ts)
     gain = ctrl.par[k.P_ACCEL_GAIN]
-    assert gain == (expected if expected is not None else nnsmc.estimators.lowpass_gain(40.0, ts))
+    assert gain == (expected if expected is not None else nnsmc.sampling.lowpass_gain(40.0, ts))
     q = np.zeros(3)
     ctrl.step(q, np.zeros(3), q, q, q)
     ctrl.step(q, np.array([0.01, 0.02, -0.03]), q, q, q)

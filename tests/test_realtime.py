@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 
 import nnsmc
 from nnsmc.cli import main
-from nnsmc.mjcf import to_mjcf
+from nnsmc.model.mjcf import to_mjcf
 from nnsmc.realtime import protocol
 from nnsmc.realtime.clock import now_ns, period_ns
 from nnsmc.realtime.faults import Faults

@@ -12,8 +12,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from nnsmc.experiment import ExperimentConfig, run_comparison, run_experiments
-from nnsmc.sweeps.report import write_report
+from nnsmc.studies.experiment import ExperimentConfig, run_comparison, run_experiments
+from nnsmc.studies.sweeps.report import write_report
 
 CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync", "--window-size=1280,1600")

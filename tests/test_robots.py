@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import nnsmc
-from nnsmc.dynamics import kinetic_energy, potential_energy
-from nnsmc.integrators import _integrate_held
-from nnsmc.robots import DirectDriveMotor, Solid, aluminium_tube, hollow_cylinder, rigid_body
+from nnsmc.model.dynamics import kinetic_energy, potential_energy
+from nnsmc.sim.integrators import _integrate_held
+from nnsmc.model.robots import DirectDriveMotor, Solid, aluminium_tube, hollow_cylinder, rigid_body
 from _helpers import close_rel, mujoco_forward, mujoco_model
 
 ROBOTS = nnsmc.robot_names()
@@ -81,7 +81,7 @@ def test_direct_drive_arm_carries_each_motor_at_its_joint():
     # no counterweight: the unloaded forearm is heavier about the elbow than the Puma-derived one,
     # so the paper's payload multiplies the elbow inertia far less
     q = np.ones(3)
-    payload = nnsmc.scenarios.payload_for_load_fraction(dd, q, 0.8)
+    payload = nnsmc.sim.scenarios.payload_for_load_fraction(dd, q, 0.8)
     ratio = lambda r: nnsmc.mass_matrix(r.with_payload(payload), q)[2, 2] / nnsmc.mass_matrix(r, q)[2, 2]
     assert ratio(dd) < 10.0 < 18.0 < ratio(puma)
 
@@ -128,7 +128,7 @@ def test_every_builtin_arm_agrees_with_pinocchio(name, tmp_path):
 def test_every_builtin_arm_conserves_energy_unforced_and_frictionless(name):
     robot = nnsmc.builtin_robot(name).without_friction().with_payload(1.0)
     energy = lambda q, qd: kinetic_energy(robot, q, qd) + potential_energy(robot, q)
-    start, goal = nnsmc.scenarios.reference_poses(robot)
+    start, goal = nnsmc.sim.scenarios.reference_poses(robot)
     q, qd = (start + goal) / 2, np.linspace(1.0, -1.5, robot.n_joints)
     e0, drift = energy(q, qd), 0.0
     for _ in range(500):                                  # 10 s in 20 ms chunks
@@ -144,8 +144,8 @@ def test_paper_payload_loads_the_most_loaded_motor_to_the_fraction(name, load_to
     or the payload's plus the arm's, is 80 % of the motor limit at the most loaded joint, at most
     80 % at the others, at the goal pose of the paper scenario."""
     robot = nnsmc.builtin_robot(name)
-    q = nnsmc.scenarios.reference_poses(robot)[1]
-    mass = nnsmc.scenarios.payload_for_load_fraction(robot, q, 0.8, load_torque)
+    q = nnsmc.sim.scenarios.reference_poses(robot)[1]
+    mass = nnsmc.sim.scenarios.payload_for_load_fraction(robot, q, 0.8, load_torque)
     arm = nnsmc.gravity_torque(robot, q)
     payload_torque = nnsmc.gravity_torque(robot.with_payload(mass), q) - arm
     load = np.abs(payload_torque + (arm if load_torque == "total" else 0.0)) / robot.torque_limits_Nm
@@ -157,7 +157,7 @@ def test_paper_payload_loads_the_most_loaded_motor_to_the_fraction(name, load_to
 @pytest.mark.parametrize("name", ROBOTS)
 def test_reference_poses_lie_inside_the_limits_and_move_every_joint(name):
     robot = nnsmc.builtin_robot(name)
-    start, goal = nnsmc.scenarios.reference_poses(robot)
+    start, goal = nnsmc.sim.scenarios.reference_poses(robot)
     limits = robot.position_limits_rad
     for pose in (start, goal):
         assert np.all(limits[:, 0] < pose) and np.all(pose < limits[:, 1])
@@ -170,7 +170,7 @@ def test_reference_poses_lie_inside_the_limits_and_move_every_joint(name):
 def test_scenarios_are_sized_from_the_robot_they_are_built_for():
     dd, puma = nnsmc.builtin_robot("direct-drive"), nnsmc.builtin_robot("puma560")
     mass = lambda r: nnsmc.scenario("paper", robot=r).payload_changes[0].payload.mass_kg
-    assert mass(dd) == pytest.approx(nnsmc.scenarios.payload_for_load_fraction(dd, np.ones(3), 0.8, "total"))
+    assert mass(dd) == pytest.approx(nnsmc.sim.scenarios.payload_for_load_fraction(dd, np.ones(3), 0.8, "total"))
     assert mass(dd) != pytest.approx(mass(puma))      # the arms' own gravity differs at the elbow
     # the arm's own gravity counts in the "total" reading (the default): a lighter payload
     assert nnsmc.scenario("paper", robot=dd, load_torque="payload").payload_changes[0].payload.mass_kg > mass(dd)

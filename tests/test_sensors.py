@@ -10,8 +10,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import nnsmc
-from nnsmc.estimators import FilteredDifferentiator, lowpass_gain
-from nnsmc.sensors import Sensor
+from nnsmc.sampling import FilteredDifferentiator, lowpass_gain
+from nnsmc.sim.sensors import Sensor
 from _helpers import joint_angles
 
 TS = 0.002
@@ -108,7 +108,7 @@ def test_sensor_config_validation():
 
 
 def test_noise_sequence_is_what_the_encoder_draws_sample_by_sample():
-    from nnsmc.sensors import Sensor
+    from nnsmc.sim.sensors import Sensor
 
     config = nnsmc.SensorConfig(noise_counts=2.0, counts_per_rev=4096.0)
     sensor = Sensor(config, 0.002, seed=5)

@@ -10,7 +10,7 @@ import pytest
 
 import nnsmc
 from nnsmc.controllers.base import Controller
-from nnsmc.result import SERIES
+from nnsmc.analysis.result import SERIES
 from _helpers import DESIGN_PD, ROBOT, hold_scenario
 
 TS = 0.002
@@ -397,7 +397,7 @@ def test_a_compiled_step_of_a_kind_no_loop_knows_is_refused_before_any_loop_star
 
 
 def test_the_python_loop_refuses_a_torque_command_of_the_wrong_shape(robot):
-    from nnsmc.simulation import SampleLoop
+    from nnsmc.sim.simulation import SampleLoop
 
     loop = SampleLoop(robot, hold_scenario(duration_s=0.1), nnsmc.AnalyticPlant(robot), nnsmc.SensorConfig(), 0, 0.25)
     assert loop.sense()

@@ -16,10 +16,10 @@ import nnsmc
 from _helpers import Serial
 from nnsmc.cli import main
 from nnsmc.errors import ConfigError
-from nnsmc.sweeps.executors import WORKER_DIED, DaskCluster, LocalPool
-from nnsmc.sweeps.run import run_sweep
-from nnsmc.sweeps.runner import run_one
-from nnsmc.sweeps.spec import Sweep
+from nnsmc.studies.sweeps.executors import WORKER_DIED, DaskCluster, LocalPool
+from nnsmc.studies.sweeps.run import run_sweep
+from nnsmc.studies.sweeps.runner import run_one
+from nnsmc.studies.sweeps.spec import Sweep
 
 SMOKE = Path(__file__).resolve().parent.parent / "examples" / "sweep-smoke.toml"
 SHORT = {"controller": "dnnsmc", "scenario": {"name": "ptp", "duration_s": 1.6, "payload_time_s": 1.2}}
@@ -237,7 +237,7 @@ def test_cli_smoke_sweep_and_its_errors(tmp_path):
 
 
 def test_an_axis_of_mixed_types_is_written_as_text(tmp_path):
-    from nnsmc.sweeps.store import SweepStore
+    from nnsmc.studies.sweeps.store import SweepStore
 
     sweep = _short({"seed": [0, 1]})
     store = SweepStore(tmp_path, sweep)

@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import nnsmc
-from nnsmc.trajectory import QUINTIC_PEAK_SPEED, ptp_duration
+from nnsmc.sim.trajectory import QUINTIC_PEAK_SPEED, ptp_duration
 from _helpers import ROBOT, joint_angles
 
 Q0 = (0.1, -0.2, 0.3)
@@ -129,7 +129,7 @@ JOINT_WAYPOINTS = [[0.0, 0.0, 0.0], [0.5, 0.2, -0.3], [1.0, 1.0, 1.0], [1.2, 0.8
 def test_joint_spline_is_the_clamped_cubic_spline_with_its_exact_derivatives():
     from scipy.interpolate import CubicSpline
 
-    from nnsmc.trajectory import JointSpline
+    from nnsmc.sim.trajectory import JointSpline
 
     spline = JointSpline(WAYPOINT_TIMES, JOINT_WAYPOINTS)
     reference = CubicSpline(WAYPOINT_TIMES, np.array(JOINT_WAYPOINTS), bc_type="clamped")
@@ -146,7 +146,7 @@ def test_joint_spline_is_the_clamped_cubic_spline_with_its_exact_derivatives():
 
 
 def test_tip_path_follows_its_waypoints_through_inverse_kinematics():
-    from nnsmc.trajectory import TipPath
+    from nnsmc.sim.trajectory import TipPath
 
     robot = nnsmc.default_robot()
     start = nnsmc.tip_position(robot, [1.0, 1.0, 1.5])
@@ -165,7 +165,7 @@ def test_tip_path_follows_its_waypoints_through_inverse_kinematics():
 
 
 def test_a_waypoint_scenario_from_an_experiment_file(tmp_path):
-    from nnsmc.experiment import ExperimentConfig, Prepared
+    from nnsmc.studies.experiment import ExperimentConfig, Prepared
 
     path = tmp_path / "waypoints.toml"
     path.write_text('controller = "pd"\n[scenario]\nname = "waypoints"\ntimes_s = [0.0, 1.0, 2.5, 3.0]\n'

@@ -1,4 +1,4 @@
-"""The tuning procedure (nnsmc.tuning): its score, its draws, its descent, resuming, and the CLI."""
+"""The tuning procedure (nnsmc.studies.tuning): its score, its draws, its descent, resuming, and the CLI."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from _helpers import Serial
-from nnsmc import tuning
+from nnsmc.studies import tuning
 from nnsmc.cli import main
 from nnsmc.controllers import controller_names
 from nnsmc.errors import ConfigError

@@ -1,19 +1,19 @@
 """nnsmc: neural-network sliding-mode control of a simulated direct-drive 3-DOF PUMA-like arm."""
 
 from .controllers import Controller, controller_names, make_controller, register_controller
-from .dynamics import (bias_torque, forward_dynamics, friction_torque, gravity_torque, inverse_dynamics,
+from .model.dynamics import (bias_torque, forward_dynamics, friction_torque, gravity_torque, inverse_dynamics,
                        mass_matrix)
 from .errors import ConfigError, NnsmcError
-from .kinematics import inverse_kinematics, tip_jacobian, tip_position
-from .mjcf import to_mjcf
-from .plant import AnalyticPlant, Plant
-from .result import Result
-from .robot import Geometry, Joint, Payload, RigidBody, Robot
-from .robots import builtin_robot, default_robot, robot_names
-from .scenarios import Disturbance, PayloadChange, Scenario, register_scenario, scenario, scenario_names
-from .sensors import SensorConfig
-from .simulation import simulate
-from .trajectory import PTPMove, Trajectory
+from .model.kinematics import inverse_kinematics, tip_jacobian, tip_position
+from .model.mjcf import to_mjcf
+from .sim.plant import AnalyticPlant, Plant
+from .analysis.result import Result
+from .model.robot import Geometry, Joint, Payload, RigidBody, Robot
+from .model.robots import builtin_robot, default_robot, robot_names
+from .sim.scenarios import Disturbance, PayloadChange, Scenario, register_scenario, scenario, scenario_names
+from .sim.sensors import SensorConfig
+from .sim.simulation import simulate
+from .sim.trajectory import PTPMove, Trajectory
 
 __version__ = "0.1.0"
 
@@ -22,15 +22,15 @@ def __getattr__(name: str):
     """`nnsmc.MuJoCoPlant`, `nnsmc.load_robot`, `nnsmc.verify_against_engines` and `nnsmc.sweep`,
     imported on first use (MuJoCo and Pinocchio, and pandas for sweeps, take a while to load)."""
     if name == "MuJoCoPlant":
-        from .mujoco_plant import MuJoCoPlant
+        from .sim.mujoco_plant import MuJoCoPlant
 
         return MuJoCoPlant
     if name in ("load_robot", "verify_against_engines"):
-        from . import loading
+        from .model import loading
 
         return getattr(loading, name)
     if name == "sweep":
-        from .sweeps.run import sweep
+        from .studies.sweeps.run import sweep
 
         return sweep
     raise AttributeError(f"module 'nnsmc' has no attribute {name!r}")

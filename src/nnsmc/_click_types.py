@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from .robots import ROBOT_FILE_SUFFIXES, robot_names
+from .model.robots import ROBOT_FILE_SUFFIXES, robot_names
 
 
 class RobotSource(click.ParamType):

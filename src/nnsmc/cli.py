@@ -14,7 +14,7 @@ import click
 from .errors import NnsmcError
 from .interrupts import stop_requests
 from ._click_types import ROBOT_SOURCE
-from .robots import DEFAULT_ROBOT
+from .model.robots import DEFAULT_ROBOT
 
 
 
@@ -23,7 +23,7 @@ def _default_out(kind: str) -> Path:
 
 
 def _figure_options(command):
-    """--format and --dpi: how a command writes its figures (nnsmc.plotting.FigureStyle)."""
+    """--format and --dpi: how a command writes its figures (nnsmc.analysis.plotting.FigureStyle)."""
     command = click.option("--dpi", type=click.IntRange(min=10, max=2400), default=120, show_default=True,
                            help="Resolution of raster figures (png).")(command)
     return click.option("--format", "figure_format", type=click.Choice(["png", "pdf", "svg"]), default="png",
@@ -31,7 +31,7 @@ def _figure_options(command):
 
 
 def _style(figure_format: str, dpi: int):
-    from .plotting import FigureStyle
+    from .analysis.plotting import FigureStyle
 
     return FigureStyle(figure_format, dpi)
 
@@ -90,7 +90,7 @@ def main() -> None:
 @click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
 def demo(out: Path | None, duration: float | None, figure_format: str, dpi: int, force: bool) -> None:
     """PD control through a PTP move to 1 rad on all joints and a payload step; writes a plot."""
-    from .experiment import demo_config, demo_report
+    from .studies.experiment import demo_config, demo_report
 
     out = out if out is not None else _default_out("demo")
     click.echo(demo_report(_run_with_progress([demo_config(duration)], out, _style(figure_format, dpi), force)))
@@ -148,7 +148,7 @@ class _ProgressBar:
 
 def _run_with_progress(configs, out: Path, style, force: bool) -> dict:
     """run_experiments under a progress bar; the summary."""
-    from .experiment import Prepared, run_experiments
+    from .studies.experiment import Prepared, run_experiments
 
     total = sum(Prepared(c).scenario.n_samples for c in configs)
     bar = _ProgressBar(total)
@@ -189,7 +189,7 @@ def reproduce(controllers: str, duration: float | None, preset: str, robot: str,
               mismatch: str, out: Path | None, figure_format: str, dpi: int, force: bool) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
     from .controllers.nnsmc import NNSMCOptions
-    from .experiment import ExperimentConfig, robot_table
+    from .studies.experiment import ExperimentConfig, robot_table
 
     names = _controller_list(controllers)
     scen = {"name": "paper"} if duration is None else {"name": "paper", "duration_s": duration}
@@ -241,8 +241,8 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
             figure_format: str, dpi: int, force: bool) -> None:
     """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
     from .controllers import controller_names
-    from .experiment import COMPARE_SCENARIOS, build_robot, robot_table, run_comparison
-    from .scenarios import scenario
+    from .studies.experiment import COMPARE_SCENARIOS, build_robot, robot_table, run_comparison
+    from .sim.scenarios import scenario
 
     names = _controller_list(controllers) or controller_names()
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
@@ -271,7 +271,7 @@ def run(config: Path, out: Path | None, robot: str | None, figure_format: str, d
     """Run one experiment described in a TOML file (see the README for an example)."""
     from dataclasses import replace
 
-    from .experiment import ExperimentConfig, robot_table
+    from .studies.experiment import ExperimentConfig, robot_table
 
     experiment = ExperimentConfig.from_toml(config)
     if robot is not None:
@@ -297,11 +297,11 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
           yes: bool, robot: str | None, figure_format: str, dpi: int) -> None:
     """Run every variation of a base experiment given in a sweep file (see docs/SWEEPS.md)."""
     from ._extras import require
-    from .outputs import FolderLock
-    from .sweeps.executors import DaskCluster, LocalPool
-    from .sweeps.run import check_size, validate
-    from .sweeps.spec import Sweep
-    from .sweeps.store import SweepStore
+    from .studies.outputs import FolderLock
+    from .studies.sweeps.executors import DaskCluster, LocalPool
+    from .studies.sweeps.run import check_size, validate
+    from .studies.sweeps.spec import Sweep
+    from .studies.sweeps.store import SweepStore
 
     require("pyarrow", "sweeps", "nnsmc sweep")
 
@@ -311,7 +311,7 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
     if robot is not None:
         from dataclasses import replace
 
-        from .experiment import robot_table
+        from .studies.experiment import robot_table
 
         spec = replace(spec, base={**spec.base, "robot": robot_table(robot)})
     check_size(spec, max_runs=max_runs, yes=yes)
@@ -333,7 +333,7 @@ def _run_sweep_with_progress(spec, out: Path, executor, title: str, style) -> No
     interrupted."""
     from tqdm import tqdm
 
-    from .sweeps.run import run_sweep
+    from .studies.sweeps.run import run_sweep
 
     click.echo(f"{spec.size} runs on a {executor.description}; writing {out}")
     bar = tqdm(total=spec.size, unit="run", dynamic_ncols=True)
@@ -381,11 +381,11 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     from tqdm import tqdm
 
     from .controllers import controller_names
-    from .outputs import FolderLock
-    from .sweeps.executors import LocalPool
-    from .tuning import SCORED_SCENARIOS, Procedure, runs_per_controller, write_results
-    from .tuning import check as check_result
-    from .tuning import tune as tune_controller
+    from .studies.outputs import FolderLock
+    from .studies.sweeps.executors import LocalPool
+    from .studies.tuning import SCORED_SCENARIOS, Procedure, runs_per_controller, write_results
+    from .studies.tuning import check as check_result
+    from .studies.tuning import tune as tune_controller
 
     try:
         seed_list = tuple(int(s) for s in seeds.split(","))
@@ -501,9 +501,9 @@ def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no
     """Measure step times, whole-scenario speed on both plants, memory and start-up (docs/PERFORMANCE.md)."""
     from tqdm import tqdm
 
-    from .bench import format_report, run_benchmarks, stages
-    from .experiment import build_robot, robot_table, write_json
-    from .outputs import check_file
+    from .studies.bench import format_report, run_benchmarks, stages
+    from .studies.experiment import build_robot, robot_table, write_json
+    from .studies.outputs import check_file
 
     names = _controller_list(controllers)
     if out is not None:

@@ -4,7 +4,7 @@
     import gymnasium as gym
     env = gym.make("nnsmc.envs:nnsmc/ArmPayload-v0")      # imports this module, then makes the env
 
-One step is one control sample of the closed loop of simulation.py (the same code: SampleLoop; its
+One step is one control sample of the closed loop of sim/simulation.py (the same code: SampleLoop; its
 `act` is one compiled call on the analytic plant, and the plant and record are kept across episodes).
 Action: joint torque (n,) N m, a Box with the motor limits (clipped as the motors clip). Observation:
 what the controllers see, a Dict of (n,) arrays `q` (measured angles), `qd` (velocity estimate),
@@ -26,13 +26,13 @@ import numpy as np
 
 from ._jit import kernel
 from .errors import ConfigError
-from .plant import AnalyticPlant
-from .result import Result
-from .robot import Robot
-from .robots import default_robot
-from .scenarios import Scenario, scenario as make_scenario
-from .sensors import SensorConfig
-from .simulation import MAX_TIP_ERROR_M, SampleLoop, _prepare, _record
+from .sim.plant import AnalyticPlant
+from .analysis.result import Result
+from .model.robot import Robot
+from .model.robots import default_robot
+from .sim.scenarios import Scenario, scenario as make_scenario
+from .sim.sensors import SensorConfig
+from .sim.simulation import MAX_TIP_ERROR_M, SampleLoop, _prepare, _record
 
 try:
     import gymnasium as gym

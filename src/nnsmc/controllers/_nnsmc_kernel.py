@@ -28,10 +28,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _vecn as vn
+from ..model import _vecn as vn
 from .._jit import inline_kernel, kernel
-from ..dynamics import _frames, _mass_frames, _model
-from ..robot import unpacked
+from ..model.dynamics import _frames, _mass_frames, _model
+from ..model.robot import unpacked
 from ._screen import finite, hold, keep
 
 # indices into the header, mem[:N_PAR]

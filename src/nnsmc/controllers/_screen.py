@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import inline_kernel
-from ..robot import unpacked
+from ..model.robot import unpacked
 
 
 @inline_kernel

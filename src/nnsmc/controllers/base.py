@@ -29,8 +29,8 @@ import numpy as np
 from .. import _plugins
 from .._validation import as_tuple, integer, per_joint, positive_float, reject_unknown, require_memory
 from ..errors import ConfigError
-from ..robot import Robot
-from ..robots import default_robot
+from ..model.robot import Robot
+from ..model.robots import default_robot
 from ..sampling import DEFAULT_SAMPLE_TIME_S
 from . import _screen, state_file
 
@@ -179,7 +179,7 @@ class Controller(ABC):
         return 0.0
 
     def compiled(self) -> tuple[int, np.ndarray, np.ndarray, Any] | None:
-        """(kind, state array, parameter array, nominal robot arrays) for the compiled loop (_loop.py),
+        """(kind, state array, parameter array, nominal robot arrays) for the compiled loop (sim/_loop.py),
         or None if this controller only runs in the Python loop."""
         return None
 

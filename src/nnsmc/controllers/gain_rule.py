@@ -49,8 +49,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import mass_matrix
-from ..robot import Robot
+from ..model.dynamics import mass_matrix
+from ..model.robot import Robot
 
 E_SAT_RAD = 0.1        # position error at which the stiffness M_jj w^2 reaches the torque limit
 W_TS = 0.1             # the cap on w Ts

@@ -14,8 +14,8 @@ import numpy as np
 
 from .._jit import kernel
 from .._validation import positive_float
-from .. import _vecn as vn
-from ..dynamics import _inverse_dynamics, _model
+from ..model import _vecn as vn
+from ..model.dynamics import _inverse_dynamics, _model
 from . import gain_rule
 from ._screen import screened
 from .base import fill_per_joint, register_controller

@@ -30,11 +30,11 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .._validation import as_tuple, finite_float, integer, per_joint, positive_float, vector
-from ..dynamics import mass_matrix
+from ..model.dynamics import mass_matrix
 from ..errors import ConfigError
-from ..estimators import _filtered_difference, lowpass_gain
-from ..nn import OUTPUT_ACTIVATIONS, forward, init_weights, learn
-from ..robot import Robot
+from ..sampling import _filtered_difference, lowpass_gain
+from .nn import OUTPUT_ACTIVATIONS, forward, init_weights, learn
+from ..model.robot import Robot
 from . import _nnsmc_kernel as k
 from . import gain_rule
 from .base import Controller, has_presets, register_controller
@@ -45,7 +45,7 @@ READING_FIELDS = ("output_activation", "output_scale", "input_scale", "learning_
 LEARNING_ORDERS = ("control_first", "learn_first")
 NOMINAL_INERTIAS = ("constant", "configuration")
 ACCELERATION_ESTIMATES = ("filtered", "raw")
-CONTROLLER_NNSMC = 1  # the kind in the compiled loop (_loop.py)
+CONTROLLER_NNSMC = 1  # the kind in the compiled loop (sim/_loop.py)
 
 
 @dataclass(frozen=True)

@@ -7,14 +7,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import kernel
-from .. import _vecn as vn
-from ..dynamics import _rnea
+from ..model import _vecn as vn
+from ..model.dynamics import _rnea
 from . import gain_rule
 from ._screen import screened
 from .base import fill_per_joint, register_controller
 from .kernel_law import KernelLaw
 
-CONTROLLER_PD = 0  # the kind in the compiled loop (_loop.py)
+CONTROLLER_PD = 0  # the kind in the compiled loop (sim/_loop.py)
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,8 @@ import numpy as np
 from ..controllers import Controller, make_controller
 from ..errors import ConfigError, NnsmcError
 from .._click_types import ROBOT_SOURCE
-from ..experiment import build_robot, robot_table
-from ..robots import DEFAULT_ROBOT
+from ..studies.experiment import build_robot, robot_table
+from ..model.robots import DEFAULT_ROBOT
 from . import protocol, settings
 from .clock import now_ns, period_ns
 from .link import TRANSPORTS, Link, check_transport

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plotting import new_figure, save_figure
+from ..analysis.plotting import new_figure, save_figure
 from .timing import PeriodLog
 
 

@@ -1,7 +1,7 @@
 """The plant's process: it owns the clock. Every period Ts, at an absolute deadline on the monotonic
 clock, it sends the measurement, waits for the torque until the torque deadline, applies it
 (zero-order hold, clipped to the motor limits) and integrates, in the order of the in-process loop
-(simulation.py). The measurement is that of the state the last integration reached, so its sensors
+(sim/simulation.py). The measurement is that of the state the last integration reached, so its sensors
 are read before the period is due and the period's start has only the exchange to do. A missed
 deadline holds the last torque; the watchdog stops the run.
 """
@@ -14,11 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import finite_float
-from ..plant import Plant
-from ..robot import Robot
-from ..scenarios import Scenario
-from ..sensors import Sensor, SensorConfig
-from ..simulation import StopRules, _prepare, _Run
+from ..sim.plant import Plant
+from ..model.robot import Robot
+from ..sim.scenarios import Scenario
+from ..sim.sensors import Sensor, SensorConfig
+from ..sim.simulation import StopRules, _prepare, _Run
 from . import protocol
 from .clock import now_ns, sleep_until
 from .faults import Faults

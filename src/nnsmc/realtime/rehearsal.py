@@ -19,12 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics
+from ..analysis import metrics
 from ..errors import ConfigError
-from ..experiment import ExperimentConfig, Prepared, build_plant, robot_table, write_json
-from ..result import Result
-from ..robots import DEFAULT_ROBOT
-from ..simulation import MAX_TIP_ERROR_M, _record
+from ..studies.experiment import ExperimentConfig, Prepared, build_plant, robot_table, write_json
+from ..analysis.result import Result
+from ..model.robots import DEFAULT_ROBOT
+from ..sim.simulation import MAX_TIP_ERROR_M, _record
 from . import protocol, settings
 from .clock import period_ns
 from .controller_process import PERIODS

@@ -1,0 +1,493 @@
+"""Loading a robot from a description file: an MJCF (.xml) or URDF (.urdf) file, read by MuJoCo's
+compiler, turned into a Robot (robot.py) and checked against MuJoCo and Pinocchio before it is returned.
+
+The file's bodies form a tree. A body on one hinge or slide joint that is not frozen starts a link;
+every other body (no joint, or only frozen ones, held at their values) is merged into the link it
+hangs on: total mass, centre of mass and inertia about it (parallel-axis theorem, I = sum_k R_k I_k
+R_k^T + m_k (|r_k|^2 1 - r_k r_k^T)). So a side branch of fixed bodies (a counterweight, a tool, a
+URDF link behind a fixed joint) becomes part of its link, and the links must form one chain from the
+base; bodies fixed to the world are the base and carry no dynamics. MuJoCo places a joint at `pos`
+in its body; the link's frame is the body's frame moved to that point (axes unchanged), so the joint
+turns the link about its own origin. q is MuJoCo's qpos (a joint's `ref` is honoured).
+
+Refused, with a ConfigError naming the element: free and ball joints, a body on several joints (unless
+all are frozen), two moving branches, equality constraints (loops; a joint coupling such as a URDF
+<mimic> is accepted once every joint it couples is frozen), gravity not along -z, no joint left.
+
+Conventions (docs/ROBOT.md):
+- torque limit: the tightest of the joint's actuatorfrcrange (URDF <limit effort> arrives as this),
+  the forcerange of an actuator on it, and ctrlrange * gear * gain of a motor on it; absent:
+  DEFAULT_TORQUE_LIMIT_NM (N for a slide).
+- speed limit: the MJCF's <numeric name="speed_limit_rad_s"> (one value per joint of the file, in
+  file order), else the URDF's <limit velocity> (as Pinocchio reads it), else DEFAULT_SPEED_LIMIT
+  (rad/s, or m/s for a slide).
+- position limits: the joint's range; an unlimited joint gets DEFAULT_POSITION_LIMITS.
+  A default in use is announced by an NnsmcWarning naming the joints.
+- viscous friction = damping, Coulomb friction = frictionloss, rotor inertia = armature.
+- URDF: MuJoCo's fusing of static bodies is turned off (compiler fusestatic), so links behind fixed
+  joints keep their names and can be the tip; all geometry (visual and collision meshes) is dropped
+  before compiling: the dynamics need only the <inertial> elements, and missing meshes do not matter.
+- the check: verify_against_engines; Pinocchio is skipped (with an NnsmcWarning saying why) where it
+  cannot read the file or its model lacks one of the joints (e.g. a body on several joints).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import warnings
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from .dynamics import bias_torque, gravity_torque, mass_matrix
+from .._validation import finite_float
+from ..errors import ConfigError, NnsmcWarning
+from .robot import PRISMATIC, REVOLUTE, Joint, RigidBody, Robot
+from .robots import ROBOT_FILE_SUFFIXES, builtin_robot, robot_names
+
+DEFAULT_TORQUE_LIMIT_NM = 100.0
+DEFAULT_SPEED_LIMIT = {REVOLUTE: 2.0 * np.pi, PRISMATIC: 1.0}
+DEFAULT_POSITION_LIMITS = {REVOLUTE: (-np.pi, np.pi), PRISMATIC: (-1.0, 1.0)}
+SPEED_LIMIT_NUMERIC = "speed_limit_rad_s"
+CHECK_RTOL = 1e-8          # relative to the norm of the quantity compared
+CHECK_ATOL = 1e-12         # N m (kg m^2 for M): floor for quantities that vanish (no gravity)
+CHECK_STATES = 4
+
+_J = mujoco.mjtJoint
+_KINDS = {int(_J.mjJNT_HINGE): REVOLUTE, int(_J.mjJNT_SLIDE): PRISMATIC}
+_REFUSED = {int(_J.mjJNT_FREE): "a free joint (floating base)", int(_J.mjJNT_BALL): "a ball joint"}
+
+
+class _Pose(NamedTuple):
+    """A frame in another: rotation (3, 3) and origin (3,); x_outer = rot @ x_inner + pos."""
+
+    rot: np.ndarray
+    pos: np.ndarray
+
+    def __matmul__(self, other: _Pose) -> _Pose:
+        return _Pose(self.rot @ other.rot, self.rot @ other.pos + self.pos)
+
+    def point(self, x: np.ndarray) -> np.ndarray:
+        return self.rot @ x + self.pos
+
+
+_IDENTITY = _Pose(np.eye(3), np.zeros(3))
+
+
+def _quat_mat(quat: np.ndarray) -> np.ndarray:
+    out = np.zeros(9)
+    mujoco.mju_quat2Mat(out, np.asarray(quat, dtype=float))
+    return out.reshape(3, 3)
+
+
+def _motion(kind: str, axis: np.ndarray, q: float) -> _Pose:
+    """The joint's own motion by q: a turn about axis, or a slide along it, through the origin."""
+    if kind == PRISMATIC:
+        return _Pose(np.eye(3), q * axis)
+    quat = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(quat, axis, q)
+    return _Pose(_quat_mat(quat), np.zeros(3))
+
+
+def _shift(x: np.ndarray) -> _Pose:
+    return _Pose(np.eye(3), np.asarray(x, dtype=float))
+
+
+# --- reading the file ------------------------------------------------------------------------------
+
+
+def _source_path(source: str | Path) -> Path:
+    path = Path(source)
+    if path.suffix.lower() not in ROBOT_FILE_SUFFIXES:
+        raise ConfigError(f"unknown robot {str(source)!r}: neither a built-in arm {robot_names()} nor a "
+                          f"path to an MJCF (.xml) or URDF (.urdf) file")
+    if not path.is_file():
+        raise ConfigError(f"robot file {str(path)!r} does not exist")
+    return path
+
+
+def compile_file(path: Path) -> mujoco.MjModel:
+    """MuJoCo's model of the file (URDF: static bodies kept apart, geometry dropped)."""
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+        if path.suffix.lower() == ".urdf":
+            spec.compiler.fusestatic = False
+            for geom in list(spec.geoms):
+                spec.delete(geom)
+            for mesh in list(spec.meshes):
+                spec.delete(mesh)
+        return spec.compile()
+    except ValueError as error:
+        message = " ".join(str(error).split())
+        raise ConfigError(f"{path.name}: MuJoCo cannot read it: {message}") from None
+
+
+def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, i: int, fallback: str) -> str:
+    return mujoco.mj_id2name(model, obj, i) or f"{fallback}{i}"
+
+
+def _body(model: mujoco.MjModel, b: int) -> str:
+    return _name(model, mujoco.mjtObj.mjOBJ_BODY, b, "body")
+
+
+def _joint_name(model: mujoco.MjModel, j: int) -> str:
+    return _name(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
+
+
+def _refuse_unsupported(model: mujoco.MjModel, path: Path, freeze: Mapping[str, float]) -> None:
+    """Floating bases, ball joints, bodies with several joints and equality constraints (closed loops,
+    or couplings such as a URDF <mimic> unless every joint they couple is frozen)."""
+    for j in range(model.njnt):
+        if int(model.jnt_type[j]) in _REFUSED:
+            raise ConfigError(f"{path.name}: joint {_joint_name(model, j)!r} of body "
+                              f"{_body(model, model.jnt_bodyid[j])!r} is {_REFUSED[int(model.jnt_type[j])]}; "
+                              f"only a fixed-base serial chain of hinge and slide joints is supported")
+    for b in range(1, model.nbody):
+        names = [_joint_name(model, j) for j in _body_joints(model, b)]
+        if len(names) > 1 and not set(names) <= set(freeze):
+            raise ConfigError(f"{path.name}: body {_body(model, b)!r} has {len(names)} joints {names}; a link "
+                              f"moves on one joint (freeze them all to hold the body still)")
+    for e in np.flatnonzero(model.eq_active0):
+        name = _name(model, mujoco.mjtObj.mjOBJ_EQUALITY, e, "equality")
+        if model.eq_type[e] != mujoco.mjtEq.mjEQ_JOINT:
+            raise ConfigError(f"{path.name}: equality constraint {name!r} closes a loop; only open serial "
+                              f"chains are supported")
+        coupled = [_joint_name(model, j) for j in (model.eq_obj1id[e], model.eq_obj2id[e]) if j >= 0]
+        if not set(coupled) <= set(freeze):
+            raise ConfigError(f"{path.name}: equality constraint {name!r} couples joints {coupled} (a URDF "
+                              f"<mimic>?); freeze them to load the rest of the chain")
+
+
+def _body_joints(model: mujoco.MjModel, b: int) -> range:
+    return range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b])
+
+
+def _joint_motion(model: mujoco.MjModel, j: int, q: float) -> _Pose:
+    """The body's frame moved by joint j at q (MuJoCo's qpos: the body sits as written at q = ref),
+    about or along the axis through the joint's pos."""
+    jpos = model.jnt_pos[j].copy()
+    moved = _motion(_KINDS[int(model.jnt_type[j])], model.jnt_axis[j].copy(), q - model.qpos0[model.jnt_qposadr[j]])
+    return _shift(jpos) @ moved @ _shift(-jpos)
+
+
+class _Chain(NamedTuple):
+    """The file's bodies grouped into links 1..n (0 = the base)."""
+
+    joints: list[int]          # joint id of each link, base to tip
+    placement: list[_Pose]     # each link frame in the previous one's at q = 0
+    link: np.ndarray           # (nbody,) the link each body belongs to
+    frame: list[_Pose]         # (nbody,) each body's MuJoCo frame in its link's frame at q = 0
+
+
+def _chain(model: mujoco.MjModel, path: Path, freeze: Mapping[str, float]) -> _Chain:
+    """Moving bodies start a link; the others (no joint, or only frozen ones) join their parent's."""
+    link = np.zeros(model.nbody, dtype=int)
+    frame, joints, placement = [_IDENTITY], [], []
+    for b in range(1, model.nbody):
+        parent = model.body_parentid[b]
+        in_link = frame[parent] @ _Pose(_quat_mat(model.body_quat[b]), model.body_pos[b].copy())
+        body_joints = _body_joints(model, b)
+        if all(_joint_name(model, j) in freeze for j in body_joints):    # a fixed body (or held still)
+            for j in body_joints:
+                in_link = in_link @ _joint_motion(model, j, freeze[_joint_name(model, j)])
+            link[b] = link[parent]
+            frame.append(in_link)
+            continue
+        (j,) = body_joints
+        name, jpos = _joint_name(model, j), model.jnt_pos[j].copy()
+        k = link[parent]
+        if k != len(joints):
+            holder = _body(model, model.jnt_bodyid[joints[k - 1]]) if k else "world"
+            raise ConfigError(f"{path.name}: body {holder!r} carries two moving branches (joints "
+                              f"{_joint_name(model, joints[k])!r} and {name!r}); only a serial chain is "
+                              f"supported (freeze one branch's joints to merge it into its parent)")
+        joints.append(j)
+        placement.append(in_link @ _joint_motion(model, j, 0.0) @ _shift(jpos))
+        link[b] = len(joints)
+        frame.append(_shift(-jpos))
+    if not joints:
+        raise ConfigError(f"{path.name}: no hinge or slide joint left to control"
+                          + (f" (frozen: {sorted(freeze)})" if freeze else ""))
+    return _Chain(joints, placement, link, frame)
+
+
+def _links(model: mujoco.MjModel, path: Path, chain: _Chain) -> tuple[RigidBody, ...]:
+    """Each link's bodies merged: mass, centre of mass and inertia about it, in the link frame."""
+    links = []
+    for k, j in enumerate(chain.joints, start=1):
+        members = np.flatnonzero(chain.link == k)
+        mass = model.body_mass[members]
+        total = float(mass.sum())
+        centres = [chain.frame[b].point(model.body_ipos[b]) for b in members]
+        com = sum(m * c for m, c in zip(mass, centres)) / total if total > 0.0 else np.zeros(3)
+        inertia = np.zeros((3, 3))
+        for b, m, c in zip(members, mass, centres):
+            rot = chain.frame[b].rot @ _quat_mat(model.body_iquat[b])
+            r = c - com
+            inertia += rot @ np.diag(model.body_inertia[b]) @ rot.T + m * (r @ r * np.eye(3) - np.outer(r, r))
+        try:
+            links.append(RigidBody(total, tuple(com), (inertia[0, 0], inertia[1, 1], inertia[2, 2],
+                                                       inertia[0, 1], inertia[0, 2], inertia[1, 2])))
+        except ConfigError as error:
+            raise ConfigError(f"{path.name}: link of joint {_joint_name(model, j)!r} (bodies "
+                              f"{[_body(model, b) for b in members]}): {error}") from None
+    return tuple(links)
+
+
+def _torque_limit(model: mujoco.MjModel, j: int) -> float | None:
+    """The tightest bound on the joint's actuator force: actuatorfrcrange, the forcerange of any
+    actuator on it, ctrlrange * gear * gain of a motor on it (None if nothing bounds it)."""
+    bounds = []
+    if model.jnt_actfrclimited[j]:
+        bounds.append(model.jnt_actfrcrange[j])
+    for a in range(model.nu):
+        if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT or model.actuator_trnid[a, 0] != j:
+            continue
+        if model.actuator_forcelimited[a]:
+            bounds.append(model.actuator_forcerange[a])
+        motor = (model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
+                 and model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE
+                 and model.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE)
+        if motor and model.actuator_ctrllimited[a]:
+            bounds.append(model.actuator_ctrlrange[a] * abs(model.actuator_gear[a, 0] * model.actuator_gainprm[a, 0]))
+    return min((float(min(-lo, hi)) for lo, hi in bounds), default=None)
+
+
+def _speed_limits(model: mujoco.MjModel, path: Path) -> dict[int, float]:
+    """Speed limit by joint id, from the MJCF's numeric or the URDF's <limit velocity>."""
+    n = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, SPEED_LIMIT_NUMERIC)
+    if n >= 0:
+        data = model.numeric_data[model.numeric_adr[n]:model.numeric_adr[n] + model.numeric_size[n]]
+        if len(data) != model.njnt:
+            raise ConfigError(f"{path.name}: numeric {SPEED_LIMIT_NUMERIC!r} has {len(data)} values; the "
+                              f"file has {model.njnt} joints (one value each, in file order)")
+        return {j: float(v) for j, v in enumerate(data)}
+    if path.suffix.lower() != ".urdf":
+        return {}
+    import pinocchio as pin
+
+    try:
+        pin_model = pin.buildModelFromUrdf(str(path))
+    except Exception:  # noqa: BLE001 - Pinocchio raises bare RuntimeErrors: then the defaults apply
+        return {}
+    limits = {}
+    for j in range(model.njnt):
+        i = pin_model.getJointId(_joint_name(model, j))
+        if i < pin_model.njoints and pin_model.joints[i].nv == 1:
+            v = float(pin_model.velocityLimit[pin_model.joints[i].idx_v])
+            if np.isfinite(v) and v > 0.0:
+                limits[j] = v
+    return limits
+
+
+def _joints(model: mujoco.MjModel, path: Path, chain: _Chain) -> tuple[Joint, ...]:
+    speeds = _speed_limits(model, path)
+    joints, defaults = [], {"torque": [], "speed": [], "position": []}
+    for j, pose in zip(chain.joints, chain.placement):
+        name, kind, dof = _joint_name(model, j), _KINDS[int(model.jnt_type[j])], model.jnt_dofadr[j]
+        torque = _torque_limit(model, j)
+        if torque is None:
+            torque = DEFAULT_TORQUE_LIMIT_NM
+            defaults["torque"].append(name)
+        if j not in speeds:
+            defaults["speed"].append(name)
+        if not model.jnt_limited[j]:
+            defaults["position"].append(name)
+        try:
+            joints.append(Joint(
+                rotor_inertia_kgm2=model.dof_armature[dof], viscous_Nms=model.dof_damping[dof],
+                coulomb_Nm=model.dof_frictionloss[dof], torque_limit_Nm=torque,
+                speed_limit_rad_s=speeds.get(j, DEFAULT_SPEED_LIMIT[kind]),
+                position_limits_rad=tuple(model.jnt_range[j]) if model.jnt_limited[j]
+                else DEFAULT_POSITION_LIMITS[kind],
+                origin_m=tuple(pose.pos), axis=tuple(model.jnt_axis[j]), rotation=tuple(pose.rot.ravel()),
+                kind=kind, name=name))
+        except ConfigError as error:
+            raise ConfigError(f"{path.name}: joint {name!r}: {error}") from None
+    for what, names in defaults.items():
+        if names:
+            warnings.warn(NnsmcWarning(f"{path.name}: no {what} limit for joints {names}: the documented "
+                                       f"default is used (nnsmc.model.loading)"), stacklevel=3)
+    return tuple(joints)
+
+
+def _tip(model: mujoco.MjModel, path: Path, chain: _Chain, tip: str | None) -> np.ndarray:
+    """The tip in the last link's frame: a site's or a body's origin (default: site "tip", else the
+    last body of the last link)."""
+    last = len(chain.joints)
+    on_last = [b for b in range(model.nbody) if chain.link[b] == last]
+    sites = [s for s in range(model.nsite) if chain.link[model.site_bodyid[s]] == last]
+    site_names = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, s): s for s in sites}
+    body_names = {_body(model, b): b for b in on_last}
+    if tip is None:
+        if "tip" in site_names:
+            tip = "tip"
+        else:
+            return chain.frame[on_last[-1]].pos.copy()
+    if tip in site_names:
+        s = site_names[tip]
+        return chain.frame[model.site_bodyid[s]].point(model.site_pos[s])
+    if tip in body_names:
+        return chain.frame[body_names[tip]].pos.copy()
+    candidates = sorted(n for n in (*site_names, *body_names) if n)
+    anywhere = (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, tip) >= 0
+                or mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, tip) >= 0)
+    where = " is not on the last link" if anywhere else " is no body, link or site"
+    raise ConfigError(f"{path.name}: tip {tip!r}{where}; candidates on the last link: {candidates}")
+
+
+def _gravity(model: mujoco.MjModel, path: Path) -> float:
+    g = model.opt.gravity
+    if g[0] != 0.0 or g[1] != 0.0 or g[2] > 0.0:
+        raise ConfigError(f"{path.name}: gravity {g.tolist()} is not along -z (the base frame's down)")
+    return float(-g[2])
+
+
+def _freeze_values(model: mujoco.MjModel, path: Path, freeze: Mapping[str, float] | None) -> dict[str, float]:
+    freeze = dict(freeze or {})
+    names = [_joint_name(model, j) for j in range(model.njnt)]
+    unknown = sorted(set(freeze) - set(names))
+    if unknown:
+        raise ConfigError(f"{path.name}: cannot freeze unknown joints {unknown}; joints: {names}")
+    return {name: finite_float(f"{path.name}: freeze[{name!r}]", v) for name, v in freeze.items()}
+
+
+def load_robot(source: str | Path, *, tip: str | None = None, freeze: Mapping[str, float] | None = None,
+               check: bool = True) -> Robot:
+    """The Robot of a built-in name (robot_names()) or of an MJCF (.xml) or URDF (.urdf) file.
+
+    tip: a body, site or URDF link (also one behind a fixed joint) on the last link whose origin is
+    the tip; default the site "tip", else the origin of the last body of the last link.
+    freeze: {joint name: value (rad or m)} of joints held still; their bodies join the parent link.
+    check: verify_against_engines before returning (raises ConfigError on a disagreement).
+    The result's name is the file's stem, its source the file's SHA-256.
+    """
+    if isinstance(source, str) and source in robot_names():
+        return builtin_robot(source)
+    path = _source_path(source)
+    model = compile_file(path)
+    frozen = _freeze_values(model, path, freeze)
+    _refuse_unsupported(model, path, frozen)
+    chain = _chain(model, path, frozen)
+    tip_m = tuple(_tip(model, path, chain, tip))
+    robot = Robot(links=_links(model, path, chain), joints=_joints(model, path, chain), tip_m=tip_m,
+                  gravity_m_s2=_gravity(model, path),
+                  name=path.stem, source=hashlib.sha256(path.read_bytes()).hexdigest())
+    if check:
+        verify_against_engines(robot, path, freeze=frozen)
+    return robot
+
+
+# --- checking the result against two engines --------------------------------------------------------
+
+_Engine = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _mujoco_engine(model: mujoco.MjModel, names: tuple[str, ...], freeze: Mapping[str, float]) -> _Engine:
+    """(q, qd) -> M, bias (h + g), gravity torque over the robot's joints, by MuJoCo."""
+    data = mujoco.MjData(model)
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
+    qadr, dadr = model.jnt_qposadr[ids], model.jnt_dofadr[ids]
+    for n, v in freeze.items():
+        data.qpos[model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]] = v
+    full = np.zeros((model.nv, model.nv))
+
+    def evaluate(q: np.ndarray, qd: np.ndarray):
+        data.qpos[qadr], data.qvel[:] = q, 0.0
+        mujoco.mj_forward(model, data)
+        gravity = data.qfrc_bias[dadr].copy()
+        data.qvel[dadr] = qd
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, full)
+        return full[np.ix_(dadr, dadr)].copy(), data.qfrc_bias[dadr].copy(), gravity
+
+    return evaluate
+
+
+def _pinocchio_engine(path: Path, robot: Robot, freeze: Mapping[str, float],
+                      gravity: np.ndarray) -> _Engine | str:
+    """The same by Pinocchio built from the file itself, or the reason it cannot be built. The
+    armature is set from the robot (Pinocchio's parsers differ on it): this engine checks the
+    rigid-body model, MuJoCo's checks the armature."""
+    import pinocchio as pin
+
+    try:
+        model = (pin.buildModelFromUrdf if path.suffix.lower() == ".urdf" else pin.buildModelFromMJCF)(str(path))
+    except Exception as error:  # noqa: BLE001 - Pinocchio raises bare RuntimeErrors, reported as the reason
+        return f"Pinocchio cannot read {path.name}: {' '.join(str(error).split())}"
+    ids = {n: model.getJointId(n) for n in (*robot.joint_names, *freeze)}
+    missing = [n for n, i in ids.items() if i >= model.njoints or model.joints[i].nv != 1]
+    if missing:
+        return f"Pinocchio's model of {path.name} has no 1-dof joints named {missing}"
+    model.gravity.linear = gravity
+    armature = np.zeros(model.nv)
+    vidx = [model.joints[ids[n]].idx_v for n in robot.joint_names]
+    armature[vidx] = [j.rotor_inertia_kgm2 for j in robot.joints]
+    model.armature = armature
+    data = model.createData()
+
+    def configuration(values: Mapping[str, float]) -> np.ndarray:
+        q = pin.neutral(model)
+        for n, v in values.items():
+            joint = model.joints[ids[n]]
+            q[joint.idx_q:joint.idx_q + joint.nq] = (np.cos(v), np.sin(v)) if joint.nq == 2 else v
+        return q
+
+    def evaluate(q: np.ndarray, qd: np.ndarray):
+        x = configuration({**freeze, **dict(zip(robot.joint_names, q))})
+        v = np.zeros(model.nv)
+        v[vidx] = qd
+        mass = pin.crba(model, data, x)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        bias = pin.rnea(model, data, x, v, np.zeros(model.nv))[vidx]
+        return mass[np.ix_(vidx, vidx)], bias.copy(), pin.computeGeneralizedGravity(model, data, x)[vidx].copy()
+
+    return evaluate
+
+
+def verify_against_engines(robot: Robot, path: str | Path, *, freeze: Mapping[str, float] | None = None,
+                           n_states: int = CHECK_STATES, seed: int = 0, rtol: float = CHECK_RTOL) -> dict[str, float]:
+    """Compare robot's M(q), bias h + g and gravity torque with MuJoCo's (mj_fullM, qfrc_bias) and
+    Pinocchio's (crba, rnea, computeGeneralizedGravity), both built from the file, at n_states seeded
+    random states inside the joint limits (|qd| up to the speed limits; frozen joints at `freeze`).
+
+    A row i fails when |ours_i - theirs_i| > rtol |theirs| + CHECK_ATOL (norms over the whole
+    quantity): ConfigError naming the quantity, the joint, the engine and the state. An engine that
+    cannot read the file is skipped with an NnsmcWarning giving the reason. Returns the largest
+    relative difference by "engine quantity" (e.g. "Pinocchio M(q)").
+    """
+    path = _source_path(path)
+    model = compile_file(path)
+    frozen = _freeze_values(model, path, freeze)
+    engines: dict[str, _Engine | str] = {
+        "MuJoCo": _mujoco_engine(model, robot.joint_names, frozen),
+        "Pinocchio": _pinocchio_engine(path, robot, frozen, model.opt.gravity.copy()),
+    }
+    rng = np.random.default_rng(seed)
+    limits = robot.position_limits_rad
+    worst: dict[str, float] = {}
+    for engine, evaluate in engines.items():
+        if isinstance(evaluate, str):
+            warnings.warn(NnsmcWarning(f"{evaluate}: the loaded robot is checked against MuJoCo alone"),
+                          stacklevel=2)
+            continue
+        for _ in range(n_states):
+            q = rng.uniform(limits[:, 0], limits[:, 1])
+            qd = rng.uniform(-1.0, 1.0, robot.n_joints) * robot.speed_limits_rad_s
+            ours = (mass_matrix(robot, q), bias_torque(robot, q, qd), gravity_torque(robot, q))
+            for quantity, a, b in zip(("M(q)", "bias h+g", "gravity torque"), ours, evaluate(q, qd)):
+                scale = float(np.linalg.norm(b))
+                rows = np.linalg.norm((a - b).reshape(robot.n_joints, -1), axis=1)
+                key = f"{engine} {quantity}"
+                worst[key] = max(worst.get(key, 0.0), float(rows.max()) / max(scale, CHECK_ATOL))
+                bad = np.flatnonzero(rows > rtol * scale + CHECK_ATOL)
+                if bad.size:
+                    i = int(bad[np.argmax(rows[bad])])
+                    raise ConfigError(
+                        f"{path.name}: {quantity} row {robot.joint_names[i]!r} differs from {engine}'s by "
+                        f"{rows[i] / max(scale, CHECK_ATOL):.1e} relative at q = {np.round(q, 4).tolist()}, "
+                        f"qd = {np.round(qd, 4).tolist()}: the loaded model is not the file's")
+    return worst

@@ -1,0 +1,355 @@
+"""The robot's parameters: a frozen, validated description of a serial arm of n joints.
+
+A chain of links 1..n on a fixed base; joint i moves link i relative to link i - 1 (the base for
+i = 1). Each link has a frame: at q = 0 its origin lies at the joint's `origin_m` in the parent's
+frame and its axes are the parent's turned by the joint's `rotation`; the joint turns (revolute)
+or slides (prismatic) the link about or along `axis`, a unit vector in the link's own frame, through
+its origin. The tip is a point of link n; a payload held there is merged into link n. Base frame z
+up, SI units throughout. The built-in arms (robots.py) and the loaded ones (loading.py) are all this
+one type; docs/ROBOT.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from typing import NamedTuple
+
+import numpy as np
+
+from .._jit import kernel
+from .._validation import as_tuple, finite_float, positive_float, vector
+from ..errors import ConfigError
+
+GRAVITY_M_S2 = 9.81
+REVOLUTE, PRISMATIC = "revolute", "prismatic"
+JOINT_KINDS = (REVOLUTE, PRISMATIC)
+MAX_JOINTS = 12
+IDENTITY_ROTATION = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def _inertia_matrix(name: str, values: object) -> np.ndarray:
+    """(ixx, iyy, izz, ixy, ixz, iyz) -> symmetric (3, 3), checked to be a physical inertia tensor."""
+    v = vector(name, values, 6)
+    inertia = np.array([[v[0], v[3], v[4]], [v[3], v[1], v[5]], [v[4], v[5], v[2]]])
+    eig = np.linalg.eigvalsh(inertia)
+    if np.any(eig < 0):
+        raise ConfigError(f"{name} must be positive semi-definite, got eigenvalues {eig.tolist()}")
+    a, b, c = eig
+    tol = 1e-12 * max(1.0, float(c))
+    if a + b < c - tol:
+        raise ConfigError(f"{name} violates the triangle inequality of principal moments "
+                          f"({a:.4g} + {b:.4g} < {c:.4g}): not a physical rigid body")
+    return inertia
+
+
+@dataclass(frozen=True)
+class RigidBody:
+    """Inertial properties of one link, in that link's frame.
+
+    mass_kg > 0; com_m (3,) the centre of mass; inertia_kgm2 = (ixx, iyy, izz, ixy, ixz, iyz) about
+    the centre of mass, positive definite and satisfying the triangle inequality.
+    """
+
+    mass_kg: float
+    com_m: tuple[float, float, float]
+    inertia_kgm2: tuple[float, float, float, float, float, float]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mass_kg", positive_float("mass_kg", self.mass_kg))
+        object.__setattr__(self, "com_m", as_tuple(vector("com_m", self.com_m, 3)))
+        inertia = _inertia_matrix("inertia_kgm2", self.inertia_kgm2)
+        if np.any(np.linalg.eigvalsh(inertia) <= 0):
+            raise ConfigError("inertia_kgm2 of a link must be positive definite")
+        object.__setattr__(self, "inertia_kgm2", as_tuple(vector("inertia_kgm2", self.inertia_kgm2, 6)))
+
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        """(3, 3) inertia tensor about the centre of mass, kg m^2."""
+        return _inertia_matrix("inertia_kgm2", self.inertia_kgm2)
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A load held at the tip: mass_kg >= 0, optional inertia about its own centre (at the tip),
+    axes of the last link's frame, (ixx, iyy, izz, ixy, ixz, iyz) in kg m^2."""
+
+    mass_kg: float = 0.0
+    inertia_kgm2: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mass_kg", finite_float("payload mass_kg", self.mass_kg, low=0.0))
+        inertia = _inertia_matrix("payload inertia_kgm2", self.inertia_kgm2)
+        if self.mass_kg == 0.0 and np.any(inertia != 0.0):
+            raise ConfigError("payload inertia_kgm2 must be zero when mass_kg is 0 (a massless body has "
+                              "no inertia)")
+        object.__setattr__(self, "inertia_kgm2",
+                           as_tuple(vector("payload inertia_kgm2", self.inertia_kgm2, 6)))
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One joint: its motor and friction, its limits, and where it sits in the chain.
+
+    Friction torque, Eq. (1) term F: viscous_Nms * qd + coulomb_Nm * tanh(qd / coulomb_smoothing_rad_s).
+    rotor_inertia_kgm2 is an armature term on the joint's own acceleration (a geared motor's
+    reflected rotor; zero for a direct drive whose rotor is part of the link). For a prismatic joint
+    read m for rad, N for N m and kg for kg m^2. origin_m (3,) and rotation (9 values, row-major 3x3,
+    a proper rotation) place the link frame in the parent's at q = 0; axis (3,) is a unit vector in
+    the link frame.
+    """
+
+    rotor_inertia_kgm2: float
+    viscous_Nms: float
+    coulomb_Nm: float
+    torque_limit_Nm: float
+    speed_limit_rad_s: float
+    position_limits_rad: tuple[float, float]
+    origin_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    rotation: tuple[float, ...] = IDENTITY_ROTATION
+    kind: str = REVOLUTE
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "rotor_inertia_kgm2",
+                           finite_float("rotor_inertia_kgm2", self.rotor_inertia_kgm2, low=0.0))
+        object.__setattr__(self, "viscous_Nms", finite_float("viscous_Nms", self.viscous_Nms, low=0.0))
+        object.__setattr__(self, "coulomb_Nm", finite_float("coulomb_Nm", self.coulomb_Nm, low=0.0))
+        object.__setattr__(self, "torque_limit_Nm", positive_float("torque_limit_Nm", self.torque_limit_Nm))
+        object.__setattr__(self, "speed_limit_rad_s",
+                           positive_float("speed_limit_rad_s", self.speed_limit_rad_s))
+        lo, hi = vector("position_limits_rad", self.position_limits_rad, 2)
+        if not lo < hi:
+            raise ConfigError(f"position_limits_rad must satisfy low < high, got ({lo}, {hi})")
+        object.__setattr__(self, "position_limits_rad", (float(lo), float(hi)))
+        object.__setattr__(self, "origin_m", as_tuple(vector("origin_m", self.origin_m, 3)))
+        axis = vector("axis", self.axis, 3)
+        norm = float(np.linalg.norm(axis))
+        if abs(norm - 1.0) > 1e-9:
+            raise ConfigError(f"axis must be a unit vector, got {axis.tolist()} (norm {norm:.6g})")
+        object.__setattr__(self, "axis", as_tuple(axis / norm))
+        rot = vector("rotation", np.ravel(np.asarray(self.rotation, dtype=object)).tolist(), 9).reshape(3, 3)
+        if not (np.allclose(rot @ rot.T, np.eye(3), atol=1e-9) and np.linalg.det(rot) > 0.0):
+            raise ConfigError(f"rotation must be a proper rotation matrix (orthonormal, det +1), got "
+                              f"{rot.tolist()}")
+        object.__setattr__(self, "rotation", as_tuple(rot.ravel()))
+        if self.kind not in JOINT_KINDS:
+            raise ConfigError(f"kind must be one of {list(JOINT_KINDS)}, got {self.kind!r}")
+        if not isinstance(self.name, str):
+            raise ConfigError(f"name must be a string, got {self.name!r}")
+
+    @property
+    def rotation_matrix(self) -> np.ndarray:
+        """(3, 3) orientation of the link frame in the parent's at q = 0."""
+        return np.array(self.rotation).reshape(3, 3)
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """PUMA-like link geometry in metres (the names follow the Puma560 DH parameters), for the
+    3-joint arms of robots.py, which it places (puma_like) and gives a closed-form inverse kinematics.
+
+    shoulder_height_m: shoulder axis above the base origin (on the waist axis);
+    upper_arm_m (a2): shoulder to elbow along the upper arm;
+    shoulder_offset_m (d3): lateral (y) offset of the elbow from the shoulder;
+    forearm_m (d4): elbow to tip along the forearm;
+    forearm_offset_m (a3): tip offset perpendicular to the forearm, in the arm's plane.
+    """
+
+    shoulder_height_m: float = 0.6604
+    upper_arm_m: float = 0.4318
+    shoulder_offset_m: float = 0.15005
+    forearm_m: float = 0.4318
+    forearm_offset_m: float = 0.0203
+
+    def __post_init__(self) -> None:
+        for name in ("shoulder_height_m", "shoulder_offset_m", "forearm_offset_m"):
+            object.__setattr__(self, name, finite_float(name, getattr(self, name)))
+        for name in ("upper_arm_m", "forearm_m"):
+            object.__setattr__(self, name, positive_float(name, getattr(self, name)))
+
+    @property
+    def joint_origins_m(self) -> tuple[tuple[float, float, float], ...]:
+        """Waist at the base origin, shoulder on the waist axis, elbow at the end of the upper arm."""
+        return ((0.0, 0.0, 0.0), (0.0, 0.0, self.shoulder_height_m),
+                (self.upper_arm_m, self.shoulder_offset_m, 0.0))
+
+    @property
+    def tip_m(self) -> tuple[float, float, float]:
+        """The tip in the forearm frame."""
+        return (self.forearm_m, 0.0, self.forearm_offset_m)
+
+
+# PUMA-like axes: the waist about +z, the shoulder about -y (positive lifts the upper arm), the
+# elbow about +y (positive lowers the forearm); every link frame parallel to the base at q = 0, where
+# the arm is stretched horizontally along +x.
+PUMA_AXES = ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (0.0, 1.0, 0.0))
+PUMA_JOINT_NAMES = ("waist", "shoulder", "elbow")
+
+
+class RobotArrays(NamedTuple):
+    """The robot packed as arrays for the numerical kernels (payload merged into link n)."""
+
+    joint_pos: np.ndarray   # (n, 3) origin of link i's frame in link i-1's at q = 0 (base for i = 0)
+    joint_rot: np.ndarray   # (n, 3, 3) orientation of link i's frame in link i-1's at q = 0
+    rotated: np.ndarray     # (n,) 1.0 where joint_rot is not the identity (the kernels skip the product)
+    joint_axis: np.ndarray  # (n, 3) axis of joint i in its own link frame
+    prismatic: np.ndarray   # (n,) 1.0 for a prismatic joint, 0.0 for a revolute one
+    mass: np.ndarray        # (n,) kg
+    com: np.ndarray         # (n, 3) centre of mass of link i in its frame, m
+    inertia: np.ndarray     # (n, 3, 3) inertia of link i about its centre of mass, kg m^2
+    rotor: np.ndarray       # (n,) armature of each joint, kg m^2
+    viscous: np.ndarray     # (n,) N m s/rad
+    coulomb: np.ndarray     # (n,) N m
+    coulomb_eps: float      # rad/s, smoothing velocity of the Coulomb term
+    gravity: np.ndarray     # (3,) gravity acceleration in the base frame, m/s^2
+    tip: np.ndarray         # (3,) tip point in the link-n frame, m
+
+    def packed(self) -> np.ndarray:
+        """The fields in order, flattened into one array (33 n + 7,), for kernels called once a sample
+        from Python: passing one array costs a fraction of a microsecond, this namedtuple about 10 us."""
+        return np.concatenate([np.ravel(field) for field in self])
+
+
+@kernel
+def unpacked(flat) -> RobotArrays:
+    """RobotArrays.packed() inverted: the fields as views of `flat` (n = (len - 7) / 33 joints)."""
+    n = (flat.shape[0] - 7) // 33
+    e = 33 * n                              # the joints' fields end here
+    return RobotArrays(flat[0:3 * n].reshape((n, 3)), flat[3 * n:12 * n].reshape((n, 3, 3)), flat[12 * n:13 * n],
+                       flat[13 * n:16 * n].reshape((n, 3)), flat[16 * n:17 * n], flat[17 * n:18 * n],
+                       flat[18 * n:21 * n].reshape((n, 3)), flat[21 * n:30 * n].reshape((n, 3, 3)),
+                       flat[30 * n:31 * n], flat[31 * n:32 * n], flat[32 * n:e], flat[e], flat[e + 1:e + 4],
+                       flat[e + 4:e + 7])
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The whole arm: n links and n joints, the tip point (in link n's frame), the current tip
+    payload and gravity. `geometry` (PUMA-like arms only) gives a closed-form inverse kinematics;
+    `name` and `source` (a file's SHA-256 for a loaded arm) say which arm this is."""
+
+    links: tuple[RigidBody, ...]
+    joints: tuple[Joint, ...]
+    tip_m: tuple[float, float, float]
+    payload: Payload = field(default_factory=Payload)
+    gravity_m_s2: float = GRAVITY_M_S2
+    coulomb_smoothing_rad_s: float = 0.02
+    geometry: Geometry | None = None
+    name: str = "custom"
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        links, joints = tuple(self.links), tuple(self.joints)
+        if not 1 <= len(joints) <= MAX_JOINTS or not all(isinstance(j, Joint) for j in joints):
+            raise ConfigError(f"joints must be 1 to {MAX_JOINTS} Joint values, got {len(joints)}")
+        if len(links) != len(joints) or not all(isinstance(b, RigidBody) for b in links):
+            raise ConfigError(f"links must be one RigidBody per joint: got {len(links)} links for {len(joints)} joints")
+        if not isinstance(self.payload, Payload):
+            raise ConfigError("payload must be a Payload")
+        if self.geometry is not None and (not isinstance(self.geometry, Geometry) or len(joints) != 3):
+            raise ConfigError("geometry must be a Geometry, and only a 3-joint PUMA-like arm has one")
+        object.__setattr__(self, "links", links)
+        object.__setattr__(self, "joints", joints)
+        object.__setattr__(self, "tip_m", as_tuple(vector("tip_m", self.tip_m, 3)))
+        object.__setattr__(self, "gravity_m_s2", finite_float("gravity_m_s2", self.gravity_m_s2, low=0.0))
+        object.__setattr__(self, "coulomb_smoothing_rad_s",
+                           positive_float("coulomb_smoothing_rad_s", self.coulomb_smoothing_rad_s))
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joints)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Each joint's name, `joint<i>` (from 1) where it has none."""
+        return tuple(j.name or f"joint{i + 1}" for i, j in enumerate(self.joints))
+
+    def with_payload(self, payload: Payload | float) -> Robot:
+        """The same arm holding another payload (a Payload or a point mass in kg)."""
+        if not isinstance(payload, Payload):
+            payload = Payload(mass_kg=payload)
+        return replace(self, payload=payload)
+
+    def scaled(self, *, mass: float = 1.0, friction: float = 1.0) -> Robot:
+        """The same geometry with every link mass and inertia (and rotor inertia) multiplied by `mass`
+        and every friction coefficient by `friction`: a plant that differs from a nominal model."""
+        mass = positive_float("mass_scale", mass)
+        friction = positive_float("friction_scale", friction)
+        links = tuple(RigidBody(b.mass_kg * mass, b.com_m, tuple(mass * v for v in b.inertia_kgm2))
+                      for b in self.links)
+        joints = tuple(replace(j, rotor_inertia_kgm2=j.rotor_inertia_kgm2 * mass,
+                               viscous_Nms=j.viscous_Nms * friction, coulomb_Nm=j.coulomb_Nm * friction)
+                       for j in self.joints)
+        return replace(self, links=links, joints=joints)
+
+    def without_friction(self) -> Robot:
+        """The same arm with all friction removed (for energy checks)."""
+        joints = tuple(replace(j, viscous_Nms=0.0, coulomb_Nm=0.0) for j in self.joints)
+        return replace(self, joints=joints)
+
+    @property
+    def torque_limits_Nm(self) -> np.ndarray:
+        """(n,) motor torque limits."""
+        return np.array([j.torque_limit_Nm for j in self.joints])
+
+    @property
+    def speed_limits_rad_s(self) -> np.ndarray:
+        """(n,) joint speed limits."""
+        return np.array([j.speed_limit_rad_s for j in self.joints])
+
+    @property
+    def position_limits_rad(self) -> np.ndarray:
+        """(n, 2) joint position limits [low, high]."""
+        return np.array([j.position_limits_rad for j in self.joints])
+
+    @cached_property
+    def arrays(self) -> RobotArrays:
+        """Packed kernel inputs, with the payload merged into link n (parallel-axis theorem)."""
+        mass = np.array([b.mass_kg for b in self.links])
+        com = np.array([b.com_m for b in self.links])
+        inertia = np.array([b.inertia_matrix for b in self.links])
+        tip = np.array(self.tip_m)
+        m_p = self.payload.mass_kg
+        if m_p > 0.0:
+            m_n, c_n = mass[-1], com[-1].copy()
+            total = m_n + m_p
+            c_new = (m_n * c_n + m_p * tip) / total
+            inertia[-1] = (_shifted(inertia[-1], m_n, c_n - c_new)
+                           + _shifted(_inertia_matrix("payload", self.payload.inertia_kgm2), m_p, tip - c_new))
+            mass[-1] = total
+            com[-1] = c_new
+        return RobotArrays(
+            joint_pos=np.array([j.origin_m for j in self.joints]),
+            joint_rot=np.array([j.rotation_matrix for j in self.joints]),
+            rotated=np.array([0.0 if j.rotation == IDENTITY_ROTATION else 1.0 for j in self.joints]),
+            joint_axis=np.array([j.axis for j in self.joints]),
+            prismatic=np.array([1.0 if j.kind == PRISMATIC else 0.0 for j in self.joints]),
+            mass=mass,
+            com=com,
+            inertia=inertia,
+            rotor=np.array([j.rotor_inertia_kgm2 for j in self.joints]),
+            viscous=np.array([j.viscous_Nms for j in self.joints]),
+            coulomb=np.array([j.coulomb_Nm for j in self.joints]),
+            coulomb_eps=self.coulomb_smoothing_rad_s,
+            gravity=np.array([0.0, 0.0, -self.gravity_m_s2]),
+            tip=tip,
+        )
+
+
+def puma_like(geometry: Geometry, links: tuple[RigidBody, RigidBody, RigidBody],
+              joints: tuple[Joint, Joint, Joint], *, name: str = "custom") -> Robot:
+    """A 3-joint PUMA-like arm: `joints` (motor, friction, limits) placed by `geometry` on PUMA_AXES."""
+    placed = tuple(replace(j, origin_m=origin, axis=axis, rotation=IDENTITY_ROTATION, kind=REVOLUTE,
+                           name=j.name or default_name)
+                   for j, origin, axis, default_name in zip(joints, geometry.joint_origins_m, PUMA_AXES,
+                                                              PUMA_JOINT_NAMES))
+    if len(links) != 3 or len(placed) != 3:
+        raise ConfigError("a PUMA-like arm has 3 links and 3 joints")
+    return Robot(links=links, joints=placed, tip_m=geometry.tip_m, geometry=geometry, name=name)
+
+
+def _shifted(inertia_com: np.ndarray, mass: float, offset: np.ndarray) -> np.ndarray:
+    """Inertia about a point displaced by -offset from the centre of mass (parallel-axis theorem)."""
+    return inertia_com + mass * (offset @ offset * np.eye(3) - np.outer(offset, offset))

@@ -1,0 +1,341 @@
+"""Scenarios: what happens during a run (reference trajectory, payload changes, disturbances, duration).
+
+Scenarios are registered by name; `scenario(name, robot=None, **options)` builds one for `robot` (the
+default arm if None), which sizes what depends on the arm (start and goal poses, speeds, payloads,
+the circle), rejecting unknown options. Events take effect at the first control sample at or after
+their time. The poses of a robot of any number of joints come from one rule (reference_poses).
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .. import _plugins
+from .._validation import as_tuple, finite_float, integer, joint_vector, positive_float, reject_unknown, vector
+from ..errors import ConfigError
+from ..model.robot import Payload, Robot
+from ..model.robots import default_robot
+from ..sampling import DEFAULT_SAMPLE_TIME_S
+from .trajectory import JointSpline, PTPMove, TipCircle, TipPath, Trajectory, ptp_duration
+
+JointValues = float | tuple[float, ...]    # one value for every joint, or one per joint
+LIMIT_MARGIN = 0.1      # reference poses keep this fraction of each joint's range from its limits
+MOVE_RAD = 1.0          # the paper's move: every joint by 1 rad
+
+
+@dataclass(frozen=True)
+class PayloadChange:
+    """At time_s the tip payload becomes `payload`."""
+
+    time_s: float
+    payload: Payload
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "time_s", finite_float("payload change time_s", self.time_s, low=0.0))
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """An external joint torque torque_Nm (n,) acting from start_s until end_s (not clipped)."""
+
+    start_s: float
+    end_s: float
+    torque_Nm: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start_s", finite_float("disturbance start_s", self.start_s, low=0.0))
+        object.__setattr__(self, "end_s", finite_float("disturbance end_s", self.end_s, low=self.start_s))
+        object.__setattr__(self, "torque_Nm", as_tuple(joint_vector("disturbance torque_Nm", self.torque_Nm)))
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A stretch of the run scored on its own: the PTP move, or the rest after one load change."""
+
+    label: str
+    start_s: float
+    end_s: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything a run needs besides the robot, the controller and the plant."""
+
+    name: str
+    duration_s: float
+    trajectory: Trajectory | JointSpline | TipCircle | TipPath
+    initial_payload: Payload = field(default_factory=Payload)
+    payload_changes: tuple[PayloadChange, ...] = ()
+    disturbances: tuple[Disturbance, ...] = ()
+    sample_time_s: float = DEFAULT_SAMPLE_TIME_S
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "duration_s", positive_float("duration_s", self.duration_s))
+        object.__setattr__(self, "sample_time_s", positive_float("sample_time_s", self.sample_time_s))
+        object.__setattr__(self, "payload_changes",
+                           tuple(sorted(self.payload_changes, key=lambda c: c.time_s)))
+        object.__setattr__(self, "disturbances", tuple(self.disturbances))
+        last_event = max([self.trajectory.end_s]
+                         + [c.time_s for c in self.payload_changes]
+                         + [d.start_s for d in self.disturbances])
+        samples = self.duration_s / self.sample_time_s
+        if not math.isfinite(samples):
+            raise ConfigError(f"duration_s / sample_time_s = {self.duration_s} / {self.sample_time_s} is too "
+                              f"many samples to count")
+        if abs(samples - round(samples)) > 1e-6:
+            raise ConfigError(f"duration_s = {self.duration_s} s must be a whole number of sample periods "
+                              f"({self.sample_time_s} s)")
+        if self.duration_s <= last_event:
+            raise ConfigError(f"duration_s = {self.duration_s} s must be longer than the scenario's last "
+                              f"event at {last_event} s")
+
+    @property
+    def n_samples(self) -> int:
+        """Number of control samples, t_k = k Ts for k = 0 .. n_samples - 1."""
+        return int(round(self.duration_s / self.sample_time_s)) + 1
+
+    @property
+    def q0_rad(self) -> np.ndarray:
+        return np.array(self.trajectory.q0_rad)
+
+    @property
+    def phases(self) -> tuple[Phase, ...]:
+        """The motion phase from t = 0, then one phase per payload change, each up to the next."""
+        starts = [("ptp", 0.0)] + [(f"load{i + 1}", c.time_s) for i, c in enumerate(self.payload_changes)]
+        ends = [s for _, s in starts[1:]] + [self.duration_s]
+        return tuple(Phase(label, start, end) for (label, start), end in zip(starts, ends))
+
+
+def with_payload_scale(scen: Scenario, factor: float) -> Scenario:
+    """The same scenario with every payload's mass and inertia multiplied by `factor` (> 0)."""
+    factor = positive_float("payload_scale", factor)
+
+    def scale(p: Payload) -> Payload:
+        return Payload(p.mass_kg * factor, tuple(factor * v for v in p.inertia_kgm2))
+
+    return replace(scen, initial_payload=scale(scen.initial_payload),
+                   payload_changes=tuple(PayloadChange(c.time_s, scale(c.payload)) for c in scen.payload_changes))
+
+
+ScenarioFactory = Callable[..., Scenario]
+_REGISTRY: dict[str, ScenarioFactory] = {}
+
+
+def register_scenario(name: str) -> Callable[[ScenarioFactory], ScenarioFactory]:
+    """Decorator: register a factory `factory(robot, *, **options) -> Scenario` (the robot it is
+    built for, then keyword-only options)."""
+    def decorate(factory: ScenarioFactory) -> ScenarioFactory:
+        _REGISTRY[name] = factory
+        return factory
+    return decorate
+
+
+def _register_plugin(name: str, factory: object) -> None:
+    if not callable(factory):
+        raise ConfigError(f"{factory!r} is not a scenario factory")
+    register_scenario(name)(factory)
+
+
+def _load_plugins() -> None:
+    _plugins.load(_plugins.SCENARIO_GROUP, _register_plugin)
+
+
+def scenario_names() -> list[str]:
+    _load_plugins()
+    return sorted(_REGISTRY)
+
+
+def scenario_factory(name: str) -> ScenarioFactory:
+    """The registered factory of scenario `name` (its keyword-only parameters are the options)."""
+    _load_plugins()
+    if name not in _REGISTRY:
+        raise ConfigError(f"unknown scenario {name!r}; known: {scenario_names()}")
+    return _REGISTRY[name]
+
+
+def scenario(name: str, robot: Robot | None = None, **options: object) -> Scenario:
+    """Build the registered scenario `name` for `robot` (default_robot() if None) with the options."""
+    factory = scenario_factory(name)
+    allowed = [p for p in inspect.signature(factory).parameters if p != "robot"]
+    reject_unknown("option", options, allowed, f" for scenario {name!r}")
+    return factory(robot if robot is not None else default_robot(), **options)
+
+
+def reference_poses(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """(start, goal) of the PTP move of every joint, for any robot: start is the zero pose moved
+    inside [low + m, high - m] (m = LIMIT_MARGIN of each joint's range); goal moves every joint by
+    MOVE_RAD, upwards where that stays inside the same band, else downwards (else to the band's far
+    end). The 3-joint arms move from 0 to 1 rad, the paper's experiment."""
+    limits = robot.position_limits_rad
+    margin = LIMIT_MARGIN * (limits[:, 1] - limits[:, 0])
+    low, high = limits[:, 0] + margin, limits[:, 1] - margin
+    start = np.clip(0.0, low, high)
+    up, down = start + MOVE_RAD, start - MOVE_RAD
+    goal = np.where(up <= high, up, np.where(down >= low, down, np.where(high - start >= start - low, high, low)))
+    return start, goal
+
+
+def _joint_values(robot: Robot, name: str, value: JointValues | None, default: np.ndarray) -> np.ndarray:
+    """A scenario option of one value per joint (a number: the same for every joint; None: default)."""
+    return default.copy() if value is None else vector(name, value, robot.n_joints)
+
+
+def _move(robot: Robot, start: np.ndarray, goal: np.ndarray, move_duration_s: float | None,
+          speed_fraction: float) -> PTPMove:
+    """The PTP move from rest at start to goal: over move_duration_s, or, if None, as fast as
+    speed_fraction of the robot's joint speed limits allows."""
+    if move_duration_s is None:
+        fraction = finite_float("speed_fraction", speed_fraction, low=0.0, low_inclusive=False, high=1.0)
+        move_duration_s = ptp_duration(start, goal, fraction * robot.speed_limits_rad_s)
+    return PTPMove(0.0, move_duration_s, as_tuple(goal))
+
+
+LOAD_TORQUES = ("payload", "total")
+
+
+def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float, load_torque: str = "payload") -> float:
+    """Tip point mass (kg) that loads the most loaded joint at pose q to `fraction` of its motor's
+    maximal torque. load_torque "payload": the payload's own gravity torque is that fraction;
+    "total": the payload's plus the arm's own gravity torque is (the paper's "80 % of the maximal
+    torque on the robot tip" read either way, READING-NOTES 10)."""
+    from ..model.dynamics import gravity_torque
+
+    fraction = finite_float("load_fraction", fraction, low=0.0, high=1.0)
+    if load_torque not in LOAD_TORQUES:
+        raise ConfigError(f"load_torque must be one of {list(LOAD_TORQUES)}, got {load_torque!r}")
+    arm = gravity_torque(robot.with_payload(0.0), q)
+    per_kg = gravity_torque(robot.with_payload(1.0), q) - arm
+    loaded = np.abs(per_kg) > 0.0
+    if not np.any(loaded):
+        raise ConfigError(f"a tip payload exerts no gravity torque at q = {q.tolist()}")
+    own = np.sign(per_kg) * arm if load_torque == "total" else np.zeros(robot.n_joints)
+    # s_j (G_arm_j + m g_j) = fraction * limit_j, s_j = sign(g_j): the smallest m over the joints
+    masses = (fraction * robot.torque_limits_Nm - own)[loaded] / np.abs(per_kg[loaded])
+    mass = float(np.min(masses))
+    if mass < 0.0:
+        raise ConfigError(f"the arm's own gravity at q = {q.tolist()} already exceeds {fraction:g} of a motor's "
+                          f"maximal torque: no payload gives load_fraction = {fraction:g} with load_torque = 'total'")
+    return mass
+
+
+@register_scenario("ptp")
+def _ptp(robot: Robot, *, start_rad: JointValues | None = None, goal_rad: JointValues | None = None,
+         move_duration_s: float | None = 1.0, speed_fraction: float = 1.0, payload_kg: float = 5.0,
+         payload_time_s: float = 3.0, duration_s: float = 6.0,
+         sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
+    """PTP move of all joints from start_rad to goal_rad (default: reference_poses, 0 to 1 rad on the
+    3-joint arms), then a payload step at rest."""
+    start, goal = (_joint_values(robot, name, value, default) for name, value, default
+                   in zip(("start_rad", "goal_rad"), (start_rad, goal_rad), reference_poses(robot)))
+    return Scenario(
+        name="ptp",
+        duration_s=duration_s,
+        trajectory=Trajectory(as_tuple(start), (_move(robot, start, goal, move_duration_s, speed_fraction),)),
+        payload_changes=(PayloadChange(payload_time_s, Payload(payload_kg)),),
+        sample_time_s=sample_time_s,
+    )
+
+
+@register_scenario("hold")
+def _hold(robot: Robot, *, q_rad: JointValues | None = None, payload_kg: float = 0.0, payload_time_s: float = 0.0,
+          duration_s: float = 2.0, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
+    """Hold the pose q_rad (default: the goal of reference_poses, 1 rad on the 3-joint arms; no
+    motion); the payload is put on at payload_time_s (0: from the start)."""
+    q = as_tuple(_joint_values(robot, "q_rad", q_rad, reference_poses(robot)[1]))
+    payload_time_s = finite_float("payload_time_s", payload_time_s, low=0.0)
+    load = Payload(payload_kg)
+    at_start = payload_time_s == 0.0
+    return Scenario(
+        name="hold",
+        duration_s=duration_s,
+        trajectory=Trajectory(q),
+        initial_payload=load if at_start else Payload(),
+        payload_changes=() if at_start else (PayloadChange(payload_time_s, load),),
+        sample_time_s=sample_time_s,
+    )
+
+
+@register_scenario("paper")
+def _paper(robot: Robot, *, start_rad: JointValues | None = None, goal_rad: JointValues | None = None,
+           move_duration_s: float | None = 1.0,
+           speed_fraction: float = 1.0, load_fraction: float = 0.8, load_torque: str = "total",
+           payload_kg: float | None = None, first_change_s: float = 5.0, change_interval_s: float = 5.0,
+           n_changes: int = 4, duration_s: float = 25.0,
+           sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
+    """Section 2 of the paper, for any robot: PTP of all joints from start_rad to goal_rad (default:
+    reference_poses, 0 to 1 rad on the 3-joint arms), then at rest the payload is put on and taken
+    off n_changes times. The payload mass defaults to load_fraction (80 %) of the most loaded
+    motor's maximal torque at the goal pose, read as load_torque (payload_for_load_fraction;
+    "total", the payload's and the arm's own gravity together, is the reading the reading search
+    chose, docs/RESULTS.md)."""
+    start, goal = (_joint_values(robot, name, value, default) for name, value, default
+                   in zip(("start_rad", "goal_rad"), (start_rad, goal_rad), reference_poses(robot)))
+    n_changes = integer("n_changes", n_changes, low=1)
+    change_interval_s = positive_float("change_interval_s", change_interval_s)
+    mass = (payload_for_load_fraction(robot, goal, load_fraction, load_torque) if payload_kg is None
+            else positive_float("payload_kg", payload_kg))
+    changes = tuple(PayloadChange(first_change_s + i * change_interval_s, Payload(mass if i % 2 == 0 else 0.0))
+                    for i in range(n_changes))
+    return Scenario(
+        name="paper",
+        duration_s=duration_s,
+        trajectory=Trajectory(as_tuple(start), (_move(robot, start, goal, move_duration_s, speed_fraction),)),
+        payload_changes=changes,
+        sample_time_s=sample_time_s,
+    )
+
+
+@register_scenario("circle")
+def _circle(robot: Robot, *, radius_m: float = 0.1, period_s: float = 2.0, laps: float = 2.0,
+            centre_q_rad: JointValues | None = None,
+            payload_kg: float = 0.0, duration_s: float = 7.0, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
+    """Tracking: the tip follows a vertical circle of radius_m, centred on the tip at joint angles
+    centre_q_rad (default (1, 1, 1.5) rad on the PUMA-like arms, the goal of reference_poses on any
+    other, where the inverse kinematics starts from it), in the vertical plane through the base z
+    axis and that centre, from rest, for `laps` turns of period_s, with a constant tip payload (0 by
+    default)."""
+    default_centre = np.array([1.0, 1.0, 1.5]) if robot.geometry is not None else reference_poses(robot)[1]
+    q_c = _joint_values(robot, "centre_q_rad", centre_q_rad, default_centre)
+    from ..model.kinematics import tip_position
+
+    centre = tip_position(robot, q_c)
+    horizontal = np.hypot(centre[0], centre[1])
+    if horizontal < 1e-9:
+        raise ConfigError(f"the circle's centre {centre.tolist()} lies on the base z axis: choose centre_q_rad "
+                          f"so that the tip is off the axis")
+    radial = np.array([centre[0], centre[1], 0.0]) / horizontal
+    circle = TipCircle(robot, as_tuple(centre), radius_m, u=as_tuple(radial), v=(0.0, 0.0, 1.0),
+                       period_s=period_s, laps=laps, seed_q_rad=as_tuple(q_c))
+    return Scenario(name="circle", duration_s=duration_s, trajectory=circle,
+                    initial_payload=Payload(payload_kg), sample_time_s=sample_time_s)
+
+
+@register_scenario("waypoints")
+def _waypoints(robot: Robot, *, times_s: list[float] | None = None, q_rad: list[list[float]] | None = None,
+               tip_m: list[list[float]] | None = None, payload_kg: float = 0.0, payload_time_s: float = 0.0,
+               duration_s: float | None = None, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
+    """A reference of your own: the spline through joint waypoints `q_rad` (JointSpline) or through
+    tip waypoints `tip_m` in metres, base frame (TipPath, followed by the robot's inverse kinematics), reached at
+    `times_s`; exactly one of the two. The run starts at rest at the first waypoint. A tip payload of
+    payload_kg (0) is put on at payload_time_s (0: from the start); duration_s defaults to 1 s after
+    the last waypoint."""
+    if times_s is None or (q_rad is None) == (tip_m is None):
+        raise ConfigError("scenario 'waypoints' needs times_s and exactly one of q_rad (joint waypoints) "
+                          "and tip_m (tip waypoints)")
+    trajectory = (JointSpline(times_s, q_rad) if q_rad is not None else TipPath(robot, times_s, tip_m))
+    payload_time_s = finite_float("payload_time_s", payload_time_s, low=0.0)
+    load = Payload(payload_kg)
+    at_start = payload_time_s == 0.0
+    return Scenario(
+        name="waypoints",
+        duration_s=trajectory.end_s + 1.0 if duration_s is None else duration_s,
+        trajectory=trajectory,
+        initial_payload=load if at_start else Payload(),
+        payload_changes=() if at_start else (PayloadChange(payload_time_s, load),),
+        sample_time_s=sample_time_s,
+    )

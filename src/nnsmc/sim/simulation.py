@@ -1,0 +1,435 @@
+"""The closed loop: sensor -> controller -> torque clip (zero-order hold) -> plant, at Ts.
+
+At each sample k (t_k = k Ts): scheduled events at or before t_k take effect, the sensor turns the
+true state into (q_meas, qd_est), the controller returns tau_cmd, the motors apply
+clip(tau_cmd, +-limit) plus any disturbance, held constant while the plant integrates to t_k+1.
+
+Three engines run this loop: "python" (this module, any plant and controller), "compiled"
+(_loop.py: the analytic plant with a controller that has a compiled step) and "mujoco"
+(_mujoco_loop.py: the MuJoCo plant stepped from kernels, any controller); "auto" picks "compiled"
+or "mujoco" when it can. All give the same record; the Python and MuJoCo engines time each step a
+controller takes in Python.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _loop
+from ..model import _vec3 as v3
+from .._jit import kernel
+from .._validation import positive_float, require_memory
+from ..controllers.base import Controller
+from ..controllers.compiled import compiled_step
+from ..errors import ConfigError
+from ..sampling import lowpass_gain
+from ..model.kinematics import _tip_point, _tip_position, tip_positions
+from .plant import AnalyticPlant, Plant, advance_state
+from ..analysis.result import Result
+from ..model.robot import Robot, unpacked
+from .scenarios import Scenario
+from .sensors import Sensor, SensorConfig, measure_into
+
+ProgressCallback = Callable[[int, int], None]
+MAX_TIP_ERROR_M = 0.25
+ENGINES = ("auto", "python", "compiled", "mujoco")
+RECORDED = ("q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau")
+# twice the measured peak of a run and its saving (about 400 bytes a sample, every controller and
+# plant): the metrics and figures made afterwards copy some of the series
+BYTES_PER_SAMPLE = 800
+
+
+def require_memory_for(scenario: Scenario) -> None:
+    """Refuse, before anything is allocated, a scenario whose record would not fit in memory."""
+    require_memory(f"a run of {scenario.n_samples} samples ({scenario.duration_s} s at {scenario.sample_time_s} s)",
+                   scenario.n_samples * BYTES_PER_SAMPLE)
+
+
+@dataclass
+class _Run:
+    """What both engines need: references, events resolved per sample, and the record to fill."""
+
+    t: np.ndarray
+    q_ref: np.ndarray
+    qd_ref: np.ndarray
+    qdd_ref: np.ndarray
+    tip_ref: np.ndarray         # (N, 3) the tip at the reference, m
+    plant_index: np.ndarray     # (N,) which payload state is in force at each sample
+    payloads: list              # the payload states, initial first
+    external: np.ndarray        # (N, n) disturbance torque at each sample
+    rec: dict
+
+
+def empty_record(n_samples: int, n_joints: int) -> dict[str, np.ndarray]:
+    return {name: np.full((n_samples, n_joints), np.nan) for name in RECORDED}
+
+
+def _prepare(scenario: Scenario, robot: Robot) -> _Run:
+    require_memory_for(scenario)
+    n = scenario.n_samples
+    t = np.arange(n) * scenario.sample_time_s
+    q_ref, qd_ref, qdd_ref = scenario.trajectory.sample(t)
+    payloads = [scenario.initial_payload, *(c.payload for c in scenario.payload_changes)]
+    change_times = np.array([c.time_s for c in scenario.payload_changes])
+    plant_index = np.searchsorted(change_times, t + 1e-9, side="right").astype(np.int64)
+    external = np.zeros((n, robot.n_joints))
+    for d in scenario.disturbances:
+        external[(d.start_s <= t) & (t < d.end_s)] += d.torque_Nm
+    return _Run(t, q_ref, qd_ref, qdd_ref, tip_positions(robot, q_ref), plant_index, payloads, external,
+                empty_record(n, robot.n_joints))
+
+
+def _tip_error(robot: Robot, q: np.ndarray, q_ref: np.ndarray) -> float:
+    """Distance (m) between the tip at q and at q_ref (Eq. 40)."""
+    return float(np.linalg.norm(_tip_position(robot.arrays, q) - _tip_position(robot.arrays, q_ref)))
+
+
+def _limit_message(robot: Robot, j: int, q: np.ndarray) -> str:
+    lo, hi = robot.position_limits_rad[j]
+    return f"joint {j + 1} left its position limits [{lo}, {hi}] rad (q = {q[j]:.4f} rad)"
+
+
+def _reason(robot: Robot, status: int, joint: int, q: np.ndarray, tip_error_m: float,
+            max_tip_error_m: float) -> str | None:
+    """Why a run stops at state q with _loop's `status` (None: STATUS_COMPLETED, it goes on)."""
+    if status == _loop.STATUS_NON_FINITE_STATE:
+        return "the state became non-finite"
+    if status == _loop.STATUS_JOINT_LIMIT:
+        return _limit_message(robot, joint, q)
+    if status == _loop.STATUS_TIP_ERROR:
+        return f"the tip error {tip_error_m * 1e3:.1f} mm exceeds {max_tip_error_m * 1e3:.1f} mm (diverged)"
+    if status == _loop.STATUS_NON_FINITE_TORQUE:
+        return "the controller returned a non-finite torque"
+    return None
+
+
+@kernel
+def _state_status(q, qd, lower, upper, arm, tip_ref, max_tip_error: float):
+    """The stop rules of one sample, in the compiled loop's order: (status, joint or -1, tip error m);
+    status is one of _loop's STATUS_* codes (STATUS_COMPLETED: go on)."""
+    for j in range(q.shape[0]):
+        if not (np.isfinite(q[j]) and np.isfinite(qd[j])):
+            return _loop.STATUS_NON_FINITE_STATE, -1, np.nan
+    for j in range(q.shape[0]):
+        if q[j] < lower[j] or q[j] > upper[j]:
+            return _loop.STATUS_JOINT_LIMIT, j, np.nan
+    d = v3.sub(_tip_point(arm, q), v3.of(tip_ref))
+    error = np.sqrt(v3.dot(d, d))
+    return (_loop.STATUS_TIP_ERROR if error > max_tip_error else _loop.STATUS_COMPLETED), -1, error
+
+
+@kernel
+def sense_sample(k, q_true, qd_true, rec_q, rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper, geometry,
+                 max_tip_error, ideal, noise, noisy, resolution, gain, ts, sensor_state):
+    """SampleLoop.sense at sample k for the plant's true state (n,) each: record it, apply the stop
+    rules, measure into the record (noise (N, n): the encoder noise of every sample, counts; geometry:
+    RobotArrays.packed()); returns (status, joint or -1, tip error m), status a _loop.STATUS_* code."""
+    q, qd = rec_q[k], rec_qd[k]
+    q[:] = q_true
+    qd[:] = qd_true
+    status, joint, error = _state_status(q, qd, lower, upper, unpacked(geometry), tip_ref[k], max_tip_error)
+    if status == _loop.STATUS_COMPLETED:
+        measure_into(q, qd, ideal, noise[k], noisy, resolution, gain, ts, sensor_state, rec_q_meas[k],
+                     rec_qd_meas[k])
+    return status, joint, error
+
+
+@kernel
+def command_sample(k, rec_tau_cmd, rec_tau, torque_limits) -> int:
+    """SampleLoop.act's motors at sample k for the command recorded in rec_tau_cmd[k]: record the
+    clipped torque; returns STATUS_NON_FINITE_TORQUE for a non-finite command, else STATUS_COMPLETED."""
+    for j in range(rec_tau.shape[1]):
+        rec_tau[k, j] = _loop._clip(rec_tau_cmd[k, j], torque_limits[j])
+    for j in range(rec_tau.shape[1]):
+        if not np.isfinite(rec_tau_cmd[k, j]):
+            return _loop.STATUS_NON_FINITE_TORQUE
+    return _loop.STATUS_COMPLETED
+
+
+@kernel
+def _act_analytic(k, tau_cmd, rec_tau_cmd, rec_tau, torque_limits, external, model, x, like, substeps, rec_q,
+                  rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper, geometry, max_tip_error, ideal, noise, noisy,
+                  resolution, gain, ts, sensor_state):
+    """SampleLoop.act at sample k (not the last) on the analytic plant, in one call: record tau_cmd
+    and the clipped torque, advance the plant's state x over Ts, then sense_sample at k + 1; returns
+    sense_sample's (status, joint, tip error), or (STATUS_NON_FINITE_TORQUE, -1, NaN) at sample k."""
+    rec_tau_cmd[k] = tau_cmd
+    if command_sample(k, rec_tau_cmd, rec_tau, torque_limits) != _loop.STATUS_COMPLETED:
+        return _loop.STATUS_NON_FINITE_TORQUE, -1, np.nan
+    advance_state(model, x, like, rec_tau[k], external[k], ts, substeps)
+    n = len(like)
+    return sense_sample(k + 1, x[:n], x[n:], rec_q, rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper,
+                        geometry, max_tip_error, ideal, noise, noisy, resolution, gain, ts, sensor_state)
+
+
+class StopRules:
+    """The loop's stop rules for one robot (non-finite state, a joint outside its position limits, a
+    tip error beyond max_tip_error_m), in the compiled loop's order."""
+
+    def __init__(self, robot: Robot, max_tip_error_m: float) -> None:
+        self.robot, self.max_tip_error_m = robot, max_tip_error_m
+        self._arm = robot.arrays
+        self._lower, self._upper = robot.position_limits_rad.T.copy()
+
+    def check(self, q: np.ndarray, qd: np.ndarray, tip_ref: np.ndarray) -> tuple[str | None, float]:
+        """(why the run must stop at this state, or None; the tip error in m, NaN if not reached)."""
+        status, joint, error = _state_status(q, qd, self._lower, self._upper, self._arm, tip_ref,
+                                             self.max_tip_error_m)
+        return _reason(self.robot, status, joint, q, error, self.max_tip_error_m), error
+
+
+class SampleLoop:
+    """The Python engine, one sample at a time (simulate's loop, and the Gymnasium environment's).
+
+    At sample k, `sense()` puts the scheduled payload in force, records the true state, applies the
+    stop rules and measures (`measurement()`); `act(tau_cmd)` records the command and the clipped
+    torque and, unless k is the last sample, advances the plant to k + 1 and senses there (on the
+    analytic plant, all in one compiled call). Both say whether the run goes on; `message` says why it
+    stopped; `restart(seed)` begins again.
+    """
+
+    def __init__(self, robot: Robot, scenario: Scenario, plant: Plant, sensor_config: SensorConfig, seed: int,
+                 max_tip_error_m: float, run: _Run | None = None) -> None:
+        """`run`: the scenario already prepared (_prepare) with an empty record, to skip preparing it."""
+        self.robot, self.plant, self.max_tip_error_m = robot, plant, max_tip_error_m
+        self.sample_time_s = scenario.sample_time_s
+        self.run = run if run is not None else _prepare(scenario, robot)
+        self.n_samples = len(self.run.t)
+        self._q0 = scenario.q0_rad
+        self._shape = (robot.n_joints,)
+        self.meter = Sensor(sensor_config, scenario.sample_time_s, seed=seed)
+        self._analytic = type(plant) is AnalyticPlant
+        rec = self.run.rec
+        lower, upper = robot.position_limits_rad.T.copy()
+        self._acting = (rec["tau_cmd"], rec["tau"], robot.torque_limits_Nm, self.run.external)
+        self._rules = (self.run.tip_ref, lower, upper, robot.arrays.packed(), max_tip_error_m)
+        self._begin(seed)
+
+    def _begin(self, seed: int) -> None:
+        self.k = 0
+        self.message = ""
+        self.tip_error_m = math.nan        # Eq. (40) at sample k, once it has been sensed
+        meter, rec, n = self.meter, self.run.rec, self.robot.n_joints
+        meter.reset(seed)
+        noise = meter.noise_sequence(self.n_samples, n)       # the draws `measure` would make, sample by sample
+        self._sensing = (rec["q"], rec["qd"], rec["q_meas"], rec["qd_meas"], *self._rules,
+                         meter.config.mode == "ideal", noise, meter.noisy, meter.config.resolution_rad,
+                         meter.velocity_gain, self.sample_time_s, meter.filter_state(n))
+        self.plant.reset(self._q0, np.zeros(n))
+
+    def restart(self, seed: int) -> None:
+        """Back to sample 0 (the next sense() is its) with the record's rows written so far NaN again,
+        the plant at rest at the scenario's q0 and the sensor's noise seeded by `seed`."""
+        for values in self.run.rec.values():
+            values[:self.k + 1] = np.nan
+        self._begin(seed)
+
+    @property
+    def at_end(self) -> bool:
+        """True at the scenario's last sample (its torque is recorded, not applied)."""
+        return self.k == self.n_samples - 1
+
+    def reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q_ref, qd_ref, qdd_ref at sample k."""
+        return self.run.q_ref[self.k], self.run.qd_ref[self.k], self.run.qdd_ref[self.k]
+
+    def measurement(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q_meas, qd_est) sensed at sample k, copies."""
+        rec = self.run.rec
+        return rec["q_meas"][self.k].copy(), rec["qd_meas"][self.k].copy()
+
+    def _set_payload(self) -> None:
+        run, k = self.run, self.k
+        if k == 0 or run.plant_index[k] != run.plant_index[k - 1]:
+            self.plant.set_payload(run.payloads[run.plant_index[k]])
+
+    def _sensed(self, status: int, joint: int, tip_error_m: float) -> bool:
+        """True when `status` lets the run go on past sample k; else False, with `message` set."""
+        self.tip_error_m = tip_error_m
+        if status == _loop.STATUS_COMPLETED:
+            return True
+        reason = _reason(self.robot, status, joint, self.run.rec["q"][self.k], tip_error_m, self.max_tip_error_m)
+        self.message = f"stopped at t = {self.run.t[self.k]:.3f} s: {reason}"
+        return False
+
+    def sense(self) -> bool:
+        """Sense sample k; False when a stop rule ends the run here."""
+        self._set_payload()
+        q_true, qd_true = self.plant.state
+        return self._sensed(*sense_sample(self.k, q_true, qd_true, *self._sensing))
+
+    def act(self, tau_cmd: np.ndarray) -> bool:
+        """Apply tau_cmd (n,) clipped to the motor limits over [t_k, t_k+1) and sense at k + 1; False
+        when the run ends instead: a non-finite command at k (k stays), a stop rule at k + 1, or k the
+        last sample (its command is only recorded)."""
+        tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
+        if tau_cmd.shape != self._shape:
+            raise ConfigError(f"the torque command must have shape {self._shape}, got {tau_cmd.shape}")
+        k = self.k
+        if self._analytic and not self.at_end:
+            plant = self.plant
+            result = _act_analytic(k, tau_cmd, *self._acting, plant.model, plant.x, plant.like, plant.substeps,
+                                   *self._sensing)
+            if result[0] != _loop.STATUS_NON_FINITE_TORQUE:
+                self.k = k + 1
+                self._set_payload()
+            return self._sensed(*result)
+        rec_tau_cmd, rec_tau, limits, external = self._acting
+        rec_tau_cmd[k] = tau_cmd
+        status = command_sample(k, rec_tau_cmd, rec_tau, limits)
+        if status != _loop.STATUS_COMPLETED:
+            return self._sensed(status, -1, math.nan)
+        if self.at_end:
+            return False
+        self.plant.advance(rec_tau[k], self.sample_time_s, external[k])
+        self.k = k + 1
+        return self.sense()
+
+
+def _run_python(controller: Controller, loop: SampleLoop, progress) -> tuple[int, str, np.ndarray]:
+    n = loop.n_samples
+    step_ns = np.zeros(n, dtype=np.int64)
+    going = loop.sense()
+    while going:
+        k = loop.k
+        measured = loop.measurement()
+        started = time.perf_counter_ns()
+        tau_cmd = controller.step(*measured, *loop.reference())
+        step_ns[k] = time.perf_counter_ns() - started
+        going = loop.act(tau_cmd)
+        if progress is not None and going:
+            progress(k + 1, n)
+    return loop.k, loop.message, step_ns[:loop.k + 1]
+
+
+def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_config, seed, max_tip_error_m,
+                  run: _Run, progress) -> tuple[int, str, None]:
+    n = len(run.t)
+    kind, mem, par, nominal = controller.compiled()
+    models = [plant.robot.with_payload(p).arrays for p in run.payloads]   # only link 3 differs
+    noise = Sensor(sensor_config, scenario.sample_time_s, seed=seed).noise_sequence(n, robot.n_joints)
+    rec = run.rec
+    last, status, joint = _loop.closed_loop(
+        models[0], np.array([m.mass for m in models]), np.array([m.com for m in models]),
+        np.array([m.inertia for m in models]), run.plant_index, robot.arrays, tuple(scenario.q0_rad), plant.substeps,
+        scenario.sample_time_s, run.q_ref, run.qd_ref, run.qdd_ref, run.external,
+        sensor_config.mode == "ideal", sensor_config.resolution_rad, noise,
+        lowpass_gain(sensor_config.velocity_cutoff_hz, scenario.sample_time_s), robot.torque_limits_Nm,
+        robot.position_limits_rad, max_tip_error_m, kind, mem, par, nominal,
+        rec["q"], rec["qd"], rec["q_meas"], rec["qd_meas"], rec["tau_cmd"], rec["tau"])
+    if progress is not None:
+        progress(n - 1, n)
+    return last, _stop_message(robot, run, last, status, joint, max_tip_error_m), None
+
+
+def _stop_message(robot: Robot, run: _Run, last: int, status: int, joint: int, max_tip_error_m: float) -> str:
+    """Why a compiled run ended at sample `last` with _loop's `status` ("" when it completed)."""
+    q = run.rec["q"][last]
+    error = _tip_error(robot, q, run.q_ref[last]) if status == _loop.STATUS_TIP_ERROR else math.nan
+    reason = _reason(robot, status, joint, q, error, max_tip_error_m)
+    return "" if reason is None else f"stopped at t = {run.t[last]:.3f} s: {reason}"
+
+
+def _run_mujoco(robot, controller, scenario, plant, sensor_config, seed, max_tip_error_m, run: _Run,
+                progress) -> tuple[int, str, np.ndarray | None]:
+    from . import _mujoco_loop
+
+    last, status, joint, step_ns = _mujoco_loop.closed_loop(robot, controller, plant, sensor_config, seed,
+                                                            max_tip_error_m, run, scenario.sample_time_s,
+                                                            scenario.q0_rad, progress)
+    return last, _stop_message(robot, run, last, status, joint, max_tip_error_m), step_ns
+
+
+def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant: Plant | None = None,
+             sensor: SensorConfig | None = None, seed: int = 0, max_tip_error_m: float = MAX_TIP_ERROR_M,
+             engine: str = "auto", progress: ProgressCallback | None = None) -> Result:
+    """Run `controller` on the plant (default: AnalyticPlant(robot)) through `scenario`.
+
+    `robot` is the true arm; the controller only gets what the sensor measures. A run whose state
+    turns non-finite, leaves the joint limits, or whose tip error exceeds max_tip_error_m (the run
+    has diverged) stops there: the record is kept up to that sample and meta["status"] is "aborted"
+    with the reason in meta["message"]. engine: "auto", "python", "compiled" or "mujoco" (module docstring).
+    """
+    max_tip_error_m = positive_float("max_tip_error_m", max_tip_error_m)
+    if engine not in ENGINES:
+        raise ConfigError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
+    ts = scenario.sample_time_s
+    if abs(controller.sample_time_s - ts) > 1e-12:
+        raise ConfigError(f"controller sampling time {controller.sample_time_s} s differs from the "
+                          f"scenario's {ts} s")
+    plant = plant if plant is not None else AnalyticPlant(robot.with_payload(scenario.initial_payload))
+    sensor_config = sensor if sensor is not None else SensorConfig()
+    engine = _choose_engine(engine, plant, controller)
+    controller.reset()
+    if engine == "python":
+        loop = SampleLoop(robot, scenario, plant, sensor_config, seed, max_tip_error_m)
+        run = loop.run
+        last, message, step_ns = _run_python(controller, loop, progress)
+    else:
+        run = _prepare(scenario, robot)
+        engine_run = _run_compiled if engine == "compiled" else _run_mujoco
+        last, message, step_ns = engine_run(robot, controller, scenario, plant, sensor_config, seed, max_tip_error_m,
+                                            run, progress)
+    return _record(robot, controller.describe(), scenario, plant, sensor_config, seed, run, last, message, step_ns,
+                   engine, max_tip_error_m, rejected_samples=controller.rejected_samples)
+
+
+def _choose_engine(engine: str, plant: Plant, controller: Controller) -> str:
+    """The engine that runs `engine` ("auto": the fastest one that can) on this plant and controller."""
+    mujoco_plant = sys.modules.get(f"{__package__}.mujoco_plant")    # loaded once a MuJoCoPlant exists
+    has_compiled_step = compiled_step(controller) is not None      # a ConfigError for an unknown kind
+    can_compile = type(plant) is AnalyticPlant and has_compiled_step
+    on_mujoco = mujoco_plant is not None and type(plant) is mujoco_plant.MuJoCoPlant
+    if engine == "compiled" and not can_compile:
+        raise ConfigError("the compiled engine needs the analytic plant and a controller with a compiled "
+                          "step; use engine='python'")
+    if engine == "mujoco" and not on_mujoco:
+        raise ConfigError("the mujoco engine needs the MuJoCo plant (MuJoCoPlant); use engine='python'")
+    if engine == "auto":
+        return "compiled" if can_compile else "mujoco" if on_mujoco else "python"
+    return engine
+
+
+def _record(robot, controller: dict, scenario, plant, sensor_config, seed, run: _Run, last: int, message: str,
+            step_ns, engine: str, max_tip_error_m: float, *, rejected_samples: int | None = None) -> Result:
+    """The Result of a run that ended at sample `last`; `controller`: its describe(); rejected_samples:
+    the samples its input screen rejected (controllers/_screen.py), where this process ran it."""
+    keep = slice(0, last + 1)
+    tip_ref = run.tip_ref[keep]
+    tip = tip_positions(robot, run.rec["q"][keep])
+    payload_kg = np.array([p.mass_kg for p in run.payloads])[run.plant_index[keep]]
+    meta = {
+        "status": "aborted" if message else "completed",
+        "message": message,
+        "sample_time_s": scenario.sample_time_s,
+        "scenario": {"name": scenario.name, "duration_s": scenario.duration_s,
+                     "phases": [vars(p) for p in scenario.phases],
+                     "payload_changes": [{"time_s": c.time_s, "mass_kg": c.payload.mass_kg}
+                                         for c in scenario.payload_changes]},
+        "controller": controller,
+        "robot": robot.name,
+        "robot_source_sha256": robot.source,
+        "joint_names": list(robot.joint_names),
+        "plant": getattr(plant, "name", type(plant).__name__),
+        "max_tip_error_m": max_tip_error_m,
+        "torque_limits_Nm": robot.torque_limits_Nm.tolist(),
+        "sensor": vars(sensor_config),
+        "seed": seed,
+        "engine": engine,
+    }
+    if rejected_samples is not None:
+        meta["rejected_samples"] = rejected_samples
+    if step_ns is not None:
+        meta["step_time_us"] = {"median": float(np.median(step_ns) / 1e3),
+                                "p99": float(np.percentile(step_ns, 99) / 1e3)}
+    rec = run.rec
+    return Result(t=run.t[keep], q_ref=run.q_ref[keep], qd_ref=run.qd_ref[keep], qdd_ref=run.qdd_ref[keep],
+                  q=rec["q"][keep], qd=rec["qd"][keep], q_meas=rec["q_meas"][keep], qd_meas=rec["qd_meas"][keep],
+                  tau_cmd=rec["tau_cmd"][keep], tau=rec["tau"][keep], payload_kg=payload_kg,
+                  tip_ref=tip_ref, tip=tip, tip_error=np.linalg.norm(tip_ref - tip, axis=1), meta=meta)

@@ -1,0 +1,433 @@
+"""Experiments: a run described by plain data (a TOML file or defaults), executed and written out.
+
+An experiment is a pure function of its configuration and seed. `run_experiments` runs several
+(one per controller), keeps going when one diverges, and writes into one folder:
+summary.json, summary.md (beside the paper's reported values), figures, and each run's result file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..analysis import metrics
+from .._validation import integer, read_toml, reject_unknown
+from ..controllers import controller_names, controller_options, make_controller
+from ..errors import ConfigError
+from ..analysis.paper import PAPER_REPORTED, paper_distance
+from .outputs import claim_folder
+from ..sim.plant import AnalyticPlant, Plant
+from ..analysis.plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_error, plot_tip_error_multiples
+from ..analysis.report_page import write_report_page
+from ..analysis.result import Result
+from ..model.robot import Robot
+from ..model.robots import DEFAULT_ROBOT, robot_names
+from ..sim.scenarios import scenario, scenario_factory, with_payload_scale
+from ..schema import check_table, option_types, parameter_types
+from ..sim.sensors import SensorConfig
+from ..sim.simulation import require_memory_for, simulate
+
+MISMATCH = ("mass_scale", "friction_scale", "payload_scale")
+PLANT_OPTIONS: dict[str, dict[str, Any]] = {
+    "analytic": {"substeps": int, **dict.fromkeys(MISMATCH, float)},
+    "mujoco": {"substeps": int, "coulomb": bool, **dict.fromkeys(MISMATCH, float)},
+}
+PLANTS = tuple(PLANT_OPTIONS)
+TOP_KEYS: dict[str, Any] = {"controller": str, "seed": int}
+
+
+def _named(data: dict[str, Any], table: str, default: str) -> str:
+    """The `name` key of a table (a string), or the default."""
+    name = data.get(table, {}).get("name", default)
+    if not isinstance(name, str):
+        raise ConfigError(f"name in [{table}] must be a string, got {name!r}")
+    return name
+
+
+def plant_options(name: str) -> dict[str, Any]:
+    """{option: type} of the plant `name`."""
+    if name not in PLANTS:
+        raise ConfigError(f"unknown plant {name!r}; known: {list(PLANTS)}")
+    return PLANT_OPTIONS[name]
+
+
+# The tables of an experiment file: each maps the file's data to the {key: type} of that table
+# (schema.py); a new table, or a new key of one, is declared here or where its type lives.
+TABLES: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
+    "robot": lambda data: {"name": str, "file": str, "tip": str},
+    "controller_options": lambda data: option_types(controller_options(data["controller"])),
+    "scenario": lambda data: {"name": str, **parameter_types(scenario_factory(_named(data, "scenario", "paper")))},
+    "plant": lambda data: {"name": str, **plant_options(_named(data, "plant", "analytic"))},
+    "sensor": lambda data: option_types(SensorConfig),
+}
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One run: controller and its options, seed, robot (a built-in name or a file, robot_table),
+    scenario (name and options), plant, sensor."""
+
+    controller: str
+    seed: int = 0
+    robot: dict[str, Any] = field(default_factory=lambda: {"name": DEFAULT_ROBOT})
+    controller_options: dict[str, Any] = field(default_factory=dict)
+    scenario: dict[str, Any] = field(default_factory=lambda: {"name": "paper"})
+    plant: dict[str, Any] = field(default_factory=lambda: {"name": "analytic"})
+    sensor: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, source: str = "configuration") -> ExperimentConfig:
+        reject_unknown("key", data, [*TOP_KEYS, *TABLES], f" in {source}")
+        if "controller" not in data:
+            raise ConfigError(f"{source} must name a controller (one of {controller_names()})")
+        check_table("", {k: v for k, v in data.items() if k in TOP_KEYS}, TOP_KEYS, source)
+        for table, keys in TABLES.items():
+            if table in data:
+                if not isinstance(data[table], dict):
+                    raise ConfigError(f"[{table}] in {source} must be a table, got {data[table]!r}")
+                check_table(table, data[table], keys(data), source)
+        seed = integer("seed", data.get("seed", 0), low=0)
+        scen = dict(data.get("scenario", {"name": "paper"}))
+        scen.setdefault("name", "paper")
+        plant = dict(data.get("plant", {}))
+        plant.setdefault("name", "analytic")
+        robot = dict(data.get("robot", {}))
+        if "name" in robot and "file" in robot:
+            raise ConfigError(f"[robot] in {source} takes a built-in name or a file, not both")
+        if "file" not in robot:
+            robot.setdefault("name", DEFAULT_ROBOT)
+        return cls(controller=str(data["controller"]), seed=seed, robot=robot,
+                   controller_options=dict(data.get("controller_options", {})),
+                   scenario=scen, plant=plant, sensor=dict(data.get("sensor", {})))
+
+    @classmethod
+    def from_toml(cls, path: Path) -> ExperimentConfig:
+        """The experiment of a TOML file; a relative [robot] file is read from the file's folder."""
+        data = read_toml(path, "configuration file")
+        return cls.from_dict(robot_file_beside(data, path), source=str(path))
+
+
+def build_plant(robot: Robot, spec: dict[str, Any], sample_time_s: float) -> Plant:
+    """The plant named in spec["name"] on the true robot, with its remaining keys as options."""
+    options = dict(spec)
+    name = options.pop("name", "analytic")
+    reject_unknown("option", options, plant_options(name), f" for plant {name!r}")
+    for key in MISMATCH:
+        options.pop(key, None)
+    if name == "mujoco":
+        from ..sim.mujoco_plant import MuJoCoPlant
+
+        return MuJoCoPlant(robot, sample_time_s=sample_time_s, **options)
+    return AnalyticPlant(robot, **options)
+
+
+def true_robot(nominal: Robot, spec: dict[str, Any]) -> Robot:
+    """The plant's arm: the nominal one with the mismatch factors of the plant spec applied."""
+    return nominal.scaled(mass=spec.get("mass_scale", 1.0), friction=spec.get("friction_scale", 1.0))
+
+
+def build_sensor(spec: dict[str, Any]) -> SensorConfig:
+    reject_unknown("sensor option", spec, SensorConfig.__dataclass_fields__)
+    return SensorConfig(**spec)
+
+
+def robot_file_beside(experiment: dict[str, Any], path: Path) -> dict[str, Any]:
+    """The experiment `experiment` of the file `path` with a relative [robot] file made relative to
+    that file's folder (a file names its robot file as it sees it)."""
+    robot = experiment.get("robot")
+    if not (isinstance(robot, dict) and isinstance(robot.get("file"), str)):
+        return experiment
+    return {**experiment, "robot": {**robot, "file": str(path.parent / robot["file"])}}
+
+
+def robot_table(source: str) -> dict[str, str]:
+    """The [robot] table of a robot given as a built-in name or as the path of an MJCF/URDF file."""
+    return {"name": source} if source in robot_names() else {"file": source}
+
+
+def build_robot(spec: dict[str, Any]) -> Robot:
+    """The nominal arm of an experiment's [robot] table: a built-in `name`, or a `file` (MJCF or
+    URDF, checked against MuJoCo and Pinocchio when loaded) with an optional `tip` (docs/ROBOT.md)."""
+    from ..model.loading import load_robot
+
+    return load_robot(spec.get("file") or spec.get("name", DEFAULT_ROBOT), tip=spec.get("tip"))
+
+
+@dataclass
+class Prepared:
+    """A validated experiment, ready to run (everything built before any run starts)."""
+
+    config: ExperimentConfig
+
+    def __post_init__(self) -> None:
+        self.robot = build_robot(self.config.robot)
+        scen_options = dict(self.config.scenario)
+        self.scenario = with_payload_scale(scenario(scen_options.pop("name"), robot=self.robot, **scen_options),
+                                           self.config.plant.get("payload_scale", 1.0))
+        require_memory_for(self.scenario)
+        self.plant_robot = true_robot(self.robot, self.config.plant)
+        self.controller = make_controller(self.config.controller, self.robot, seed=self.config.seed,
+                                          sample_time_s=self.scenario.sample_time_s,
+                                          **self.config.controller_options)
+        self.sensor = build_sensor(self.config.sensor)
+        build_plant(self.plant_robot, self.config.plant, self.scenario.sample_time_s)  # validate now
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> Result:
+        plant = build_plant(self.plant_robot.with_payload(self.scenario.initial_payload), self.config.plant,
+                            self.scenario.sample_time_s)
+        result = simulate(self.plant_robot, self.controller, self.scenario, plant=plant, sensor=self.sensor,
+                          seed=self.config.seed, progress=progress)
+        result.meta["plant"] = dict(self.config.plant)
+        result.meta["robot"] = self.robot.name       # the nominal arm, mismatch aside
+        result.meta["robot_source_sha256"] = self.robot.source
+        return result
+
+
+def step_timing(controller, result: Result, calls: int = 2000) -> dict[str, float]:
+    """Median and 99th percentile wall time of controller.step called from Python as the loop calls
+    it, replaying the run's first `calls` recorded samples from the controller's initial state."""
+    from .bench import percentiles_us, time_steps
+
+    n = min(calls, len(result.t))
+    inputs = (result.q_meas[:n], result.qd_meas[:n], result.q_ref[:n], result.qd_ref[:n], result.qdd_ref[:n])
+    controller.reset()
+    return percentiles_us(time_steps(controller.step, inputs, n))
+
+
+def json_safe(value: Any) -> Any:
+    """Replace NaN and infinities by None so the output is strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
+def write_json(path: Path, data: Any) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
+    return path
+
+
+def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
+                    progress: Callable[[str, int, int], None] | None = None,
+                    style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
+    """Run each configuration (validated all first), write every output into `out` (new or empty;
+    `force`: an earlier output there is replaced, outputs.claim_folder), return the summary.
+    progress(name, k, n) gets the controller's name; figures are written in `style`."""
+    prepared = [Prepared(c) for c in configs]
+    names = [p.config.controller for p in prepared]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"each controller may appear once, got {names}")
+    claim_folder(out, force=force)
+    results: dict[str, Result] = {}
+    summary: dict[str, Any] = {"scenario": prepared[0].scenario.name,
+                               "robot": prepared[0].robot.name,
+                               "plant": prepared[0].config.plant.get("name", "analytic"),
+                               "phases": [vars(p) for p in prepared[0].scenario.phases],
+                               "paper_experiment": is_paper_experiment(prepared[0].config.scenario),
+                               "controllers": {}}
+    with FigureQueue(style) as figures:
+        for prep in prepared:
+            name = prep.config.controller
+            callback = None if progress is None else (lambda k, n, _name=name: progress(_name, k, n))
+            result = prep.run(callback)
+            result.save(out / f"{name}.npz")
+            results[name] = result
+            entry = metrics.summary(result, prep.robot.torque_limits_Nm)
+            if prep.scenario.name == "paper":
+                entry["paper_distance"] = paper_distance(name, entry)
+            timing = step_timing(prep.controller, result)
+            entry["step_time_us"] = timing["median_us"]
+            entry["step_time_p99_us"] = timing["p99_us"]
+            entry["config"] = {"seed": prep.config.seed, "robot": prep.config.robot,
+                               "controller": prep.controller.describe(),
+                               "scenario": prep.config.scenario, "plant": prep.config.plant,
+                               "sensor": vars(prep.sensor)}
+            summary["controllers"][name] = entry
+            write_json(out / "summary.json", summary)   # after every run: nothing finished is lost
+            figures.write(out, f"{name}_tip_error", plot_tip_error, result)
+            figures.write(out, f"{name}_joints", plot_joints, result, torque_limits_Nm=prep.robot.torque_limits_Nm)
+        (out / "summary.md").write_text(summary_markdown(summary))
+        if len(results) > 1:
+            figures.write(out, "all_tip_error", plot_tip_error_multiples, results)
+    write_report_page(out, title=f"nnsmc: scenario {summary['scenario']}, plant {summary['plant']}",
+                      reports=[out / "summary.md"], figures=figures.written[-1:] + figures.written[:-1],
+                      configuration={n: e["config"] for n, e in summary["controllers"].items()})
+    return summary
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, list):
+        return ", ".join(_fmt(v, digits) for v in value) if value else "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def is_paper_experiment(scenario_spec: dict[str, Any]) -> bool:
+    """True when the scenario is the paper's experiment as the paper ran it (scenario `paper` with
+    its defaults: PTP, then four load changes 5 s apart, 25 s), the only one its numbers describe."""
+    options = dict(scenario_spec)
+    return options.pop("name", None) == "paper" and scenario("paper", **options) == scenario("paper")
+
+
+def _phases_line(phases: list[dict[str, Any]]) -> str:
+    return ", ".join(f"{p['label']} {p['start_s']:g}-{p['end_s']:g} s" for p in phases)
+
+
+def summary_markdown(summary: dict[str, Any]) -> str:
+    """The summary as a Markdown table; for the paper's experiment (is_paper_experiment) each measured
+    value beside the paper's reported one, for any other scenario or shortened run the measured values
+    alone, with the phases that were measured."""
+    rows = [("PTP peak tip error [mm]", "ptp_peak_error_mm", "ptp_peak"),
+            ("PTP settling time [s]", "ptp_settling_time_s", "ptp_settle"),
+            ("load-change peak error [mm]", "load_peak_error_mm", "load_peak"),
+            ("load-change settling time [s]", "load_settling_time_s", "load_settle"),
+            ("steady-state error [mm]", "steady_state_error_mm", "steady"),
+            ("controller step [us]", "step_time_us", "step")]
+    with_paper = summary.get("paper_experiment", False)
+    phases = summary.get("phases", [])
+    lines = [f"# Results: scenario `{summary['scenario']}`, robot `{summary['robot']}`, plant `{summary['plant']}`",
+             ""]
+    if with_paper:
+        lines.append("Measured here / reported by the paper (Section 2.2).")
+    elif summary["scenario"] == "paper":
+        lines.append("Measured here only: this is not the paper's experiment as the paper ran it (PTP, then four "
+                     "load changes 5 s apart, 25 s), so its reported numbers are left out.")
+    else:
+        lines.append(f"Measured here (the paper reports numbers for its own experiment only, not for "
+                     f"`{summary['scenario']}`).")
+    lines += [f"Phases measured: {_phases_line(phases)}; the steady-state error is the largest, over these "
+              f"phases, of the mean tip error in each phase's last 0.5 s." if phases else "",
+              "Settling: the tip error stays within 0.1 mm for the rest of the phase (docs/METRICS.md).", ""]
+    names = list(summary["controllers"])
+    lines.append("| metric | " + " | ".join(n.upper() for n in names) + " |")
+    lines.append("|---|" + "---|" * len(names))
+    for label, key, paper_key in rows:
+        cells = []
+        for n in names:
+            value = summary["controllers"][n].get(key)
+            measured = "not settled" if value is None and "settling" in key else _fmt(value)
+            if isinstance(value, list) and "settling" in key:
+                measured = ", ".join("not settled" if v is None else _fmt(v) for v in value)
+            reported = PAPER_REPORTED.get(n, {}).get(paper_key, "-")
+            cells.append(f"{measured} / {reported}" if with_paper else measured)
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    if with_paper and any("paper_distance" in summary["controllers"][n] for n in names):
+        lines.append("| distance to the paper's figures [decades] | " + " | ".join(
+            _fmt(summary["controllers"][n].get("paper_distance"), 2) + " / 0" for n in names) + " |")
+    lines.append("| max torque [N m] | " + " | ".join(
+        _fmt(summary["controllers"][n]["max_abs_torque_Nm"]) for n in names) + " |")
+    lines.append("| saturation time [s] | " + " | ".join(
+        _fmt(summary["controllers"][n]["saturation_time_s"]) for n in names) + " |")
+    lines.append("| status | " + " | ".join(
+        ("diverged: " + summary["controllers"][n]["message"]) if summary["controllers"][n]["diverged"]
+        else "completed" for n in names) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def demo_config(duration_s: float | None = None) -> ExperimentConfig:
+    """The foundation's demo: PD with gravity compensation on the `ptp` scenario."""
+    return ExperimentConfig("pd", scenario={"name": "ptp"} if duration_s is None
+                            else {"name": "ptp", "duration_s": duration_s})
+
+
+def demo_report(summary: dict[str, Any]) -> str:
+    """The demo's one-line report from its summary."""
+    s = summary["controllers"]["pd"]
+    return (f"pd on ptp: status {s['status']}; PTP peak tip error {_fmt(s['ptp_peak_error_mm'])} mm; "
+            f"load-step peak {_fmt(s['load_peak_error_mm'])} mm; "
+            f"steady-state error {_fmt(s['steady_state_error_mm'])} mm")
+
+
+COMPARE_SCENARIOS = ("paper", "circle")
+COMPARED_METRICS: tuple[tuple[str, str], ...] = (
+    ("PTP / tracking peak error [mm]", "ptp_peak_error_mm"),
+    ("largest load-change peak [mm]", "max_load_peak_error_mm"),
+    ("mean load-change settling [s]", "mean_load_settling_time_s"),
+    ("steady-state error [mm]", "steady_state_error_mm"),
+    ("RMS tip error [mm]", "rms_error_mm"),
+    ("torque RMS, sum of joints [N m]", "sum_torque_rms_Nm"),
+    ("chattering, sum of joints [N m/s]", "sum_torque_variation_Nm_per_s"),
+    ("controller step [us]", "step_time_us"),
+)
+
+
+def _compared_values(entry: dict[str, Any]) -> dict[str, float | None]:
+    """The scalar of each compared metric (None when it does not apply or did not settle)."""
+    loads = entry["load_peak_error_mm"]
+    settles = entry["load_settling_time_s"]
+    return {
+        "ptp_peak_error_mm": entry["ptp_peak_error_mm"],
+        "max_load_peak_error_mm": max(loads) if loads and None not in loads else None,
+        "mean_load_settling_time_s": (sum(settles) / len(settles)) if settles and None not in settles else None,
+        "steady_state_error_mm": entry["steady_state_error_mm"],
+        "rms_error_mm": entry["rms_error_mm"],
+        "sum_torque_rms_Nm": sum(entry["torque_rms_Nm"]),
+        "sum_torque_variation_Nm_per_s": sum(entry["torque_variation_Nm_per_s"]),
+        "step_time_us": entry["step_time_us"],
+    }
+
+
+def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]) -> str:
+    """One report: per scenario the metrics table and, per metric, which controller wins (the lowest
+    value among the runs that did not diverge)."""
+    lines = [f"# Controller comparison, plant `{plant.get('name', 'analytic')}`", ""]
+    mismatch = {k: v for k, v in plant.items() if k.endswith("_scale")}
+    lines += [f"Plant mismatch: {mismatch}." if mismatch else "No plant mismatch.", ""]
+    for scen, summary in summaries.items():
+        names = list(summary["controllers"])
+        values = {n: _compared_values(summary["controllers"][n]) for n in names}
+        lines += [f"## Scenario `{scen}`", "", "| metric | " + " | ".join(names) + " |",
+                  "|---|" + "---|" * len(names)]
+        winners = []
+        for label, key in COMPARED_METRICS:
+            cells = [_fmt(values[n][key]) if not summary["controllers"][n]["diverged"] else "diverged"
+                     for n in names]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+            ranked = [(values[n][key], n) for n in names
+                      if values[n][key] is not None and not summary["controllers"][n]["diverged"]]
+            if ranked:
+                winners.append(f"- {label}: **{min(ranked)[1]}**")
+        diverged = [n for n in names if summary["controllers"][n]["diverged"]]
+        lines += ["", "Lowest value per metric:", "", *winners]
+        if diverged:
+            lines.append(f"- diverged: {', '.join(diverged)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, Any], seed: int = 0,
+                   robot: str = DEFAULT_ROBOT, progress: Callable[[str, int, int], None] | None = None,
+                   style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
+    """Each controller (its default preset) through each comparison scenario; each scenario's outputs
+    in out/SCENARIO/ as for reproduce, and out/compare.md (`out` new or empty, or `force`). progress(label, k, n) gets
+    "SCENARIO/CONTROLLER": a run is named by both (a controller runs once per scenario)."""
+    summaries = {}
+    configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, robot=robot_table(robot), scenario={"name": scen},
+                                                   plant=plant)
+                                  for n in controllers]
+                           for scen in COMPARE_SCENARIOS}
+    for configs in configs_by_scenario.values():     # validate everything before the first run
+        for c in configs:
+            Prepared(c)
+    claim_folder(out, force=force)
+    for scen, configs in configs_by_scenario.items():
+        label = None if progress is None else (lambda name, k, n, _scen=scen: progress(f"{_scen}/{name}", k, n))
+        summaries[scen] = run_experiments(configs, out / scen, progress=label, style=style)
+    (out / "compare.md").write_text(compare_markdown(summaries, plant))
+    write_report_page(out, title=f"nnsmc: controller comparison, plant {plant.get('name', 'analytic')}",
+                      reports=[out / "compare.md", *(out / scen / "summary.md" for scen in summaries)],
+                      figures=[path for scen in summaries for path in sorted((out / scen).glob(f"*tip_error.{style.format}"))],
+                      configuration={"controllers": list(controllers), "seed": seed, "robot": robot, "plant": plant,
+                                     "scenarios": list(summaries)})
+    return summaries

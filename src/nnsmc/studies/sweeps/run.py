@@ -1,0 +1,118 @@
+"""Running a sweep: validate every run before any work, skip the runs a previous attempt finished,
+execute the rest, write each row as it arrives, then the tables, the figures and the report."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ...errors import ConfigError
+from ..outputs import FolderLock
+from ...analysis.plotting import FigureStyle
+from .executors import DaskCluster, LocalPool
+from .report import log_axes, write_report
+from .runner import run_one
+from .spec import Run, Sweep, prepare
+from .store import SweepStore
+
+Progress = Callable[[dict], None]
+MAX_PLAN_RUNS = 1_000_000    # a plan of this size takes about 0.7 GB and 6 s to expand
+
+
+@dataclass
+class SweepOutcome:
+    table: pd.DataFrame
+    planned: int
+    ran: int          # runs executed by this call (the rest were finished before)
+    failed: int       # rows with an error among all finished runs
+    interrupted: bool
+    report: Path | None
+
+
+def check_size(sweep: Sweep, *, max_runs: int | None = None, yes: bool = False) -> None:
+    """Refuse, before the plan is expanded, more runs than max_runs (default: the sweep file's)
+    without `yes`, and more than MAX_PLAN_RUNS in any case."""
+    limit = sweep.max_runs if max_runs is None else max_runs
+    if sweep.size > MAX_PLAN_RUNS:
+        raise ConfigError(f"the sweep has {sweep.size} runs, more than the {MAX_PLAN_RUNS} one sweep can "
+                          f"plan; split it into several sweeps")
+    if sweep.size > limit and not yes:
+        raise ConfigError(f"the sweep has {sweep.size} runs, more than the maximum {limit}; pass --yes to run "
+                          f"it anyway, or raise --max-runs / max_runs")
+
+
+def validate(sweep: Sweep, runs: list[Run], *, max_runs: int | None = None, yes: bool = False) -> None:
+    """The size (check_size), then every run's configuration is built once (nothing is simulated);
+    the first bad one is named."""
+    check_size(sweep, max_runs=max_runs, yes=yes)
+    for run in runs:
+        try:
+            prepare(sweep.base, run.values)
+        except ConfigError as exc:
+            raise ConfigError(f"run {run.index} ({run.values}): {exc}") from None
+
+
+def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progress: Progress | None = None,
+              max_runs: int | None = None, yes: bool = False, validated: bool = False,
+              style: FigureStyle = FigureStyle()) -> SweepOutcome:
+    """Run the sweep into `out` (validated first unless the caller already did: `validated`); figures
+    in `style`."""
+    if not validated:
+        check_size(sweep, max_runs=max_runs, yes=yes)
+    runs = sweep.runs()
+    if not validated:
+        validate(sweep, runs, max_runs=max_runs, yes=yes)
+    with FolderLock(out):
+        store = SweepStore(out, sweep)
+        earlier = {row["run"]: row for row in store.rows()}      # the last record of a run wins
+        todo = [run for run in runs if run.index not in earlier]
+        failed = sum(1 for row in earlier.values() if row.get("error"))
+        ran = 0
+        interrupted = False
+        try:
+            for row in executor.results(run_one, sweep.base, todo):
+                store.append(row)
+                ran += 1
+                failed += bool(row.get("error"))
+                if progress is not None:
+                    progress(row)
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            # from the file, not from `ran`: a stop can land after a row is written and before it is counted
+            table = store.table()
+            if len(table):
+                store.write_tables(table)
+        report = None
+        if not interrupted and len(table):
+            report = write_report(table, sweep.axes, out, title, log=log_axes(sweep), style=style,
+                                  configuration={"base": sweep.base, "grid": sweep.grid,
+                                                 "random_axes": sweep.random_axes, "samples": sweep.samples,
+                                                 "random_seed": sweep.random_seed, "runs": len(runs)})
+    return SweepOutcome(table, len(runs), ran, failed, interrupted, report)
+
+
+def sweep(spec: Sweep | dict[str, Any] | str | Path, client: Any = None, *, out: str | Path | None = None,
+          workers: int | None = None, progress: Progress | None = None, max_runs: int | None = None,
+          yes: bool = False, style: FigureStyle = FigureStyle()) -> SweepOutcome:
+    """Run a sweep from Python (`nnsmc.sweep`): `spec` a Sweep, a dict laid out as a sweep file, or a
+    sweep file's path; on the caller's Dask `client` (a distributed.Client, left open) when given,
+    else on a local pool of `workers` processes. Writes into `out` (default results/sweep-PLANHASH;
+    rerunning into it completes the sweep) and returns the outcome, its table included."""
+    if isinstance(spec, (str, Path)):
+        spec = Sweep.from_toml(Path(spec))
+    elif isinstance(spec, dict):
+        spec = Sweep.from_dict(spec)
+    check_size(spec, max_runs=max_runs, yes=yes)
+    out = Path(out) if out is not None else Path("results") / f"sweep-{spec.fingerprint()}"
+    runs = spec.runs()
+    validate(spec, runs, max_runs=max_runs, yes=yes)
+    executor = DaskCluster(client) if client is not None else LocalPool(workers)
+    try:
+        return run_sweep(spec, out, executor, progress=progress, validated=True, style=style)
+    finally:
+        executor.close()
