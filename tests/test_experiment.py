@@ -122,3 +122,27 @@ def test_the_paper_column_appears_for_the_paper_experiment_alone_and_phases_are_
     assert " / 4 |" in summary_markdown(paper_like)                 # CNNSMC's PTP peak, Section 2.2
     circle = dict(short, scenario="circle", paper_experiment=False)
     assert " / " not in summary_markdown(circle) and "not for `circle`" in summary_markdown(circle)
+
+
+def test_experiments_naming_the_same_arm_and_scenario_share_them_and_an_edited_robot_file_is_read_again(tmp_path):
+    from nnsmc.studies.experiment import Prepared
+
+    from _helpers import ARM2_XML
+
+    base = {"controller": "pd", "scenario": {"name": "ptp", "duration_s": 4.0}}
+    first = Prepared(ExperimentConfig.from_dict(base))
+    again = Prepared(ExperimentConfig.from_dict({**base, "controller": "cnnsmc", "seed": 3}))
+    assert again.robot is first.robot and again.scenario is first.scenario
+    assert again.controller is not first.controller                      # controllers hold state: never shared
+    longer = Prepared(ExperimentConfig.from_dict({**base, "scenario": {"name": "ptp", "duration_s": 5.0}}))
+    assert longer.scenario.duration_s == 5.0 and longer.robot is first.robot
+    heavier = Prepared(ExperimentConfig.from_dict({**base, "plant": {"name": "analytic", "mass_scale": 1.5}}))
+    assert heavier.robot is first.robot and heavier.plant_robot.links[0].mass_kg == 1.5 * first.robot.links[0].mass_kg
+
+    path = tmp_path / "arm2.xml"
+    path.write_text(ARM2_XML)
+    on_file = {"controller": "pd", "robot": {"file": str(path)}, "scenario": {"name": "ptp", "duration_s": 4.0}}
+    before = Prepared(ExperimentConfig.from_dict(on_file)).robot
+    path.write_text(ARM2_XML.replace('mass="', 'mass="2', 1))             # the first body: 2 kg -> 22 kg
+    after = Prepared(ExperimentConfig.from_dict(on_file)).robot
+    assert after.source != before.source and after.links[0].mass_kg > before.links[0].mass_kg

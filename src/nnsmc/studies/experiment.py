@@ -7,6 +7,8 @@ summary.json, summary.md (beside the paper's reported values), figures, and each
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 import math
 from collections.abc import Callable, Sequence
@@ -15,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..analysis import metrics
-from .._validation import integer, read_toml, reject_unknown
+from .._validation import integer, positive_float, read_toml, reject_unknown
 from ..controllers import controller_names, controller_options, make_controller
 from ..errors import ConfigError
 from ..analysis.paper import PAPER_REPORTED, paper_distance
@@ -157,24 +159,69 @@ def build_robot(spec: dict[str, Any]) -> Robot:
     return load_robot(spec.get("file") or spec.get("name", DEFAULT_ROBOT), tip=spec.get("tip"))
 
 
+def _canonical(table: dict[str, Any]) -> str | None:
+    """A table of plain data as a hashable key (a [robot] file's key carries the file's SHA-256, so
+    an edited file is loaded and checked again); None for a table holding Python objects."""
+    digest = None
+    if isinstance(table.get("file"), str):
+        try:
+            digest = hashlib.sha256(Path(table["file"]).read_bytes()).hexdigest()
+        except OSError:
+            digest = None                   # load_robot names the missing file
+    try:
+        return json.dumps([table, digest], sort_keys=True)
+    except (TypeError, ValueError):
+        return None
+
+
+def _sized_scenario(robot: Robot, table: dict[str, Any], payload_scale: float):
+    """The scenario of a [scenario] table sized for `robot`, its payloads scaled."""
+    options = dict(table)
+    return with_payload_scale(scenario(options.pop("name"), robot=robot, **options), payload_scale)
+
+
+# Shared by the experiments of one process that name the same tables (a sweep's runs): arms and
+# scenarios are immutable, and building them is most of preparing a run.
+@functools.lru_cache(maxsize=16)
+def _nominal_arm(robot_key: str) -> Robot:
+    return build_robot(json.loads(robot_key)[0])
+
+
+@functools.lru_cache(maxsize=16)
+def _plant_arm(robot_key: str, mass_scale: float, friction_scale: float) -> Robot:
+    return true_robot(_nominal_arm(robot_key), {"mass_scale": mass_scale, "friction_scale": friction_scale})
+
+
+@functools.lru_cache(maxsize=64)
+def _scenario(robot_key: str, scenario_key: str, payload_scale: float):
+    return _sized_scenario(_nominal_arm(robot_key), json.loads(scenario_key)[0], payload_scale)
+
+
 @dataclass
 class Prepared:
-    """A validated experiment, ready to run (everything built before any run starts)."""
+    """A validated experiment, ready to run (everything built before any run starts; the arms and
+    the scenario are shared with the experiments of this process that name the same tables)."""
 
     config: ExperimentConfig
 
     def __post_init__(self) -> None:
-        self.robot = build_robot(self.config.robot)
-        scen_options = dict(self.config.scenario)
-        self.scenario = with_payload_scale(scenario(scen_options.pop("name"), robot=self.robot, **scen_options),
-                                           self.config.plant.get("payload_scale", 1.0))
+        config = self.config
+        scale = {key: positive_float(key, config.plant.get(key, 1.0)) for key in MISMATCH}
+        robot_key, scenario_key = _canonical(config.robot), _canonical(config.scenario)
+        if robot_key is None or scenario_key is None:       # Python objects in a table: built for this one
+            self.robot = build_robot(config.robot)
+            self.plant_robot = true_robot(self.robot, scale)
+            self.scenario = _sized_scenario(self.robot, config.scenario, scale["payload_scale"])
+        else:
+            self.robot = _nominal_arm(robot_key)
+            self.plant_robot = _plant_arm(robot_key, scale["mass_scale"], scale["friction_scale"])
+            self.scenario = _scenario(robot_key, scenario_key, scale["payload_scale"])
         require_memory_for(self.scenario)
-        self.plant_robot = true_robot(self.robot, self.config.plant)
-        self.controller = make_controller(self.config.controller, self.robot, seed=self.config.seed,
+        self.controller = make_controller(config.controller, self.robot, seed=config.seed,
                                           sample_time_s=self.scenario.sample_time_s,
-                                          **self.config.controller_options)
-        self.sensor = build_sensor(self.config.sensor)
-        build_plant(self.plant_robot, self.config.plant, self.scenario.sample_time_s)  # validate now
+                                          **config.controller_options)
+        self.sensor = build_sensor(config.sensor)
+        build_plant(self.plant_robot, config.plant, self.scenario.sample_time_s)  # validate now
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> Result:
         plant = build_plant(self.plant_robot.with_payload(self.scenario.initial_payload), self.config.plant,
