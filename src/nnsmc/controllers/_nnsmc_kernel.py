@@ -85,13 +85,6 @@ def configuration_inertia(mem, nominal, like, q) -> None:
             mem[p_mhat + n * r + c] = m[n * r + c] if centralized or r == c else 0.0
 
 
-@kernel
-def configuration_inertia_packed(mem, packed, like, q) -> None:
-    """configuration_inertia with the nominal model as RobotArrays.packed(), for the call from Python
-    (one array passes in a fraction of a microsecond, the RobotArrays tuple in about 10 us)."""
-    configuration_inertia(mem, unpacked(packed), like, q)
-
-
 @inline_kernel
 def _hidden_and_net(w_hidden, w_out, b, x, o, g, n_in, n_hidden, n_out):
     """Network pass of block b: o (H + 1) hidden outputs with the constant 1, g (O) the output nets."""
@@ -224,3 +217,12 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
             acc += mem[row + c] * v[c]
         tau[r] = -acc
     keep(held, tau)
+
+
+@kernel
+def configured_step(mem, packed, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
+    """configuration_inertia, then nnsmc_step, in one call from Python; the nominal model comes as
+    RobotArrays.packed() (one array passes in a fraction of a microsecond, the RobotArrays tuple in
+    about 10 us)."""
+    configuration_inertia(mem, unpacked(packed), like, q)
+    nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau)

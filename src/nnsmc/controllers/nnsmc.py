@@ -391,8 +391,9 @@ class NNSMCController(Controller):
     def _step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         tau = np.empty(self.robot.n_joints)
         if self._configuration:
-            k.configuration_inertia_packed(self.mem, self._packed, self._like, q)
-        k.nnsmc_step(self.mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
+            k.configured_step(self.mem, self._packed, self._like, q, qd, q_ref, qd_ref, qdd_ref, tau)
+        else:
+            k.nnsmc_step(self.mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
         return tau
 
     def compiled(self):
