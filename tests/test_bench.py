@@ -50,3 +50,32 @@ def test_bench_runs_the_controller_stages_on_the_arm_it_is_given():
     entry = report["controllers"]["pd"]
     assert entry["status"] == "completed" and entry["simulated_s"] == report["scenario"]["duration_s"]
     assert format_report(report).startswith("arm `pelican` (2 joints), scenario `hold`")
+
+
+def test_the_gym_speed_times_only_steps_after_an_untimed_warm_up(monkeypatch):
+    """The first step compiles or loads the environment's kernels: it must not be in the timed figure."""
+    import time
+    import types
+
+    import pytest
+
+    pytest.importorskip("gymnasium")
+    from nnsmc import envs
+    from nnsmc.studies import bench
+
+    events = []
+    step = envs.ArmPayloadEnv.step
+
+    def logged_step(self, action):
+        events.append("step")
+        return step(self, action)
+
+    def clock(read):
+        return lambda: events.append("clock") or read()
+
+    monkeypatch.setattr(envs.ArmPayloadEnv, "step", logged_step)
+    monkeypatch.setattr(bench, "time", types.SimpleNamespace(perf_counter=clock(time.perf_counter),
+                                                             process_time=clock(time.process_time)))
+    figures = bench.gym_env_speed(steps=30, warmup_steps=5)
+    assert events == ["step"] * 5 + ["clock"] * 2 + ["step"] * 30 + ["clock"] * 2
+    assert figures["steps"] == 30 and figures["step_us"] > 0

@@ -111,22 +111,32 @@ def record_memory(duration_s: float = 600.0) -> dict[str, float]:
     return {"record_bytes_per_simulated_s": per_s, "long_run_s": duration_s, "long_run_peak_MB": peak / 1e6}
 
 
-def gym_env_speed(steps: int = 20000) -> dict[str, float]:
+def _drive(env, actions) -> int:
+    """Step env through `actions`, resetting (seed 1, 2, ...) each episode that ends; the episodes ended."""
+    episodes = 0
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            episodes += 1
+            env.reset(seed=episodes)
+    return episodes
+
+
+def gym_env_speed(steps: int = 20000, warmup_steps: int = 200) -> dict[str, float]:
     """Steps per wall second of nnsmc.envs (scenario `paper`) under uniformly random torques within
-    the motor limits, drawn beforehand; an episode that ends is reset (resets are timed too)."""
+    the motor limits, drawn beforehand; an episode that ends is reset (resets are timed too). The
+    first `warmup_steps` of them run untimed first (the kernels' compilation or cache load, and an
+    episode's end and reset), then the timed steps begin again from reset(seed=0)."""
     from ..envs import ArmPayloadEnv
 
     env = ArmPayloadEnv()
     env.action_space.seed(0)
     actions = [env.action_space.sample() for _ in range(steps)]
     env.reset(seed=0)
-    episodes = 0
+    _drive(env, actions[:warmup_steps])
+    env.reset(seed=0)
     t0, cpu0 = time.perf_counter(), time.process_time()
-    for action in actions:
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            episodes += 1
-            env.reset(seed=episodes)
+    episodes = _drive(env, actions)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     return {"steps": steps, "episodes": episodes, "step_us": wall / steps * 1e6, "cpu_step_us": cpu / steps * 1e6,
             "real_time_factor": steps * env.scenario.sample_time_s / wall}
