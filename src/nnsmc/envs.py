@@ -32,7 +32,7 @@ from .model.robot import Robot
 from .model.robots import default_robot
 from .sim.scenarios import Scenario, scenario as make_scenario
 from .sim.sensors import SensorConfig
-from .sim.simulation import MAX_TIP_ERROR_M, SampleLoop, _prepare, _record
+from .sim.simulation import _Q_MEAS, _QD_MEAS, MAX_TIP_ERROR_M, SampleLoop, _prepare, _record
 
 try:
     import gymnasium as gym
@@ -46,10 +46,11 @@ AGENT = {"name": "gymnasium agent"}     # the controller named in an episode's R
 
 
 @kernel
-def _observe(k, q_meas, qd_meas, references, out) -> None:
-    """out (5, n) = the measurement and the references (N, 3, n) at sample k, in OBSERVED's order."""
-    out[0] = q_meas[k]
-    out[1] = qd_meas[k]
+def _observe(k, record, references, out) -> None:
+    """out (5, n) = the measurement in `record` (simulation.empty_record) and the references (N, 3, n)
+    at sample k, in OBSERVED's order."""
+    out[0] = record[_Q_MEAS, k]
+    out[1] = record[_QD_MEAS, k]
     out[2:] = references[k]
 
 
@@ -74,23 +75,26 @@ class ArmPayloadEnv(gym.Env):
         self.action_space = spaces.Box(-limits, limits, dtype=np.float64)
         unbounded = spaces.Box(-np.inf, np.inf, shape=(self.robot.n_joints,), dtype=np.float64)
         self.observation_space = spaces.Dict({name: unbounded for name in OBSERVED})
-        self._prepared = _prepare(self.scenario, self.robot)    # references, events and record, once
-        self._payload_kg = [float(p.mass_kg) for p in self._prepared.payloads]
-        self._references = np.stack((self._prepared.q_ref, self._prepared.qd_ref, self._prepared.qdd_ref), axis=1)
+        self._prepared = prepared = _prepare(self.scenario, self.robot)    # references, events and record, once
+        self._references = np.stack((prepared.q_ref, prepared.qd_ref, prepared.qdd_ref), axis=1)
+        # each sample's info["t"] and info["payload_kg"] as Python floats, read once a step
+        self._t = prepared.t.tolist()
+        payload_kg = [float(p.mass_kg) for p in prepared.payloads]
+        self._payload_kg = [payload_kg[i] for i in prepared.plant_index.tolist()]
+        self._shape = (self.robot.n_joints,)
+        self._worst = -1e3 * max_tip_error_m        # the reward of a non-finite tip error
         self._loop: SampleLoop | None = None
         self._seed = 0
 
     def _observation(self, k: int) -> dict[str, np.ndarray]:
         """What the controllers see at sample k, in fresh arrays (the record's rows are reused)."""
-        values = np.empty((len(OBSERVED), self.robot.n_joints))
-        rec = self._loop.run.rec
-        _observe(k, rec["q_meas"], rec["qd_meas"], self._references, values)
+        values = np.empty((len(OBSERVED), self._shape[0]))
+        _observe(k, self._prepared.record, self._references, values)
         return dict(zip(OBSERVED, values))
 
     def _info(self) -> dict[str, Any]:
         loop = self._loop
-        return {"t": float(loop.run.t[loop.k]), "payload_kg": self._payload_kg[loop.run.plant_index[loop.k]],
-                "message": loop.message}
+        return {"t": self._t[loop.k], "payload_kg": self._payload_kg[loop.k], "message": loop.message}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -110,8 +114,9 @@ class ArmPayloadEnv(gym.Env):
         if loop is None or loop.message or loop.at_end:
             raise RuntimeError("call reset() before step(): the episode has ended or not begun")
         k = loop.k
-        worst = -1e3 * self.max_tip_error_m
-        going = loop.act(np.asarray(action, dtype=np.float64).reshape(self.robot.n_joints))
+        worst = self._worst
+        action = np.asarray(action, dtype=np.float64)
+        going = loop.act_unchecked(action if action.shape == self._shape else action.reshape(self._shape))
         if loop.k == k:                         # a non-finite torque: the run stops at this sample
             return self._observation(k), worst, True, False, self._info()
         penalty = (self.torque_penalty * float(np.sum((loop.run.rec["tau"][k] / self._limits) ** 2))
@@ -128,7 +133,7 @@ class ArmPayloadEnv(gym.Env):
         if self._loop is None:
             raise RuntimeError("call reset() first")
         loop = self._loop
-        run = replace(loop.run, rec={name: values.copy() for name, values in loop.run.rec.items()})
+        run = replace(loop.run, record=loop.run.record.copy())
         return _record(self.robot, AGENT, self.scenario, loop.plant, self.sensor, self._seed, run, loop.k,
                        loop.message, None, "python", self.max_tip_error_m)
 

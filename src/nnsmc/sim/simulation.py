@@ -18,6 +18,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -40,6 +41,7 @@ ProgressCallback = Callable[[int, int], None]
 MAX_TIP_ERROR_M = 0.25
 ENGINES = ("auto", "python", "compiled", "mujoco")
 RECORDED = ("q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau")
+_Q, _QD, _Q_MEAS, _QD_MEAS, _TAU_CMD, _TAU = range(len(RECORDED))     # their rows in a record
 # twice the measured peak of a run and its saving (about 400 bytes a sample, every controller and
 # plant): the metrics and figures made afterwards copy some of the series
 BYTES_PER_SAMPLE = 800
@@ -63,11 +65,18 @@ class _Run:
     plant_index: np.ndarray     # (N,) which payload state is in force at each sample
     payloads: list              # the payload states, initial first
     external: np.ndarray        # (N, n) disturbance torque at each sample
-    rec: dict
+    record: np.ndarray          # (len(RECORDED), N, n) the recorded series, NaN until written
+
+    @cached_property
+    def rec(self) -> dict[str, np.ndarray]:
+        """The record's series by name, (N, n) views of `record`."""
+        return dict(zip(RECORDED, self.record))
 
 
-def empty_record(n_samples: int, n_joints: int) -> dict[str, np.ndarray]:
-    return {name: np.full((n_samples, n_joints), np.nan) for name in RECORDED}
+def empty_record(n_samples: int, n_joints: int) -> np.ndarray:
+    """RECORDED's series in one array (len(RECORDED), n_samples, n_joints), NaN: the kernel a step of
+    the Python loop calls takes it as one argument."""
+    return np.full((len(RECORDED), n_samples, n_joints), np.nan)
 
 
 def _prepare(scenario: Scenario, robot: Robot) -> _Run:
@@ -152,20 +161,49 @@ def command_sample(k, rec_tau_cmd, rec_tau, torque_limits) -> int:
     return _loop.STATUS_COMPLETED
 
 
+def _constants(robot: Robot, sensor: Sensor, sample_time_s: float, max_tip_error_m: float) -> np.ndarray:
+    """The loop's constants for _command, _sense and _act_analytic in one array (an argument costs
+    about 0.3 us to pass from Python here, a scalar as much as an array): the torque limits, the lower
+    and the upper position limits (n each), then Ts, the largest tip error, the sensor's ideal and
+    noisy flags (1 or 0), its resolution and velocity gain."""
+    lower, upper = robot.position_limits_rad.T
+    sensing = (sample_time_s, max_tip_error_m, sensor.config.mode == "ideal", sensor.noisy,
+               sensor.config.resolution_rad, sensor.velocity_gain)
+    return np.concatenate((robot.torque_limits_Nm, lower, upper, np.array(sensing, dtype=np.float64)))
+
+
 @kernel
-def _act_analytic(k, tau_cmd, rec_tau_cmd, rec_tau, torque_limits, external, model, x, like, substeps, rec_q,
-                  rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper, geometry, max_tip_error, ideal, noise, noisy,
-                  resolution, gain, ts, sensor_state):
+def _command(k, tau_cmd, record, constants) -> int:
+    """command_sample for the command tau_cmd (n,) at sample k, recorded in `record` (empty_record)
+    with the torque limits of `constants` (_constants)."""
+    record[_TAU_CMD, k] = tau_cmd
+    return command_sample(k, record[_TAU_CMD], record[_TAU], constants[:tau_cmd.shape[0]])
+
+
+@kernel
+def _sense(k, q_true, qd_true, record, tip_ref, geometry, noise, sensor_state, constants):
+    """sense_sample at sample k with the loop's record (empty_record) and constants (_constants)."""
+    n = q_true.shape[0]
+    c = 3 * n                                   # the scalars begin here
+    return sense_sample(k, q_true, qd_true, record[_Q], record[_QD], record[_Q_MEAS], record[_QD_MEAS], tip_ref,
+                        constants[n:2 * n], constants[2 * n:c], geometry, constants[c + 1], constants[c + 2] != 0.0,
+                        noise, constants[c + 3] != 0.0, constants[c + 4], constants[c + 5], constants[c],
+                        sensor_state)
+
+
+@kernel
+def _act_analytic(k, tau_cmd, model, x, like, substeps, external, record, tip_ref, geometry, noise, sensor_state,
+                  constants):
     """SampleLoop.act at sample k (not the last) on the analytic plant, in one call: record tau_cmd
-    and the clipped torque, advance the plant's state x over Ts, then sense_sample at k + 1; returns
-    sense_sample's (status, joint, tip error), or (STATUS_NON_FINITE_TORQUE, -1, NaN) at sample k."""
-    rec_tau_cmd[k] = tau_cmd
-    if command_sample(k, rec_tau_cmd, rec_tau, torque_limits) != _loop.STATUS_COMPLETED:
+    and the clipped torque (_command), advance the plant's state x over Ts, then _sense at k + 1;
+    returns sense_sample's (status, joint, tip error), or (STATUS_NON_FINITE_TORQUE, -1, NaN) at k.
+    The loop's series and constants come packed (empty_record, _constants): Numba types every
+    argument on each call from Python, about 0.3 us each on this project's machine."""
+    if _command(k, tau_cmd, record, constants) != _loop.STATUS_COMPLETED:
         return _loop.STATUS_NON_FINITE_TORQUE, -1, np.nan
-    advance_state(model, x, like, rec_tau[k], external[k], ts, substeps)
     n = len(like)
-    return sense_sample(k + 1, x[:n], x[n:], rec_q, rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper,
-                        geometry, max_tip_error, ideal, noise, noisy, resolution, gain, ts, sensor_state)
+    advance_state(model, x, like, record[_TAU, k], external[k], constants[3 * n], substeps)
+    return _sense(k + 1, x[:n], x[n:], record, tip_ref, geometry, noise, sensor_state, constants)
 
 
 class StopRules:
@@ -201,39 +239,37 @@ class SampleLoop:
         self.sample_time_s = scenario.sample_time_s
         self.run = run if run is not None else _prepare(scenario, robot)
         self.n_samples = len(self.run.t)
+        self._last = self.n_samples - 1
         self._q0 = scenario.q0_rad
         self._shape = (robot.n_joints,)
         self.meter = Sensor(sensor_config, scenario.sample_time_s, seed=seed)
         self._analytic = type(plant) is AnalyticPlant
-        rec = self.run.rec
-        lower, upper = robot.position_limits_rad.T.copy()
-        self._acting = (rec["tau_cmd"], rec["tau"], robot.torque_limits_Nm, self.run.external)
-        self._rules = (self.run.tip_ref, lower, upper, robot.arrays.packed(), max_tip_error_m)
+        index = self.run.plant_index
+        self._payload_changes = {0, *(np.flatnonzero(index[1:] != index[:-1]) + 1).tolist()}
+        self._constants = _constants(robot, self.meter, self.sample_time_s, max_tip_error_m)
+        self._geometry = robot.arrays.packed()
         self._begin(seed)
 
     def _begin(self, seed: int) -> None:
         self.k = 0
         self.message = ""
         self.tip_error_m = math.nan        # Eq. (40) at sample k, once it has been sensed
-        meter, rec, n = self.meter, self.run.rec, self.robot.n_joints
+        meter, run, n = self.meter, self.run, self.robot.n_joints
         meter.reset(seed)
         noise = meter.noise_sequence(self.n_samples, n)       # the draws `measure` would make, sample by sample
-        self._sensing = (rec["q"], rec["qd"], rec["q_meas"], rec["qd_meas"], *self._rules,
-                         meter.config.mode == "ideal", noise, meter.noisy, meter.config.resolution_rad,
-                         meter.velocity_gain, self.sample_time_s, meter.filter_state(n))
+        self._sensing = (run.record, run.tip_ref, self._geometry, noise, meter.filter_state(n), self._constants)
         self.plant.reset(self._q0, np.zeros(n))
 
     def restart(self, seed: int) -> None:
         """Back to sample 0 (the next sense() is its) with the record's rows written so far NaN again,
         the plant at rest at the scenario's q0 and the sensor's noise seeded by `seed`."""
-        for values in self.run.rec.values():
-            values[:self.k + 1] = np.nan
+        self.run.record[:, :self.k + 1] = np.nan
         self._begin(seed)
 
     @property
     def at_end(self) -> bool:
         """True at the scenario's last sample (its torque is recorded, not applied)."""
-        return self.k == self.n_samples - 1
+        return self.k == self._last
 
     def reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q_ref, qd_ref, qdd_ref at sample k."""
@@ -245,9 +281,9 @@ class SampleLoop:
         return rec["q_meas"][self.k].copy(), rec["qd_meas"][self.k].copy()
 
     def _set_payload(self) -> None:
-        run, k = self.run, self.k
-        if k == 0 or run.plant_index[k] != run.plant_index[k - 1]:
-            self.plant.set_payload(run.payloads[run.plant_index[k]])
+        """Put the payload scheduled at sample k in force, where it changes (and at k = 0)."""
+        if self.k in self._payload_changes:
+            self.plant.set_payload(self.run.payloads[self.run.plant_index[self.k]])
 
     def _sensed(self, status: int, joint: int, tip_error_m: float) -> bool:
         """True when `status` lets the run go on past sample k; else False, with `message` set."""
@@ -262,7 +298,7 @@ class SampleLoop:
         """Sense sample k; False when a stop rule ends the run here."""
         self._set_payload()
         q_true, qd_true = self.plant.state
-        return self._sensed(*sense_sample(self.k, q_true, qd_true, *self._sensing))
+        return self._sensed(*_sense(self.k, q_true, qd_true, *self._sensing))
 
     def act(self, tau_cmd: np.ndarray) -> bool:
         """Apply tau_cmd (n,) clipped to the motor limits over [t_k, t_k+1) and sense at k + 1; False
@@ -271,23 +307,26 @@ class SampleLoop:
         tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
         if tau_cmd.shape != self._shape:
             raise ConfigError(f"the torque command must have shape {self._shape}, got {tau_cmd.shape}")
+        return self.act_unchecked(tau_cmd)
+
+    def act_unchecked(self, tau_cmd: np.ndarray) -> bool:
+        """act without its checks, for a caller that has made tau_cmd a float64 array of shape (n,)
+        (the Gymnasium step: it reshapes the action)."""
         k = self.k
-        if self._analytic and not self.at_end:
+        if self._analytic and k != self._last:
             plant = self.plant
-            result = _act_analytic(k, tau_cmd, *self._acting, plant.model, plant.x, plant.like, plant.substeps,
+            result = _act_analytic(k, tau_cmd, plant.model, plant.x, plant.like, plant.substeps, self.run.external,
                                    *self._sensing)
             if result[0] != _loop.STATUS_NON_FINITE_TORQUE:
                 self.k = k + 1
                 self._set_payload()
             return self._sensed(*result)
-        rec_tau_cmd, rec_tau, limits, external = self._acting
-        rec_tau_cmd[k] = tau_cmd
-        status = command_sample(k, rec_tau_cmd, rec_tau, limits)
+        status = _command(k, tau_cmd, self.run.record, self._constants)
         if status != _loop.STATUS_COMPLETED:
             return self._sensed(status, -1, math.nan)
-        if self.at_end:
+        if k == self._last:
             return False
-        self.plant.advance(rec_tau[k], self.sample_time_s, external[k])
+        self.plant.advance(self.run.rec["tau"][k], self.sample_time_s, self.run.external[k])
         self.k = k + 1
         return self.sense()
 
