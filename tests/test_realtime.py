@@ -24,8 +24,8 @@ from hypothesis import strategies as st
 import nnsmc
 from nnsmc.cli import main
 from nnsmc.model.mjcf import to_mjcf
-from nnsmc.realtime import protocol
-from nnsmc.realtime.clock import now_ns, period_ns
+from nnsmc.realtime import plant_loop, protocol
+from nnsmc.realtime.clock import now_ns, period_ns, sleep_until
 from nnsmc.realtime.faults import Faults
 from nnsmc.realtime.load import start_idle_poll, start_load, stop_load
 from nnsmc.realtime.rehearsal import ControllerProcess, RehearsalConfig, rehearse
@@ -210,6 +210,42 @@ def test_without_faults_the_rehearsal_is_the_in_process_run_up_to_its_first_miss
     if first_miss == len(log.missed):
         assert timing["metrics"]["difference"]["max_tip_error_difference_mm"] == 0.0
     assert timing["controller_process"]["rejected_samples"] == 0
+
+
+@pytest.mark.parametrize("transport", ["udp", "shm"])
+def test_with_the_measured_period_a_late_waking_plant_still_gives_the_in_process_run(tmp_path, monkeypatch,
+                                                                                    transport):
+    """The simulated arm advances exactly Ts a period however late the plant wakes, so the period the
+    law is told must be Ts too: with every fifth wake-up 2 ms late (the torque still due in time, at
+    125 Hz) the records equal the in-process run bit for bit up to the first missed period, as with the
+    nominal period. (The plant once stamped measurements with its wake-up time: the law then took its
+    acceleration estimate over 10 ms and 6 ms periods of an arm that had moved 8 ms in each.)"""
+    wake_ups = []
+
+    def late_every_fifth(target_ns: int) -> None:
+        wake_ups.append(target_ns)
+        sleep_until(target_ns + (2_000_000 if len(wake_ups) % 5 == 0 else 0))
+
+    monkeypatch.setattr(plant_loop, "sleep_until", late_every_fifth)
+    # the real-time settings where granted, and up to three attempts: a busy machine may miss a deadline
+    # early, and the comparison needs late wake-ups before the first miss
+    for attempt in range(3):
+        out = tmp_path / str(attempt)
+        wake_ups.clear()
+        _, log, _ = _run(out, transport=transport, scenario="ptp", duration_s=0.8, rate_hz=125.0,
+                         period="measured", deadline_fraction=0.9, realtime=True,
+                         scenario_options={"move_duration_s": 0.3, "payload_time_s": 0.5})
+        first_miss = int(np.argmax(log.missed)) if log.missed.any() else len(log.missed)
+        late = (log.t_sample_ns - log.t_target_ns)[:first_miss] > 1_900_000
+        if late.sum() >= 2:
+            break
+    assert late.sum() >= 2, f"every attempt missed a deadline within {first_miss} periods"
+    rehearsed = nnsmc.Result.load(out / "cnnsmc.npz")
+    in_process = nnsmc.Result.load(out / "cnnsmc_in_process.npz")
+    same = slice(0, first_miss + 1)
+    for name in ("q", "qd", "q_meas", "qd_meas"):
+        np.testing.assert_array_equal(getattr(rehearsed, name)[same], getattr(in_process, name)[same])
+    np.testing.assert_array_equal(rehearsed.tau[:first_miss], in_process.tau[:first_miss])
 
 
 def test_seeded_faults_hit_exactly_the_drawn_periods_with_no_real_time_setting_granted(tmp_path):

@@ -2,7 +2,9 @@
 clock, it sends the measurement, waits for the torque until the torque deadline, applies it
 (zero-order hold, clipped to the motor limits) and integrates, in the order of the in-process loop
 (sim/simulation.py). The measurement is that of the state the last integration reached, so its sensors
-are read before the period is due and the period's start has only the exchange to do. A missed
+are read before the period is due and the period's start has only the exchange to do. A measurement
+is stamped with the simulated time of its state, start + k Ts on this clock (the arm advances exactly
+Ts a period however late the plant woke), so the controller's measured period is the arm's. A missed
 deadline holds the last torque; the watchdog stops the run.
 """
 
@@ -83,7 +85,9 @@ class _Exchange:
         tx.q[:], tx.qd[:], tx.q_ref[:], tx.qd_ref[:], tx.qdd_ref[:] = q, qd, q_ref, qd_ref, qdd_ref
 
     def __call__(self, k: int, t_sample_ns: int, send: bool, deadline_ns: int) -> int | None:
-        """Send measurement k (the values last written; not if `send` is false: it is lost), then wait
+        """Send measurement k (the values last written; not if `send` is false: it is lost), stamped
+        t_sample_ns (the simulated time of its state: the arm advanced Ts per period whenever the
+        plant woke, so the controller's measured period must not carry the wake-up jitter), then wait
         until deadline_ns: KIND_TORQUE (the torque in self.rx.tau, until the next call), KIND_STOP
         (self.stop) or None (missed)."""
         log, tx, rx = self.log, self.tx, self.rx
@@ -142,6 +146,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
     warm_up(robot, plant, scenario)
     plant.reset(scenario.q0_rad, np.zeros_like(scenario.q0_rad))
     start = now_ns() + START_DELAY_NS
+    origin = start                   # sample k's simulated time on this clock is origin + k Ts
     last = n - 1
     overruns = 0
     for k in range(n):
@@ -165,7 +170,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
             overruns += 1
         log.t_target_ns[k] = target
         sleep_until(target)
-        sampled = log.t_sample_ns[k] = now_ns()
+        log.t_sample_ns[k] = now_ns()          # when it woke (the timing record; the message carries origin + k Ts)
         if reason is not None:
             if brake_end is None:
                 status, message = "aborted", f"stopped at t = {run.t[k]:.3f} s: {reason}"
@@ -174,7 +179,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
             last = k
             break
         if brake_end is None:
-            reply = exchange(k, sampled, send, target + clock.deadline_ns)
+            reply = exchange(k, origin + k * clock.period_ns, send, target + clock.deadline_ns)
             if reply == protocol.KIND_STOP:
                 stop_code, controller_period = exchange.stop
                 tau_cmd = held
