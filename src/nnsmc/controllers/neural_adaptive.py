@@ -207,7 +207,7 @@ class NeuralAdaptive(Controller):
         return {"v": self.v, "w": self.w}
 
     def _step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
-        tau = np.empty(self.robot.n_joints)
+        tau = np.empty(self._shape)
         _screened_adaptive_step(self.mem, self.par, q, qd, q_ref, qd_ref, qdd_ref, tau)
         return tau
 

@@ -389,7 +389,7 @@ class NNSMCController(Controller):
         self.par[k.P_ACCEL_GAIN] = lowpass_gain(self.options.accel_cutoff_hz, period_s)
 
     def _step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
-        tau = np.empty(self.robot.n_joints)
+        tau = np.empty(self._shape)
         if self._configuration:
             k.configured_step(self.mem, self._packed, self._like, q, qd, q_ref, qd_ref, qdd_ref, tau)
         else:
