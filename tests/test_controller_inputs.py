@@ -94,6 +94,31 @@ def test_lists_and_integers_are_taken_as_float_arrays(name, robot):
                                                 np.zeros(3, dtype=np.float32)), as_arrays.step(*sample))
 
 
+
+@pytest.mark.parametrize("name", NN_CONTROLLERS)
+def test_the_one_call_entry_takes_float64_arrays_alone_and_sends_the_rest_the_long_way(name, robot):
+    """The neural-network laws step through one compiled call (Controller._entry) for five float64
+    C-contiguous arrays; other inputs (read-only, strided, lists) take the checked path, give
+    the same torques, and compile no new version of the entry."""
+    from nnsmc.controllers import _nnsmc_kernel as k
+
+    samples = _samples(4)
+    fast, other = nnsmc.make_controller(name, robot), nnsmc.make_controller(name, robot)
+    assert fast._entry is not None
+    signatures = list(k.checked_step.signatures)
+    strided = np.zeros((3, 2))
+    for i, (q, qd, q_ref, qd_ref, qdd_ref) in enumerate(samples):
+        strided[:, 0] = qd
+        read_only = q_ref.copy()
+        read_only.flags.writeable = False
+        variants = (q.tolist() if i == 0 else q, strided[:, 0], read_only,
+                    list(qd_ref), qdd_ref)
+        np.testing.assert_array_equal(other.step(*variants), fast.step(q, qd, q_ref, qd_ref, qdd_ref))
+    assert list(k.checked_step.signatures) == signatures == [k.checked_step.signatures[0]]
+    with pytest.raises(nnsmc.ConfigError, match=r"qd must have shape \(3,\)"):
+        fast.step(q, qd[:2], q_ref, qd_ref, qdd_ref)     # a float64 array of the wrong length
+
+
 def test_a_controller_class_must_implement_the_law_not_the_template():
     with pytest.raises(nnsmc.ConfigError, match=r"defines step\(\); implement _step\(\)"):
         class Old(nnsmc.Controller):   # noqa: F841 - the class statement itself is refused

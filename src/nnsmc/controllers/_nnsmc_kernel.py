@@ -226,3 +226,26 @@ def configured_step(mem, packed, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> No
     about 10 us)."""
     configuration_inertia(mem, unpacked(packed), like, q)
     nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
+
+
+@kernel
+def checked_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau) -> bool:
+    """nnsmc_step called from Python, if all five inputs have the length of tau (n joints); False,
+    and nothing done, otherwise. Compiled for float64 C-contiguous arrays alone (python_entry)."""
+    n = tau.shape[0]
+    if q.shape[0] != n or qd.shape[0] != n or q_ref.shape[0] != n or qd_ref.shape[0] != n or qdd_ref.shape[0] != n:
+        return False
+    nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
+    return True
+
+
+_ENTRY_SIGNATURE = "boolean(" + ", ".join(["float64[::1]"] * 7) + ")"
+
+
+def python_entry():
+    """checked_step for float64 C-contiguous arrays, loaded from the kernel cache or compiled once,
+    and closed to every other type: another input is a TypeError at once, not a new compilation."""
+    if not checked_step.signatures:
+        checked_step.compile(_ENTRY_SIGNATURE)
+        checked_step.disable_compile()
+    return checked_step

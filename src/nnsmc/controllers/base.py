@@ -49,6 +49,10 @@ class Controller(ABC):
     screens_inputs: ClassVar[bool] = False   # True: _step applies _screen.py itself, in its kernel
     learned: ClassVar[tuple[str, ...]] = ()  # the state arrays a warm start keeps (reset() after load_state)
     state_options: ClassVar[tuple[str, ...]] = ()   # options a state file must share to be loaded
+    # A compiled (mem, q, qd, q_ref, qd_ref, qdd_ref, tau) -> bool over the law's `mem` that step tries
+    # first: it checks the inputs' lengths and screens them itself (one call from Python); False, or
+    # a TypeError for inputs other than float64 arrays, sends step the long way. None: no such entry.
+    _entry: Callable[..., bool] | None = None
 
     def __init__(self, robot: Robot, options: Any, *, seed: int = 0,
                  sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> None:
@@ -92,6 +96,13 @@ class Controller(ABC):
              qdd_ref: np.ndarray) -> np.ndarray:
         """Joint torque command (n,) N m for this sample: the law's, or the held torque if an input
         is not finite (_screen.py). ConfigError if an input is not n numbers."""
+        if self._entry is not None:     # the fastest path: one compiled call (docs/PERFORMANCE.md)
+            tau = np.empty(self._shape)
+            try:
+                if self._entry(self.mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
+                    return tau
+            except TypeError:
+                pass
         try:     # the fast path, inline: a few attribute reads (docs/PERFORMANCE.md)
             fits = (q.shape == qd.shape == q_ref.shape == qd_ref.shape == qdd_ref.shape == self._shape
                     and q.dtype is qd.dtype is q_ref.dtype is qd_ref.dtype is qdd_ref.dtype is _F8)

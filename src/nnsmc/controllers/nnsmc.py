@@ -285,6 +285,7 @@ class NNSMCController(Controller):
         self._configuration = not self.simplified and o.nominal_inertia == "configuration"
         self.nominal = robot.arrays
         self._packed = robot.arrays.packed() if self._configuration else None
+        self._entry = None if self._configuration else k.python_entry()
         self._like = (0.0,) * n
         # block b drives joints blocks[b]; centralized: one block of all n joints
         self.blocks = np.arange(n).reshape((1, n) if self.centralized else (n, 1))
