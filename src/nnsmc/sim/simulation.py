@@ -161,11 +161,15 @@ def command_sample(k, rec_tau_cmd, rec_tau, torque_limits) -> int:
     return _loop.STATUS_COMPLETED
 
 
+# _constants' scalars, after its three (n,) blocks (torque limits, lower and upper position limits)
+_TS, _MAX_TIP_ERROR, _IDEAL, _NOISY, _RESOLUTION, _GAIN = range(6)
+
+
 def _constants(robot: Robot, sensor: Sensor, sample_time_s: float, max_tip_error_m: float) -> np.ndarray:
     """The loop's constants for _command, _sense and _act_analytic in one array (an argument costs
     about 0.3 us to pass from Python here, a scalar as much as an array): the torque limits, the lower
-    and the upper position limits (n each), then Ts, the largest tip error, the sensor's ideal and
-    noisy flags (1 or 0), its resolution and velocity gain."""
+    and the upper position limits (n each), then the scalars at 3 n + _TS, ...: Ts, the largest tip
+    error, the sensor's ideal and noisy flags (1 or 0), its resolution and velocity gain."""
     lower, upper = robot.position_limits_rad.T
     sensing = (sample_time_s, max_tip_error_m, sensor.config.mode == "ideal", sensor.noisy,
                sensor.config.resolution_rad, sensor.velocity_gain)
@@ -184,11 +188,10 @@ def _command(k, tau_cmd, record, constants) -> int:
 def _sense(k, q_true, qd_true, record, tip_ref, geometry, noise, sensor_state, constants):
     """sense_sample at sample k with the loop's record (empty_record) and constants (_constants)."""
     n = q_true.shape[0]
-    c = 3 * n                                   # the scalars begin here
+    s = constants[3 * n:]                       # the scalars
     return sense_sample(k, q_true, qd_true, record[_Q], record[_QD], record[_Q_MEAS], record[_QD_MEAS], tip_ref,
-                        constants[n:2 * n], constants[2 * n:c], geometry, constants[c + 1], constants[c + 2] != 0.0,
-                        noise, constants[c + 3] != 0.0, constants[c + 4], constants[c + 5], constants[c],
-                        sensor_state)
+                        constants[n:2 * n], constants[2 * n:3 * n], geometry, s[_MAX_TIP_ERROR], s[_IDEAL] != 0.0,
+                        noise, s[_NOISY] != 0.0, s[_RESOLUTION], s[_GAIN], s[_TS], sensor_state)
 
 
 @kernel
@@ -202,7 +205,7 @@ def _act_analytic(k, tau_cmd, model, x, like, substeps, external, record, tip_re
     if _command(k, tau_cmd, record, constants) != _loop.STATUS_COMPLETED:
         return _loop.STATUS_NON_FINITE_TORQUE, -1, np.nan
     n = len(like)
-    advance_state(model, x, like, record[_TAU, k], external[k], constants[3 * n], substeps)
+    advance_state(model, x, like, record[_TAU, k], external[k], constants[3 * n + _TS], substeps)
     return _sense(k + 1, x[:n], x[n:], record, tip_ref, geometry, noise, sensor_state, constants)
 
 
