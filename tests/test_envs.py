@@ -85,3 +85,23 @@ def test_reset_with_a_seed_repeats_the_sensor_noise():
     other = [env.reset(seed=8)[0]["q"]] + [env.step(np.zeros(3))[0]["q"] for _ in range(5)]
     np.testing.assert_array_equal(first, again)
     assert not np.array_equal(first, other)
+
+
+def test_an_action_of_any_array_form_steps_as_the_same_float64_torques():
+    """The step calls the compiled plant's machine code without Numba's type checks (_jit.entry): the
+    action is made a C-contiguous float64 (3,) array first, whatever form it came in."""
+    torques = np.array([[40.0, -25.0, 10.0], [-60.0, 30.0, 5.0], [20.0, 20.0, -20.0]])
+    forms = {"float64": lambda t: t, "list": lambda t: t.tolist(), "int": lambda t: t.astype(np.int64),
+             "float32": lambda t: t.astype(np.float32), "strided": lambda t: np.repeat(t, 2)[::2],
+             "row": lambda t: t.reshape(1, 3), "fortran column": lambda t: np.asfortranarray(t.reshape(3, 1))}
+    runs = {}
+    for name, form in forms.items():
+        env = envs.ArmPayloadEnv("hold", {"duration_s": 0.1})
+        env.reset(seed=0)
+        runs[name] = [env.step(form(t))[:2] for t in torques]
+    for name, steps in runs.items():
+        for (obs, reward), (ref_obs, ref_reward) in zip(steps, runs["float64"]):
+            assert reward == ref_reward, name
+            for key in envs.OBSERVED:
+                np.testing.assert_array_equal(obs[key], ref_obs[key], err_msg=f"{name}: {key}")
+    assert runs["float64"][0][1] != runs["float64"][1][1]

@@ -404,3 +404,19 @@ def test_the_python_loop_refuses_a_torque_command_of_the_wrong_shape(robot):
     with pytest.raises(nnsmc.ConfigError, match=r"the torque command must have shape \(3,\), got \(2,\)"):
         loop.act(np.zeros(2))
     assert loop.act(np.zeros(3)) and loop.k == 1
+
+
+def test_the_python_loop_takes_a_torque_command_of_any_array_form(robot):
+    """act calls the compiled plant's machine code without Numba's type checks (_jit.entry): a strided,
+    integer or list command is converted first, and steps as the same float64 torques."""
+    from nnsmc.sim.simulation import SampleLoop
+
+    tau = np.array([30, -20, 10])
+    records = []
+    for form in (tau.astype(np.float64), np.repeat(tau, 2)[::2].astype(np.float64), tau, tau.tolist()):
+        loop = SampleLoop(robot, hold_scenario(duration_s=0.1), nnsmc.AnalyticPlant(robot), nnsmc.SensorConfig(), 0,
+                          0.25)
+        assert loop.sense() and loop.act(form) and loop.act(form)
+        records.append(loop.run.record[:, :3].copy())
+    for record in records[1:]:
+        np.testing.assert_array_equal(record, records[0])

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import entry, kernel
 from .errors import ConfigError
 from .sim.plant import AnalyticPlant
 from .analysis.result import Result
@@ -82,14 +82,16 @@ class ArmPayloadEnv(gym.Env):
         payload_kg = [float(p.mass_kg) for p in prepared.payloads]
         self._payload_kg = [payload_kg[i] for i in prepared.plant_index.tolist()]
         self._shape = (self.robot.n_joints,)
+        self._observed = (len(OBSERVED), self.robot.n_joints)
+        self._observe = entry(_observe, 0, prepared.record, self._references, np.empty(self._observed))
         self._worst = -1e3 * max_tip_error_m        # the reward of a non-finite tip error
         self._loop: SampleLoop | None = None
         self._seed = 0
 
     def _observation(self, k: int) -> dict[str, np.ndarray]:
         """What the controllers see at sample k, in fresh arrays (the record's rows are reused)."""
-        values = np.empty((len(OBSERVED), self._shape[0]))
-        _observe(k, self._prepared.record, self._references, values)
+        values = np.empty(self._observed)
+        self._observe(k, self._prepared.record, self._references, values)
         return dict(zip(OBSERVED, values))
 
     def _info(self) -> dict[str, Any]:
@@ -115,7 +117,7 @@ class ArmPayloadEnv(gym.Env):
             raise RuntimeError("call reset() before step(): the episode has ended or not begun")
         k = loop.k
         worst = self._worst
-        action = np.asarray(action, dtype=np.float64)
+        action = np.ascontiguousarray(action, dtype=np.float64)
         going = loop.act_unchecked(action if action.shape == self._shape else action.reshape(self._shape))
         if loop.k == k:                         # a non-finite torque: the run stops at this sample
             return self._observation(k), worst, True, False, self._info()

@@ -24,7 +24,7 @@ import numpy as np
 
 from . import _loop
 from ..model import _vec3 as v3
-from .._jit import kernel
+from .._jit import entry, kernel
 from .._validation import positive_float, require_memory
 from ..controllers.base import Controller
 from ..controllers.compiled import compiled_step
@@ -251,6 +251,7 @@ class SampleLoop:
         self._payload_changes = {0, *(np.flatnonzero(index[1:] != index[:-1]) + 1).tolist()}
         self._constants = _constants(robot, self.meter, self.sample_time_s, max_tip_error_m)
         self._geometry = robot.arrays.packed()
+        self._act = None        # _act_analytic's machine code for this loop's arguments (_bind_plant)
         self._begin(seed)
 
     def _begin(self, seed: int) -> None:
@@ -262,6 +263,17 @@ class SampleLoop:
         noise = meter.noise_sequence(self.n_samples, n)       # the draws `measure` would make, sample by sample
         self._sensing = (run.record, run.tip_ref, self._geometry, noise, meter.filter_state(n), self._constants)
         self.plant.reset(self._q0, np.zeros(n))
+        self._bind_plant()
+
+    def _bind_plant(self) -> None:
+        """_act_analytic's arguments after k and tau_cmd, again whenever the plant's model changes (a
+        payload change), and its machine code for their types, once."""
+        if not self._analytic:
+            return
+        plant = self.plant
+        self._acting = (plant.model, plant.x, plant.like, plant.substeps, self.run.external, *self._sensing)
+        if self._act is None:
+            self._act = entry(_act_analytic, 0, np.zeros(self._shape), *self._acting)
 
     def restart(self, seed: int) -> None:
         """Back to sample 0 (the next sense() is its) with the record's rows written so far NaN again,
@@ -287,6 +299,7 @@ class SampleLoop:
         """Put the payload scheduled at sample k in force, where it changes (and at k = 0)."""
         if self.k in self._payload_changes:
             self.plant.set_payload(self.run.payloads[self.run.plant_index[self.k]])
+            self._bind_plant()
 
     def _sensed(self, status: int, joint: int, tip_error_m: float) -> bool:
         """True when `status` lets the run go on past sample k; else False, with `message` set."""
@@ -307,23 +320,22 @@ class SampleLoop:
         """Apply tau_cmd (n,) clipped to the motor limits over [t_k, t_k+1) and sense at k + 1; False
         when the run ends instead: a non-finite command at k (k stays), a stop rule at k + 1, or k the
         last sample (its command is only recorded)."""
-        tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
+        tau_cmd = np.ascontiguousarray(tau_cmd, dtype=np.float64)
         if tau_cmd.shape != self._shape:
             raise ConfigError(f"the torque command must have shape {self._shape}, got {tau_cmd.shape}")
         return self.act_unchecked(tau_cmd)
 
     def act_unchecked(self, tau_cmd: np.ndarray) -> bool:
-        """act without its checks, for a caller that has made tau_cmd a float64 array of shape (n,)
-        (the Gymnasium step: it reshapes the action)."""
+        """act without its checks, for a caller that has made tau_cmd a C-contiguous float64 array of
+        shape (n,) (the Gymnasium step: it converts the action), as _act_analytic's machine code needs."""
         k = self.k
         if self._analytic and k != self._last:
-            plant = self.plant
-            result = _act_analytic(k, tau_cmd, plant.model, plant.x, plant.like, plant.substeps, self.run.external,
-                                   *self._sensing)
-            if result[0] != _loop.STATUS_NON_FINITE_TORQUE:
-                self.k = k + 1
-                self._set_payload()
-            return self._sensed(*result)
+            status, joint, self.tip_error_m = self._act(k, tau_cmd, *self._acting)
+            if status != _loop.STATUS_NON_FINITE_TORQUE:
+                self.k = k = k + 1
+                if k in self._payload_changes:
+                    self._set_payload()
+            return status == _loop.STATUS_COMPLETED or self._sensed(status, joint, self.tip_error_m)
         status = _command(k, tau_cmd, self.run.record, self._constants)
         if status != _loop.STATUS_COMPLETED:
             return self._sensed(status, -1, math.nan)
