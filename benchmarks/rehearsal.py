@@ -2,17 +2,19 @@
 shared memory without injected faults, the same at 1 kHz and at 500 Hz under --load, then the 25 s
 `paper` scenario rehearsed on each transport beside its in-process run.
 
-    python benchmarks/rehearsal.py [--periods N] [--controller NAME] [--idle-poll] [--out FILE.json]
+    python benchmarks/rehearsal.py [--periods N] [--controller NAME] [--idle-poll | --spin] [--out FILE.json]
 
 About 18 minutes with the defaults (the runs are in real time). Every run asks for the real-time
-settings and reports which were granted; --idle-poll keeps the rehearsal's CPU from halting
-(docs/REALTIME.md).
+settings and reports which were granted; --idle-poll keeps the rehearsal's CPU from halting, --spin
+makes both processes busy-wait on CPUs of their own (docs/REALTIME.md; with --spin the --load case
+needs a third CPU and is left out on a machine of two).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import tempfile
@@ -30,16 +32,16 @@ TIMING_KEYS = ("periods", "status", "message", "latency_us", "period_error_us", 
 
 
 def _case(label: str, controller: str, transport: str, rate_hz: float, periods: int | None, load: bool,
-          idle_poll: bool) -> dict:
+          idle_poll: bool, spin: bool) -> dict:
     duration = None if periods is None else periods / rate_hz
     scenario = "paper" if duration is None or duration > 20.5 else "hold"
     config = RehearsalConfig(controller=controller, scenario=scenario, duration_s=duration, rate_hz=rate_hz,
-                             transport=transport, load=load, idle_poll=idle_poll)
+                             transport=transport, load=load, idle_poll=idle_poll, spin=spin)
     started = time.monotonic()
     with tempfile.TemporaryDirectory() as out:
         timing = rehearse(config, Path(out))
     wall = time.monotonic() - started
-    row = {"case": label, "transport": transport, "rate_hz": rate_hz, "load": load, "idle_poll": idle_poll,
+    row = {"case": label, "transport": transport, "rate_hz": rate_hz, "load": load, "idle_poll": idle_poll, "spin": spin,
            "scenario": scenario,
            "wall_s": wall, **{k: timing[k] for k in TIMING_KEYS}, "metrics": timing["metrics"]}
     print(f"{label:>22} {transport}: {timing['status']}, latency p99 {timing['latency_us']['p99']:.0f} us, "
@@ -77,18 +79,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--periods", type=int, default=100_000)
     parser.add_argument("--controller", default="cnnsmc")
-    parser.add_argument("--idle-poll", action="store_true", help="Keep the rehearsal's CPU from halting.")
+    waiting = parser.add_mutually_exclusive_group()
+    waiting.add_argument("--idle-poll", action="store_true", help="Keep the rehearsal's CPU from halting.")
+    waiting.add_argument("--spin", action="store_true", help="Both processes busy-wait, each on a CPU of its own.")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("rehearsal.json"))
     args = parser.parse_args()
     started = time.monotonic()
-    rows = [_case(label, args.controller, transport, rate, args.periods, load, args.idle_poll)
-            for label, rate, load in (("500 Hz", 500.0, False), ("1 kHz", 1000.0, False),
-                                      ("500 Hz, --load", 500.0, True))
-            for transport in ("udp", "shm")]
-    paper = [_case("paper, 25 s, 500 Hz", args.controller, transport, 500.0, None, False, args.idle_poll)
+    cases = [("500 Hz", 500.0, False), ("1 kHz", 1000.0, False)]
+    if not args.spin or len(os.sched_getaffinity(0)) > 2:
+        cases.append(("500 Hz, --load", 500.0, True))
+    rows = [_case(label, args.controller, transport, rate, args.periods, load, args.idle_poll, args.spin)
+            for label, rate, load in cases for transport in ("udp", "shm")]
+    paper = [_case("paper, 25 s, 500 Hz", args.controller, transport, 500.0, None, False, args.idle_poll, args.spin)
              for transport in ("udp", "shm")]
     report = {"date": date.today().isoformat(), "python": platform.python_version(), "machine": platform.machine(),
-              "controller": args.controller, "idle_poll": args.idle_poll, "total_wall_s": time.monotonic() - started,
+              "controller": args.controller, "idle_poll": args.idle_poll, "spin": args.spin,
+              "total_wall_s": time.monotonic() - started,
               "timing": [{**r, "verdict": _timing_verdict(r)} for r in rows],
               "paper": [{**r, "verdict": {**_timing_verdict(r), **_accuracy_verdict(r)}} for r in paper]}
     args.out.write_text(json.dumps(report, indent=2) + "\n")

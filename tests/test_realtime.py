@@ -179,6 +179,29 @@ def test_a_waiting_link_leaves_its_cpu_free_and_wakes_when_the_message_comes(tra
         link.close()
 
 
+@pytest.mark.parametrize("transport", ["udp", "shm"])
+def test_a_spinning_link_keeps_its_cpu_busy_and_takes_the_message_at_once(transport):
+    if transport == "udp":
+        receiver = UdpLink(spin=True)
+        sender = UdpLink(peer=parse_address(receiver.address))
+    else:
+        sender = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, 3))
+        receiver = ShmLink(sender.address, spin=True)
+    buf = np.zeros(receiver.capacity, np.uint8)
+    cpu, wall = time.process_time(), now_ns()
+    assert receiver.receive_into(buf, now_ns() + 200_000_000) == 0
+    waited_s, cpu_s = (now_ns() - wall) / 1e9, time.process_time() - cpu
+    assert waited_s >= 0.2 and cpu_s > 0.5 * waited_s, (waited_s, cpu_s)      # it polled, it did not sleep
+    message = protocol.encode(protocol.Torque(4, 0, 0, 0, np.ones(3)))
+    timer = threading.Timer(0.05, sender.send, (message,))
+    timer.start()
+    nbytes = receiver.receive_into(buf, now_ns() + 5_000_000_000)
+    timer.join()
+    assert buf[:nbytes].tobytes() == message
+    for link in (sender, receiver):
+        link.close()
+
+
 def test_a_busy_udp_port_is_a_config_error():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
         taken.bind(("127.0.0.1", 0))
@@ -188,14 +211,26 @@ def test_a_busy_udp_port_is_a_config_error():
 
 # --- rehearsals -----------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("transport", ["udp", "shm"])
-def test_without_faults_the_rehearsal_is_the_in_process_run_up_to_its_first_missed_period(tmp_path, transport):
+TWO_CPUS = hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) >= 2
+
+
+@pytest.mark.parametrize("transport, spin", [
+    ("udp", False), ("shm", False),
+    *[pytest.param(transport, True, marks=pytest.mark.skipif(not TWO_CPUS, reason="--spin needs two CPUs"))
+      for transport in ("udp", "shm")]])
+def test_without_faults_the_rehearsal_is_the_in_process_run_up_to_its_first_missed_period(tmp_path, transport, spin):
     """With the nominal period the controller computes what it computes in-process, float64 for float64:
     the records are equal bit for bit until the first period whose torque came late (then the plant
-    held the previous torque, which the in-process loop never does)."""
+    held the previous torque, which the in-process loop never does). Spinning changes the waiting only."""
     timing, log, _ = _run(tmp_path, transport=transport, scenario="ptp", duration_s=0.8, rate_hz=250.0,
-                          period="nominal", deadline_fraction=0.9,
+                          period="nominal", deadline_fraction=0.9, spin=spin,
                           scenario_options={"move_duration_s": 0.3, "payload_time_s": 0.5})
+    assert timing["spin"] is spin
+    if spin:
+        affinity = {side: timing["realtime_settings"][side]["cpu_affinity"] for side in ("plant", "controller")}
+        if all(a["granted"] for a in affinity.values()):
+            assert affinity["plant"]["cpu"] != affinity["controller"]["cpu"]
+        assert not timing["realtime_settings"]["plant"]["sched_fifo"]["granted"]
     # a run of missed periods on a busy machine may trip the watchdog: the records agree up to the first
     assert (timing["status"] == "completed" and timing["periods"] == 201) or log.missed.any()
     rehearsed = nnsmc.Result.load(tmp_path / "cnnsmc.npz")
@@ -417,12 +452,25 @@ def test_the_idle_poll_spinner_runs_at_the_lowest_priority_on_its_cpu_and_is_end
     (["--loss", "1.5"], "loss"),
     (["--controller", "nope"], "unknown controller"),
     (["--transport", "shm", "--port", "5000"], "udp transport only"),
+    (["--spin", "--idle-poll"], "exclude each other"),
 ])
 def test_bad_input_is_one_error_line_and_nothing_is_left_running(tmp_path, args, match):
     result = CliRunner().invoke(main, ["rehearse", "--out", str(tmp_path / "o"), *args])
     assert result.exit_code == 2
     assert result.stderr.startswith("error:") and match in result.stderr and len(result.stderr.splitlines()) == 1
     assert _children() == []
+
+
+@pytest.mark.parametrize("cpus, args, match", [({0}, ["--spin"], "--spin needs two CPUs"),
+                                               ({0, 1}, ["--spin", "--load"], "needs a third CPU")])
+def test_spinning_without_the_cpus_it_needs_is_one_error_line_and_nothing_is_left_running(tmp_path, monkeypatch,
+                                                                                          cpus, args, match):
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(cpus), raising=False)
+    result = CliRunner().invoke(main, ["rehearse", "--scenario", "hold", "--duration", "0.2", *args,
+                                       "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith("error:") and match in result.stderr and len(result.stderr.splitlines()) == 1
+    assert _children() == [] and not (tmp_path / "o").exists()
 
 
 def test_a_busy_port_is_one_error_line_and_nothing_is_left_running(tmp_path):

@@ -443,12 +443,14 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
 @click.option("--load", is_flag=True, help="Keep the CPUs the rehearsal does not use busy during the run.")
 @click.option("--idle-poll", is_flag=True, help="Keep the rehearsal's CPU from halting between periods "
               "(a SCHED_IDLE spinner on it).")
+@click.option("--spin", is_flag=True, help="Both processes busy-wait instead of sleeping, each on a CPU of its own "
+              "(needs two; SCHED_FIFO is not asked).")
 @click.option("--no-rt", is_flag=True, help="Ask for no real-time setting (pinning, SCHED_FIFO, locked memory).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/rehearse-TIMESTAMP).")
 def rehearse(robot: str, controller: str, scenario: str, rate: float, transport: str, duration: float | None, delay_us: float,
              jitter_us: float, loss: float, seed: int, period: str, watchdog_misses: int, port: int, load: bool,
-             idle_poll: bool, no_rt: bool, out: Path | None) -> None:
+             idle_poll: bool, spin: bool, no_rt: bool, out: Path | None) -> None:
     """The controller in its own process, at the plant's clock, over a real link (docs/REALTIME.md)."""
     from tqdm import tqdm
 
@@ -460,7 +462,7 @@ def rehearse(robot: str, controller: str, scenario: str, rate: float, transport:
                              transport=transport, port=port, seed=seed, period=period,
                              faults=Faults(delay_us=delay_us, jitter_us=jitter_us, loss=loss, seed=seed),
                              watchdog_misses=watchdog_misses, realtime=not no_rt, load=load,
-                             idle_poll=idle_poll)
+                             idle_poll=idle_poll, spin=spin)
     out = out if out is not None else _default_out("rehearse")
     bars: list = []                  # the bar appears with the first period, after every check passed
 

@@ -1,6 +1,6 @@
 """Time as the rehearsal keeps it: the monotonic clock in integer nanoseconds and sleeps to an
 absolute deadline on it (clock_nanosleep with TIMER_ABSTIME where libc has it), so that a late
-wake-up never shifts the following periods."""
+wake-up never shifts the following periods; or, for a rehearsal that spins, busy waits to it."""
 
 from __future__ import annotations
 
@@ -42,6 +42,13 @@ def sleep_until(deadline_ns: int) -> None:
     remaining = deadline_ns - now_ns()
     if remaining > 0:
         time.sleep(remaining / 1e9)
+
+
+def spin_until(deadline_ns: int) -> None:
+    """Wait until the monotonic clock reads deadline_ns without sleeping: the CPU stays busy and never
+    pays a wake-up (rehearsal --spin)."""
+    while now_ns() < deadline_ns:
+        pass
 
 
 def period_ns(rate_hz: float) -> int:

@@ -92,15 +92,15 @@ def warm_up(controller: Controller) -> None:
     frame.read(len(frame.pack(protocol.KIND_TORQUE, 0, 0, 0, 0)))
 
 
-def open_link(transport: str, address: str | None) -> Link:
+def open_link(transport: str, address: str | None, *, spin: bool = False) -> Link:
     """The controller's end: UDP bound to HOST:PORT (default: any free port on the loopback address),
-    or the shared-memory segment named `address`."""
+    or the shared-memory segment named `address`; spin: it busy-polls for measurements (link.py)."""
     if check_transport(transport) == "udp":
         host, port = parse_address(address) if address else (LOOPBACK, 0)
-        return UdpLink(host, port)
+        return UdpLink(host, port, spin=spin)
     if not address:
         raise ConfigError("the shm transport needs the segment's name (--address)")
-    return ShmLink(address)
+    return ShmLink(address, spin=spin)
 
 
 class _Signals:
@@ -135,8 +135,10 @@ class _Signals:
 @click.option("--rt/--no-rt", default=True, show_default=True,
               help="Ask for CPU pinning, SCHED_FIFO, locked memory, a fine timer slack, no garbage collection.")
 @click.option("--cpu", type=int, default=None, help="The CPU to pin to (default: the highest allowed).")
+@click.option("--spin", is_flag=True, help="Busy-poll for measurements instead of sleeping (the CPU stays busy; "
+              "SCHED_FIFO is not asked).")
 def main(transport: str, address: str | None, robot: str, controller_name: str, options: str, seed: int, rate: float,
-         period: str, idle_timeout: float, rt: bool, cpu: int | None) -> None:
+         period: str, idle_timeout: float, rt: bool, cpu: int | None, spin: bool) -> None:
     """Serve a controller to a plant or robot driver that speaks the nnsmc message format."""
     signals = _Signals()
     try:
@@ -146,12 +148,12 @@ def main(transport: str, address: str | None, robot: str, controller_name: str, 
         controller = make_controller(controller_name, build_robot(robot_table(robot)), seed, sample_time_s=period_ns(rate) / 1e9,
                                      **opts)
         warm_up(controller)
-        link = open_link(transport, address)
+        link = open_link(transport, address, spin=spin)
     except (NnsmcError, json.JSONDecodeError) as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(2)
     with link:
-        granted = settings.request(cpu if cpu is not None else settings.realtime_cpu(), enabled=rt)
+        granted = settings.request(cpu if cpu is not None else settings.realtime_cpu(), enabled=rt, fifo=not spin)
         click.echo("ready " + json.dumps({"address": link.address, "pid": os.getpid(), "settings": granted}))
         sys.stdout.flush()
         with settings.gc_frozen(rt):

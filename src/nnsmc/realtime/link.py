@@ -2,8 +2,9 @@
 
 A link sends the bytes of one message (protocol.py) and receives the next message into a buffer the
 caller keeps (protocol.Frame), blocking until it comes or an absolute deadline on the monotonic
-clock passes; a waiting end leaves its CPU free. The plant's end talks to one controller; the
-controller's end answers whoever sent the last measurement.
+clock passes; a waiting end leaves its CPU free, or, made with spin=True, busy-polls (rehearsal
+--spin: no wake-up to pay, the CPU taken). The plant's end talks to one controller; the controller's
+end answers whoever sent the last measurement.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ class Link(ABC):
     """One end of a transport."""
 
     capacity: int        # the largest message it carries, bytes
+    spin: bool = False   # a receiving end polls until the message or the deadline instead of sleeping
 
     @property
     @abstractmethod

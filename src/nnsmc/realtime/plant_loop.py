@@ -22,7 +22,7 @@ from ..sim.scenarios import Scenario
 from ..sim.sensors import Sensor, SensorConfig
 from ..sim.simulation import StopRules, _prepare, _Run
 from . import protocol
-from .clock import now_ns, sleep_until
+from .clock import now_ns, sleep_until, spin_until
 from .faults import Faults
 from .link import Link
 from .timing import PeriodLog
@@ -35,12 +35,13 @@ START_DELAY_NS = 20_000_000      # the first period is due this long after the l
 class ClockOptions:
     """period_ns: the plant's period; deadline_fraction: the torque is due this fraction of a period
     after the period's start; watchdog_misses: consecutive misses that stop the run; brake_s: how long
-    the damping law acts after a trip."""
+    the damping law acts after a trip; spin: busy-wait for each period instead of sleeping."""
 
     period_ns: int
     deadline_fraction: float = 0.5
     watchdog_misses: int = DEFAULT_MAX_MISSES
     brake_s: float = BRAKE_S
+    spin: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "deadline_fraction", finite_float("deadline_fraction", self.deadline_fraction,
@@ -73,8 +74,10 @@ class _Exchange:
     replies to earlier periods that come late are logged and dropped. The measurement is written into,
     and the torque read from, frames kept for the run (protocol.Frame)."""
 
-    def __init__(self, link: Link, log: PeriodLog, delays_ns: np.ndarray, n_joints: int, period_ns: int) -> None:
+    def __init__(self, link: Link, log: PeriodLog, delays_ns: np.ndarray, n_joints: int, period_ns: int,
+                 wait_until: Callable[[int], None] = sleep_until) -> None:
         self.link, self.log, self.delays_ns, self.period_ns = link, log, delays_ns, period_ns
+        self.wait_until = wait_until          # to hold an injected delay
         self.tx = protocol.Frame(n_joints)
         self.rx = protocol.Frame(n_joints, link.capacity)
         self.stop: tuple[int, int] = (0, 0)      # the last stop message's code and period_ns
@@ -110,7 +113,7 @@ class _Exchange:
                 continue
             due = arrived + self.delays_ns[seq]
             if seq == k and due <= deadline_ns and self.delays_ns[k] > 0:
-                sleep_until(due)
+                self.wait_until(due)
             log.t_reply_ns[seq] = max(now_ns(), due)
             log.ctrl_received_ns[seq], log.ctrl_sent_ns[seq] = t_received, t_sent
             if seq == k:
@@ -136,7 +139,8 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
     meter = Sensor(sensor, ts, seed=seed)
     log = PeriodLog.empty(n)
     log.lost[:] = faults.lost(n)
-    exchange = _Exchange(link, log, faults.reply_delays_ns(n), len(robot.joints), clock.period_ns)
+    wait_until = spin_until if clock.spin else sleep_until
+    exchange = _Exchange(link, log, faults.reply_delays_ns(n), len(robot.joints), clock.period_ns, wait_until)
     dog = Watchdog(clock.watchdog_misses)
     limits = robot.torque_limits_Nm
     damping = damping_gains(limits, robot.speed_limits_rad_s)
@@ -169,7 +173,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
             target += skipped * clock.period_ns
             overruns += 1
         log.t_target_ns[k] = target
-        sleep_until(target)
+        wait_until(target)
         log.t_sample_ns[k] = now_ns()          # when it woke (the timing record; the message carries origin + k Ts)
         if reason is not None:
             if brake_end is None:

@@ -50,7 +50,8 @@ class RehearsalConfig:
     sampled at it); port: the controller's UDP port (0: any free one); period: what the law's time step
     is ("measured" or "nominal"); deadline_fraction: the torque is due this fraction of a period after
     the period's start; realtime: ask for the settings of settings.py; load: busy the CPUs
-    the rehearsal does not use; idle_poll: keep the rehearsal's CPU from halting between periods (load.py)."""
+    the rehearsal does not use; idle_poll: keep the rehearsal's CPU from halting between periods (load.py);
+    spin: both processes busy-wait instead of sleeping, each on a CPU of its own (no SCHED_FIFO)."""
 
     controller: str = "cnnsmc"
     robot: str = DEFAULT_ROBOT
@@ -69,9 +70,13 @@ class RehearsalConfig:
     realtime: bool = True
     load: bool = False
     idle_poll: bool = False
+    spin: bool = False
 
     def __post_init__(self) -> None:
         check_transport(self.transport)
+        if self.spin and self.idle_poll:
+            raise ConfigError("--spin and --idle-poll exclude each other: a rehearsal that spins never lets its "
+                              "CPUs halt")
         if self.period not in PERIODS:
             raise ConfigError(f"period must be one of {list(PERIODS)}, got {self.period!r}")
         if not 0 <= self.port <= 65535:
@@ -120,7 +125,7 @@ class ControllerProcess:
                 "--address", address, "--robot", config.robot, "--controller", config.controller,
                 "--options", json.dumps(config.controller_options), "--seed", str(config.seed),
                 "--rate", repr(float(config.rate_hz)), "--period", config.period,
-                "--rt" if config.realtime else "--no-rt"]
+                "--rt" if config.realtime else "--no-rt", *(["--spin"] if config.spin else [])]
         if cpu is not None:
             args += ["--cpu", str(cpu)]
         self.ended: dict[str, Any] = {}     # its `ended {...}` line, once it has ended
@@ -186,28 +191,35 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
     """Run the rehearsal and write its outputs into `out`; returns the content of timing.json.
     on_start(process) is called once the controller process is ready, on_period(k, n) each period."""
     prepared = Prepared(config.experiment())                 # validates robot, controller, scenario, options
-    clock = ClockOptions(config.period_ns, config.deadline_fraction, config.watchdog_misses)
+    clock = ClockOptions(config.period_ns, config.deadline_fraction, config.watchdog_misses, spin=config.spin)
     scen = prepared.scenario
     plant = build_plant(prepared.plant_robot.with_payload(scen.initial_payload), prepared.config.plant,
                         scen.sample_time_s)
-    cpu = settings.realtime_cpu() if config.realtime or config.load or config.idle_poll else None
+    cpu = settings.realtime_cpu() if config.realtime or config.load or config.idle_poll or config.spin else None
+    controller_cpu = _controller_cpu(config, cpu)
+    load_cpus = settings.other_cpus(cpu) if config.load else []
+    if config.spin:
+        load_cpus = [c for c in load_cpus if c not in (cpu, controller_cpu)]
+    if config.load and not load_cpus:
+        raise ConfigError("--load with --spin needs a third CPU: the two processes spin on the two this "
+                          "process may use")
     signals = _Signals()
     load_procs = []
     # shm: the plant creates the segment the controller attaches to; udp: the controller binds first
     n_joints = len(prepared.robot.joints)
-    link: Link | None = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, n_joints)) \
+    link: Link | None = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, n_joints), spin=config.spin) \
         if config.transport == "shm" else None
     controller_proc: ControllerProcess | None = None
     try:
         address = link.address if link is not None else f"{LOOPBACK}:{config.port}"
-        controller_proc = ControllerProcess(config, address, cpu if config.realtime else None)
+        controller_proc = ControllerProcess(config, address, controller_cpu if config.realtime else None)
         if link is None:
-            link = UdpLink(LOOPBACK, 0, peer=parse_address(controller_proc.ready["address"]))
+            link = UdpLink(LOOPBACK, 0, peer=parse_address(controller_proc.ready["address"]), spin=config.spin)
         if on_start is not None:
             on_start(controller_proc)
         if config.load:
-            load_procs = start_load(settings.other_cpus(cpu))
-        granted = settings.request(cpu, enabled=config.realtime)
+            load_procs = start_load(load_cpus)
+        granted = settings.request(cpu, enabled=config.realtime, fifo=not config.spin)
         if config.idle_poll:
             spinner, granted["idle_poll"] = start_idle_poll(cpu)
             load_procs += spinner
@@ -231,6 +243,18 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
         raise ConfigError(f"the controller's sample time {outcome.controller_period_ns / 1e6:g} ms does not "
                           f"match the plant's period {config.period_ns / 1e6:g} ms")
     return _write(config, prepared, plant, outcome, out, granted, controller_proc, exit_code)
+
+
+def _controller_cpu(config: RehearsalConfig, cpu: int | None) -> int | None:
+    """The controller process's CPU: the plant's, or with spin another one (ConfigError if there is
+    none: two spinning processes on one CPU would take turns by the scheduler's time slices)."""
+    if not config.spin:
+        return cpu
+    spare = settings.spare_cpu(cpu)
+    if spare is None:
+        raise ConfigError("--spin needs two CPUs, one for each process; this process may use only "
+                          f"{len(settings.other_cpus(None))}")
+    return spare
 
 
 def _rehearsed_result(prepared: Prepared, plant, outcome: PlantRun, config: RehearsalConfig) -> Result:
@@ -273,7 +297,7 @@ def _write(config: RehearsalConfig, prepared: Prepared, plant, outcome: PlantRun
               "robot": config.robot, "controller": config.controller, "scenario": config.scenario,
               "seed": config.seed,
               "period": config.period, "faults": asdict(config.faults), "load": config.load,
-              "idle_poll": config.idle_poll,
+              "idle_poll": config.idle_poll, "spin": config.spin,
               "realtime_settings": {"plant": granted, "controller": controller_proc.ready["settings"]},
               "controller_process": {"pid": controller_proc.pid, "exit_code": exit_code,
                                      "rejected_samples": controller_proc.ended.get("rejected_samples")},

@@ -10,6 +10,7 @@ import gc
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 MCL_CURRENT, MCL_FUTURE = 1, 2
@@ -47,8 +48,26 @@ def _outcome(granted: bool, detail: str, **extra: Any) -> dict[str, Any]:
     return {"granted": granted, "detail": detail, **extra}
 
 
-def request(cpu: int | None, *, enabled: bool = True) -> dict[str, dict[str, Any]]:
-    """Ask for each setting for this process; returns {setting: {"granted", "detail", ...}}."""
+def spare_cpu(cpu: int | None) -> int | None:
+    """Another CPU than `cpu` this process may use (the highest), for the controller of a rehearsal
+    that spins; None if there is none."""
+    rest = [c for c in other_cpus(cpu) if c != cpu]
+    return rest[-1] if rest else None
+
+
+def _rt_throttle() -> str:
+    try:
+        runtime = Path("/proc/sys/kernel/sched_rt_runtime_us").read_text().strip()
+        period = Path("/proc/sys/kernel/sched_rt_period_us").read_text().strip()
+        return f" (sched_rt_runtime_us {runtime} of {period} here)"
+    except OSError:
+        return ""
+
+
+def request(cpu: int | None, *, enabled: bool = True, fifo: bool = True) -> dict[str, dict[str, Any]]:
+    """Ask for each setting for this process; returns {setting: {"granted", "detail", ...}}.
+    fifo=False: SCHED_FIFO is not asked (a rehearsal that spins: the kernel throttles a real-time
+    process that never sleeps, which would stall it for tens of milliseconds each second)."""
     if not enabled:
         off = _outcome(False, "not asked (--no-rt)")
         return {k: dict(off) for k in SETTINGS}
@@ -62,6 +81,9 @@ def request(cpu: int | None, *, enabled: bool = True) -> dict[str, dict[str, Any
     except (AttributeError, OSError) as exc:
         out["cpu_affinity"] = _outcome(False, str(exc))
     try:
+        if not fifo:
+            raise OSError("not asked with --spin: the kernel throttles a SCHED_FIFO process that never sleeps"
+                          + _rt_throttle())
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
         out["sched_fifo"] = _outcome(True, f"SCHED_FIFO priority {FIFO_PRIORITY}", priority=FIFO_PRIORITY)
     except (AttributeError, OSError) as exc:

@@ -7,7 +7,7 @@ begin = c, then the bytes and their length, then end = c, then wakes the futex o
 end (futex.py); a reader takes end, copies the bytes, then reads begin: the copy is whole if begin
 equals end, and new if end differs from the last one it read. With nothing new, the reader waits on
 that futex for the value it last read, so it sleeps in the kernel (its CPU free) until the writer's
-wake-up or its deadline. Each counter is one aligned 8-byte store, and x86-64 keeps stores in order,
+wake-up or its deadline; a spinning end (spin=True) reads again at once instead. Each counter is one aligned 8-byte store, and x86-64 keeps stores in order,
 so no lock is needed.
 """
 
@@ -47,7 +47,8 @@ class ShmLink(Link):
     """One end of the slot pair. The plant's end creates the segment (`capacity`: the largest message
     in bytes) and removes it on close; the controller's end attaches to it by name."""
 
-    def __init__(self, name: str | None = None, *, capacity: int | None = None) -> None:
+    def __init__(self, name: str | None = None, *, capacity: int | None = None, spin: bool = False) -> None:
+        self.spin = spin
         self._owner = capacity is not None
         if self._owner:
             size = HEADER.size + 2 * _slot_bytes(capacity)
@@ -99,7 +100,7 @@ class ShmLink(Link):
                 os.sched_yield()         # torn: the writer is at its next message; let it finish
             elif now_ns() >= deadline_ns:
                 return 0
-            else:
+            elif not self.spin:
                 rx.futex.wait(end, deadline_ns)
 
     def close(self) -> None:

@@ -3,7 +3,8 @@
 The controller binds a port (on the loopback address by default) and answers each measurement to the
 address it came from; the plant binds any free port and sends to the controller. A receiving end
 waits in select(2), whose timeout has microsecond resolution (a socket timeout's poll(2) rounds up
-to whole milliseconds, past a 1 kHz plant's torque deadline), then takes the datagram without blocking.
+to whole milliseconds, past a 1 kHz plant's torque deadline), then takes the datagram without blocking;
+a spinning end (spin=True) tries the non-blocking receive again and again instead of waiting.
 """
 
 from __future__ import annotations
@@ -48,7 +49,9 @@ class UdpLink(Link):
 
     capacity = MAX_DATAGRAM
 
-    def __init__(self, host: str = LOOPBACK, port: int = 0, *, peer: tuple[str, int] | None = None) -> None:
+    def __init__(self, host: str = LOOPBACK, port: int = 0, *, peer: tuple[str, int] | None = None,
+                 spin: bool = False) -> None:
+        self.spin = spin
         self._sock = _bound_socket(host, port)
         self._sock.setblocking(False)
         self._readable = [self._sock]
@@ -75,8 +78,7 @@ class UdpLink(Link):
 
     def receive_into(self, buf: np.ndarray, deadline_ns: int) -> int:
         while True:
-            remaining = deadline_ns - now_ns()
-            if not select.select(self._readable, (), (), max(remaining, 0) / 1e9)[0]:
+            if not self.spin and not select.select(self._readable, (), (), max(deadline_ns - now_ns(), 0) / 1e9)[0]:
                 return 0
             try:
                 if self._answers_sender:
@@ -84,7 +86,9 @@ class UdpLink(Link):
                     return nbytes
                 return self._sock.recv_into(buf)
             except (BlockingIOError, ConnectionRefusedError):
-                continue                # nothing after all, or an earlier datagram found no listener
+                # nothing (yet, or after all), or an earlier datagram found no listener
+                if self.spin and now_ns() >= deadline_ns:
+                    return 0
 
     def close(self) -> None:
         self._sock.close()
