@@ -202,6 +202,28 @@ def test_a_spinning_link_keeps_its_cpu_busy_and_takes_the_message_at_once(transp
         link.close()
 
 
+@pytest.mark.parametrize("transport", ["udp", "shm"])
+def test_a_controller_that_fell_behind_takes_the_newest_measurement(transport):
+    """Measurements sent while the controller was busy: it reads the last of them, on UDP (the queued
+    datagrams) as on shared memory (the overwritten slot); the plant hears every reply in order."""
+    if transport == "udp":
+        controller = UdpLink()
+        plant = UdpLink(peer=parse_address(controller.address))
+    else:
+        plant = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, 3))
+        controller = ShmLink(plant.address)
+    for seq in range(4):
+        plant.send(protocol.encode(protocol.Stop(0, 3, 0, seq)))
+    time.sleep(0.05)
+    assert protocol.decode(controller.receive(now_ns() + 10**9)).seq == 3
+    assert controller.receive(now_ns() + 10_000_000) is None
+    for seq in (5, 6):
+        controller.send(protocol.encode(protocol.Torque(seq, 0, 0, 0, np.ones(3))))
+        assert protocol.decode(plant.receive(now_ns() + 10**9)).seq == seq
+    for link in (plant, controller):
+        link.close()
+
+
 def test_a_busy_udp_port_is_a_config_error():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
         taken.bind(("127.0.0.1", 0))

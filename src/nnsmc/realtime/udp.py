@@ -1,7 +1,9 @@
 """UDP datagrams, one message each: the transport a robot driver on another machine can speak.
 
 The controller binds a port (on the loopback address by default) and answers each measurement to the
-address it came from; the plant binds any free port and sends to the controller. A receiving end
+address it came from; the plant binds any free port and sends to the controller. The controller's end
+takes the newest datagram waiting: one that fell behind skips the measurements queued before it, as a
+shared-memory reader finds the slot overwritten (their answers would come too late to be used). A receiving end
 waits in select(2), whose timeout has microsecond resolution (a socket timeout's poll(2) rounds up
 to whole milliseconds, past a 1 kHz plant's torque deadline), then takes the datagram without blocking;
 a spinning end (spin=True) tries the non-blocking receive again and again instead of waiting.
@@ -83,12 +85,21 @@ class UdpLink(Link):
             try:
                 if self._answers_sender:
                     nbytes, self._peer = self._sock.recvfrom_into(buf)
-                    return nbytes
+                    return self._newest(buf, nbytes)
                 return self._sock.recv_into(buf)
             except (BlockingIOError, ConnectionRefusedError):
                 # nothing (yet, or after all), or an earlier datagram found no listener
                 if self.spin and now_ns() >= deadline_ns:
                     return 0
+
+    def _newest(self, buf: np.ndarray, nbytes: int) -> int:
+        """The length of the last datagram queued behind the one just received into buf, which each
+        replaces in buf in turn (nbytes if none is)."""
+        while True:
+            try:
+                nbytes, self._peer = self._sock.recvfrom_into(buf)
+            except (BlockingIOError, ConnectionRefusedError):
+                return nbytes
 
     def close(self) -> None:
         self._sock.close()
