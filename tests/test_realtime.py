@@ -156,42 +156,25 @@ def test_both_links_carry_messages_in_order_and_time_out_empty():
     assert not Path("/dev/shm", shm_plant.address.lstrip("/")).exists()
 
 
+@pytest.mark.parametrize("spin", [False, True])
 @pytest.mark.parametrize("transport", ["udp", "shm"])
-def test_a_waiting_link_leaves_its_cpu_free_and_wakes_when_the_message_comes(transport):
+def test_a_waiting_link_sleeps_or_spins_and_takes_the_message_when_it_comes(transport, spin):
+    """A waiting end leaves its CPU free; made with spin=True it polls, its CPU busy (rehearse --spin)."""
     if transport == "udp":
-        receiver = UdpLink()
+        receiver = UdpLink(spin=spin)
         sender = UdpLink(peer=parse_address(receiver.address))
     else:
         sender = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, 3))
-        receiver = ShmLink(sender.address)
+        receiver = ShmLink(sender.address, spin=spin)
     buf = np.zeros(receiver.capacity, np.uint8)
     cpu, wall = time.process_time(), now_ns()
     assert receiver.receive_into(buf, now_ns() + 200_000_000) == 0
     waited_s, cpu_s = (now_ns() - wall) / 1e9, time.process_time() - cpu
-    assert waited_s >= 0.2 and cpu_s < 0.25 * waited_s, (waited_s, cpu_s)    # it slept, it did not poll
-    message = protocol.encode(protocol.Torque(4, 0, 0, 0, np.ones(3)))
-    timer = threading.Timer(0.05, sender.send, (message,))
-    timer.start()
-    nbytes = receiver.receive_into(buf, now_ns() + 5_000_000_000)
-    timer.join()
-    assert buf[:nbytes].tobytes() == message
-    for link in (sender, receiver):
-        link.close()
-
-
-@pytest.mark.parametrize("transport", ["udp", "shm"])
-def test_a_spinning_link_keeps_its_cpu_busy_and_takes_the_message_at_once(transport):
-    if transport == "udp":
-        receiver = UdpLink(spin=True)
-        sender = UdpLink(peer=parse_address(receiver.address))
+    assert waited_s >= 0.2, waited_s
+    if spin:
+        assert cpu_s > 0.5 * waited_s, (waited_s, cpu_s)        # it polled
     else:
-        sender = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, 3))
-        receiver = ShmLink(sender.address, spin=True)
-    buf = np.zeros(receiver.capacity, np.uint8)
-    cpu, wall = time.process_time(), now_ns()
-    assert receiver.receive_into(buf, now_ns() + 200_000_000) == 0
-    waited_s, cpu_s = (now_ns() - wall) / 1e9, time.process_time() - cpu
-    assert waited_s >= 0.2 and cpu_s > 0.5 * waited_s, (waited_s, cpu_s)      # it polled, it did not sleep
+        assert cpu_s < 0.25 * waited_s, (waited_s, cpu_s)       # it slept, it did not poll
     message = protocol.encode(protocol.Torque(4, 0, 0, 0, np.ones(3)))
     timer = threading.Timer(0.05, sender.send, (message,))
     timer.start()

@@ -56,6 +56,7 @@ def spare_cpu(cpu: int | None) -> int | None:
 
 
 def _rt_throttle() -> str:
+    """The kernel's budget for real-time processes, as a clause for a report ("" where unreadable)."""
     try:
         runtime = Path("/proc/sys/kernel/sched_rt_runtime_us").read_text().strip()
         period = Path("/proc/sys/kernel/sched_rt_period_us").read_text().strip()
