@@ -195,14 +195,7 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
     scen = prepared.scenario
     plant = build_plant(prepared.plant_robot.with_payload(scen.initial_payload), prepared.config.plant,
                         scen.sample_time_s)
-    cpu = settings.realtime_cpu() if config.realtime or config.load or config.idle_poll or config.spin else None
-    controller_cpu = _controller_cpu(config, cpu)
-    load_cpus = settings.other_cpus(cpu) if config.load else []
-    if config.spin:
-        load_cpus = [c for c in load_cpus if c not in (cpu, controller_cpu)]
-    if config.load and not load_cpus:
-        raise ConfigError("--load with --spin needs a third CPU: the two processes spin on the two this "
-                          "process may use")
+    cpu, controller_cpu, load_cpus = _cpus(config)
     signals = _Signals()
     load_procs = []
     # shm: the plant creates the segment the controller attaches to; udp: the controller binds first
@@ -245,16 +238,22 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
     return _write(config, prepared, plant, outcome, out, granted, controller_proc, exit_code)
 
 
-def _controller_cpu(config: RehearsalConfig, cpu: int | None) -> int | None:
-    """The controller process's CPU: the plant's, or with spin another one (ConfigError if there is
-    none: two spinning processes on one CPU would take turns by the scheduler's time slices)."""
+def _cpus(config: RehearsalConfig) -> tuple[int | None, int | None, list[int]]:
+    """(the plant's CPU, the controller's, the CPUs for --load): both processes on one CPU, or with
+    spin each on its own (two spinning processes on one CPU would take turns by the scheduler's time
+    slices), and --load on the rest; ConfigError where the CPUs are too few for spin."""
+    cpu = settings.realtime_cpu() if config.realtime or config.load or config.idle_poll or config.spin else None
     if not config.spin:
-        return cpu
-    spare = settings.spare_cpu(cpu)
-    if spare is None:
+        return cpu, cpu, settings.other_cpus(cpu) if config.load else []
+    controller_cpu = settings.spare_cpu(cpu)
+    if controller_cpu is None:
         raise ConfigError("--spin needs two CPUs, one for each process; this process may use only "
                           f"{len(settings.other_cpus(None))}")
-    return spare
+    load_cpus = [c for c in settings.other_cpus(cpu) if c != controller_cpu] if config.load else []
+    if config.load and not load_cpus:
+        raise ConfigError("--load with --spin needs a third CPU: the two processes spin on the two this "
+                          "process may use")
+    return cpu, controller_cpu, load_cpus
 
 
 def _rehearsed_result(prepared: Prepared, plant, outcome: PlantRun, config: RehearsalConfig) -> Result:

@@ -7,8 +7,8 @@ begin = c, then the bytes and their length, then end = c, then wakes the futex o
 end (futex.py); a reader takes end, copies the bytes, then reads begin: the copy is whole if begin
 equals end, and new if end differs from the last one it read. With nothing new, the reader waits on
 that futex for the value it last read, so it sleeps in the kernel (its CPU free) until the writer's
-wake-up or its deadline; a spinning end (spin=True) reads again at once instead. Each counter is one aligned 8-byte store, and x86-64 keeps stores in order,
-so no lock is needed.
+wake-up or its deadline; a spinning end (spin=True) reads again at once instead. Each counter is one
+aligned 8-byte store, and x86-64 keeps stores in order, so no lock is needed.
 """
 
 from __future__ import annotations

@@ -3,10 +3,10 @@
 The controller binds a port (on the loopback address by default) and answers each measurement to the
 address it came from; the plant binds any free port and sends to the controller. The controller's end
 takes the newest datagram waiting: one that fell behind skips the measurements queued before it, as a
-shared-memory reader finds the slot overwritten (their answers would come too late to be used). A receiving end
-waits in select(2), whose timeout has microsecond resolution (a socket timeout's poll(2) rounds up
-to whole milliseconds, past a 1 kHz plant's torque deadline), then takes the datagram without blocking;
-a spinning end (spin=True) tries the non-blocking receive again and again instead of waiting.
+shared-memory reader finds the slot overwritten (their answers would come too late to be used). A
+receiving end waits in select(2), whose timeout has microsecond resolution (a socket timeout's poll(2)
+rounds up to whole milliseconds, past a 1 kHz plant's torque deadline), then takes the datagram
+without blocking; a spinning end (spin=True) tries the non-blocking receive again and again instead.
 """
 
 from __future__ import annotations

@@ -332,9 +332,8 @@ class SampleLoop:
         if self._analytic and k != self._last:
             status, joint, self.tip_error_m = self._act(k, tau_cmd, *self._acting)
             if status != _loop.STATUS_NON_FINITE_TORQUE:
-                self.k = k = k + 1
-                if k in self._payload_changes:
-                    self._set_payload()
+                self.k = k + 1
+                self._set_payload()
             return status == _loop.STATUS_COMPLETED or self._sensed(status, joint, self.tip_error_m)
         status = _command(k, tau_cmd, self.run.record, self._constants)
         if status != _loop.STATUS_COMPLETED:
