@@ -33,7 +33,9 @@ def _entrywise(name: str, params: str, entry: str, length=lambda n: n):
     scope: dict = {}
     exec(f"def {name}({params}):\n    raise NotImplementedError('{name} is for compiled kernels')\n"
          f"def typed({params}):\n    return build({params})\n", {"build": build}, scope)
-    overload(scope[name], inline="always")(scope["typed"])
+    # a function of its own, left to LLVM to inline: inlined by Numba (inline="always"), every use
+    # was typed again and a cold start took 11 % longer, at the same speed of the compiled loops
+    overload(scope[name])(scope["typed"])
     return scope[name]
 
 
