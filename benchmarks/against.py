@@ -41,7 +41,7 @@ from nnsmc._jit import _cache_dir
 PACKAGE = "nnsmc_before"
 SERIES = ("q_meas", "qd_meas", "q_ref", "qd_ref", "qdd_ref")
 BLOCK = 200
-NAMES = ("builtin_robot", "make_controller", "scenario", "simulate", "MuJoCoPlant")   # used of both revisions
+NAMES = ("builtin_robot", "make_controller", "scenario", "simulate", "MuJoCoPlant")   # both revisions have them
 
 
 def export(rev: str) -> tuple[str, object]:
@@ -55,7 +55,10 @@ def export(rev: str) -> tuple[str, object]:
     home = _cache_dir().parent / "before" / sha[:12]
     package = home / PACKAGE
     if not package.is_dir():
-        tree = subprocess.run([*git, "archive", sha, "src/nnsmc"], capture_output=True, check=True).stdout
+        tree = subprocess.run([*git, "archive", sha, "src/nnsmc"], capture_output=True)
+        if tree.returncode != 0:
+            sys.exit(f"error: {rev} has no src/nnsmc to compare with")
+        tree = tree.stdout
         with tarfile.open(fileobj=io.BytesIO(tree)) as archive:
             archive.extractall(home, filter="data")
         (home / "src" / "nnsmc").rename(package)
@@ -77,15 +80,19 @@ def _wall(run) -> float:
     return time.perf_counter() - t0
 
 
+def _alternated(sides: dict, times: int, measure) -> tuple[np.ndarray, np.ndarray]:
+    """(before's, now's) measure(callable, i) for i < `times`, the two taking turns at going first."""
+    out: dict[str, list[float]] = {"before": [], "now": []}
+    for i in range(times):
+        for side in ("before", "now") if i % 2 == 0 else ("now", "before"):
+            out[side].append(measure(sides[side], i))
+    return np.array(out["before"]), np.array(out["now"])
+
+
 def paired_runs(before, now, rounds: int) -> dict:
     """`rounds` alternations of the two whole runs (zero-argument callables), after one warm-up each."""
     before(), now()
-    walls = {"before": [], "now": []}
-    for r in range(rounds):
-        order = (("before", before), ("now", now)) if r % 2 == 0 else (("now", now), ("before", before))
-        for side, run in order:
-            walls[side].append(_wall(run))
-    b, n = np.array(walls["before"]), np.array(walls["now"])
+    b, n = _alternated({"before": before, "now": now}, rounds, lambda run, _: _wall(run))
     return {"before_wall_s": float(np.median(b)), "now_wall_s": float(np.median(n)),
             "speedup_median": float(np.median(b / n)), "speedup_min": float(np.min(b / n)),
             "speedup_max": float(np.max(b / n))}
@@ -95,19 +102,14 @@ def paired_steps(before, now, inputs: list[np.ndarray], blocks: int) -> dict:
     """`blocks` alternations of BLOCK calls of each step on the same recorded inputs."""
     rows = [tuple(series[k] for series in inputs) for k in range(len(inputs[0]))]
 
-    def block(step, start: int) -> float:
+    def block(step, i: int) -> float:
+        start = i * BLOCK % len(rows)
         t0 = time.perf_counter_ns()
         for k in range(start, start + BLOCK):
             step(*rows[k % len(rows)])
         return (time.perf_counter_ns() - t0) / BLOCK / 1e3
 
-    times = {"before": [], "now": []}
-    for b in range(blocks):
-        start = b * BLOCK % len(rows)
-        order = (("before", before), ("now", now)) if b % 2 == 0 else (("now", now), ("before", before))
-        for side, step in order:
-            times[side].append(block(step, start))
-    b, n = np.array(times["before"]), np.array(times["now"])
+    b, n = _alternated({"before": before, "now": now}, blocks, block)
     return {"before_us": float(np.median(b)), "now_us": float(np.median(n)),
             "difference_us": float(np.median(n - b)), "difference": float(np.median(n - b) / np.median(b))}
 
