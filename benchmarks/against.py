@@ -31,12 +31,14 @@ import subprocess
 import sys
 import tarfile
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 import nnsmc
 from nnsmc._jit import _cache_dir
+from nnsmc.studies.bench import _wall
 
 PACKAGE = "nnsmc_before"
 SERIES = ("q_meas", "qd_meas", "q_ref", "qd_ref", "qdd_ref")
@@ -74,12 +76,6 @@ def export(rev: str) -> tuple[str, object]:
     return sha, before
 
 
-def _wall(run) -> float:
-    t0 = time.perf_counter()
-    run()
-    return time.perf_counter() - t0
-
-
 def _alternated(sides: dict, times: int, measure) -> tuple[np.ndarray, np.ndarray]:
     """(before's, now's) measure(callable, i) for i < `times`, the two taking turns at going first."""
     out: dict[str, list[float]] = {"before": [], "now": []}
@@ -90,8 +86,7 @@ def _alternated(sides: dict, times: int, measure) -> tuple[np.ndarray, np.ndarra
 
 
 def paired_runs(before, now, rounds: int) -> dict:
-    """`rounds` alternations of the two whole runs (zero-argument callables), after one warm-up each."""
-    before(), now()
+    """`rounds` alternations of the two whole runs (zero-argument callables, each run once already)."""
     b, n = _alternated({"before": before, "now": now}, rounds, lambda run, _: _wall(run))
     return {"before_wall_s": float(np.median(b)), "now_wall_s": float(np.median(n)),
             "speedup_median": float(np.median(b / n)), "speedup_min": float(np.min(b / n)),
@@ -121,9 +116,8 @@ def compare(old, name: str, arm: str, rounds: int, blocks: int, mujoco: bool) ->
         robot = pkg.builtin_robot(arm)
         scen = pkg.scenario("paper", robot=robot)
         sides[side] = (pkg, robot, scen, pkg.make_controller(name, robot))
-    runs = {side: (lambda pkg=pkg, robot=robot, scen=scen, ctrl=ctrl: pkg.simulate(robot, ctrl, scen))
-            for side, (pkg, robot, scen, ctrl) in sides.items()}
-    records = {side: run() for side, run in runs.items()}
+    runs = {side: partial(pkg.simulate, robot, ctrl, scen) for side, (pkg, robot, scen, ctrl) in sides.items()}
+    records = {side: run() for side, run in runs.items()}    # the warm-up (kernels compiled or loaded)
     before_q, now_q = records["before"].q, records["now"].q
     common = min(len(before_q), len(now_q))     # the samples both runs reached
     row = {"controller": name, "engine": records["now"].meta["engine"], "duration_s": sides["now"][2].duration_s,
@@ -136,11 +130,11 @@ def compare(old, name: str, arm: str, rounds: int, blocks: int, mujoco: bool) ->
         ctrl.reset()
     row["step"] = paired_steps(sides["before"][3].step, sides["now"][3].step, inputs, blocks)
     if mujoco:
-        plants = {side: pkg.MuJoCoPlant(robot.with_payload(scen.initial_payload))
-                  for side, (pkg, robot, scen, _) in sides.items()}
-        on_mujoco = {side: (lambda pkg=pkg, robot=robot, scen=scen, ctrl=ctrl, plant=plants[side]:
-                            pkg.simulate(robot, ctrl, scen, plant=plant))
+        on_mujoco = {side: partial(pkg.simulate, robot, ctrl, scen,
+                                   plant=pkg.MuJoCoPlant(robot.with_payload(scen.initial_payload)))
                      for side, (pkg, robot, scen, ctrl) in sides.items()}
+        for run in on_mujoco.values():
+            run()                                                 # the warm-up
         row["mujoco"] = paired_runs(on_mujoco["before"], on_mujoco["now"], max(rounds // 2, 3))
     return row
 

@@ -66,8 +66,9 @@ def main() -> None:
         parser.error(f"--cpus takes CPU numbers separated by commas, got {args.cpus!r}")
     if not set(cpus) <= allowed or args.seconds <= 0:
         parser.error(f"--cpus must be among {sorted(allowed)} and --seconds positive")
-    queue = multiprocessing.get_context("fork").Queue()
-    workers = [multiprocessing.get_context("fork").Process(target=spin, args=(c, args.seconds, queue)) for c in cpus]
+    context = multiprocessing.get_context("fork")
+    queue = context.Queue()
+    workers = [context.Process(target=spin, args=(c, args.seconds, queue)) for c in cpus]
     for w in workers:
         w.start()
     results = dict(queue.get() for _ in workers)
