@@ -21,7 +21,7 @@ def _drive(env, controller, seed=0):
     controller.reset()
     infos = [info]
     while True:
-        obs, reward, terminated, truncated, info = env.step(controller.step(**obs))
+        obs, reward, terminated, truncated, info = env.step(controller.step(*obs))
         infos.append(info)
         if terminated or truncated:
             return terminated, truncated, infos
@@ -36,7 +36,8 @@ def test_the_environment_passes_gymnasiums_checker():
         check_env(env.unwrapped, skip_render_check=True)
     limits = nnsmc.default_robot().torque_limits_Nm
     np.testing.assert_array_equal(env.action_space.high, limits)
-    assert set(env.observation_space.spaces) == {"q", "qd", "q_ref", "qd_ref", "qdd_ref"}
+    assert env.observation_space.shape == (len(envs.OBSERVED), 3)
+    assert envs.OBSERVED == ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
 
 
 @pytest.mark.parametrize("sensor", [nnsmc.SensorConfig(), nnsmc.SensorConfig(noise_counts=2.0)])
@@ -69,20 +70,25 @@ def test_a_stop_rule_terminates_and_the_reward_is_the_tip_error_less_the_torque_
     _, reward, _, _, _ = env.step(0.5 * limits)
     assert reward == pytest.approx(-1e3 * env._loop.tip_error_m - 2.0 * 3 * 0.25)
     for _ in range(500):
-        _, _, terminated, truncated, info = env.step(limits)       # full torque: the arm leaves its limits
+        obs, _, terminated, truncated, info = env.step(limits)     # full torque: the arm leaves its limits
         if terminated:
             break
     assert terminated and not truncated and "stopped at" in info["message"]
-    assert env.result().meta["status"] == "aborted"
+    episode = env.result()
+    assert episode.meta["status"] == "aborted"
+    last = len(episode.t) - 2           # the sample before the stop, the last one measured
+    assert np.isfinite(episode.q_meas[last]).all() and np.isnan(episode.q_meas[last + 1]).all()
+    np.testing.assert_array_equal(obs, [episode.q_meas[last], episode.qd_meas[last], episode.q_ref[last],
+                                        episode.qd_ref[last], episode.qdd_ref[last]])
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(3))
 
 
 def test_reset_with_a_seed_repeats_the_sensor_noise():
     env = envs.ArmPayloadEnv("hold", {"duration_s": 0.5}, sensor=nnsmc.SensorConfig(noise_counts=5.0))
-    first = [env.reset(seed=7)[0]["q"]] + [env.step(np.zeros(3))[0]["q"] for _ in range(5)]
-    again = [env.reset(seed=7)[0]["q"]] + [env.step(np.zeros(3))[0]["q"] for _ in range(5)]
-    other = [env.reset(seed=8)[0]["q"]] + [env.step(np.zeros(3))[0]["q"] for _ in range(5)]
+    first = [env.reset(seed=7)[0][0]] + [env.step(np.zeros(3))[0][0] for _ in range(5)]
+    again = [env.reset(seed=7)[0][0]] + [env.step(np.zeros(3))[0][0] for _ in range(5)]
+    other = [env.reset(seed=8)[0][0]] + [env.step(np.zeros(3))[0][0] for _ in range(5)]
     np.testing.assert_array_equal(first, again)
     assert not np.array_equal(first, other)
 
@@ -102,6 +108,5 @@ def test_an_action_of_any_array_form_steps_as_the_same_float64_torques():
     for name, steps in runs.items():
         for (obs, reward), (ref_obs, ref_reward) in zip(steps, runs["float64"]):
             assert reward == ref_reward, name
-            for key in envs.OBSERVED:
-                np.testing.assert_array_equal(obs[key], ref_obs[key], err_msg=f"{name}: {key}")
+            np.testing.assert_array_equal(obs, ref_obs, err_msg=name)
     assert runs["float64"][0][1] != runs["float64"][1][1]

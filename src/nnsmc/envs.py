@@ -4,15 +4,18 @@
     import gymnasium as gym
     env = gym.make("nnsmc.envs:nnsmc/ArmPayload-v0")      # imports this module, then makes the env
 
-One step is one control sample of the closed loop of sim/simulation.py (the same code: SampleLoop; its
-`act` is one compiled call on the analytic plant, and the plant and record are kept across episodes).
+One step is one control sample of the closed loop of sim/simulation.py (the same code: SampleLoop,
+whose kernel for a sample, _act_analytic, the step calls with the observation in one compiled call;
+the plant and record are kept across episodes).
 Action: joint torque (n,) N m, a Box with the motor limits (clipped as the motors clip). Observation:
-what the controllers see, a Dict of (n,) arrays `q` (measured angles), `qd` (velocity estimate),
-`q_ref`, `qd_ref`, `qdd_ref`. Reward: minus the tip error of Eq. (40) in mm after the step, minus
-`torque_penalty` times the sum of (tau / limit)^2. `terminated` when a stop rule of the loop ends
-the run (non-finite state, joint limit, tip error above max_tip_error_m, non-finite torque);
-`truncated` at the scenario's last sample; the observation that ends a stopped run is its last
-measurement. The scenario's payload changes happen as in `simulate`.
+what the controllers see, a Box (5, n) whose rows are OBSERVED: `q` (measured angles), `qd` (velocity
+estimate), `q_ref`, `qd_ref`, `qdd_ref`; `controller.step(*obs)` is a controller's step on it (one
+array: the layout learning libraries take as it is, and about 3.5 us a step cheaper than a Dict of
+five arrays). Reward: minus the tip error of Eq. (40) in mm after the step, minus `torque_penalty`
+times the sum of (tau / limit)^2. `terminated` when a stop rule of the loop ends the run (non-finite
+state, joint limit, tip error above max_tip_error_m, non-finite torque); `truncated` at the
+scenario's last sample; the observation that ends a stopped run is its last measurement. The
+scenario's payload changes happen as in `simulate`.
 `reset(seed=s)` seeds the sensor noise as `simulate(seed=s)` does; `result()` is the episode's Result.
 """
 
@@ -32,7 +35,8 @@ from .model.robot import Robot
 from .model.robots import default_robot
 from .sim.scenarios import Scenario, scenario as make_scenario
 from .sim.sensors import SensorConfig
-from .sim.simulation import _Q_MEAS, _QD_MEAS, MAX_TIP_ERROR_M, SampleLoop, _prepare, _record
+from .sim._loop import STATUS_COMPLETED
+from .sim.simulation import _Q_MEAS, _QD_MEAS, MAX_TIP_ERROR_M, SampleLoop, _act_analytic, _prepare, _record
 
 try:
     import gymnasium as gym
@@ -41,7 +45,7 @@ except ImportError:  # pragma: no cover - exercised only without the extra
     raise ImportError("nnsmc.envs needs Gymnasium, the [gym] extra: pip install 'nnsmc[gym]'") from None
 
 ENV_ID = "nnsmc/ArmPayload-v0"
-OBSERVED = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
+OBSERVED = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")      # the observation's rows
 AGENT = {"name": "gymnasium agent"}     # the controller named in an episode's Result
 
 
@@ -52,6 +56,18 @@ def _observe(k, record, references, out) -> None:
     out[0] = record[_Q_MEAS, k]
     out[1] = record[_QD_MEAS, k]
     out[2:] = references[k]
+
+
+@kernel
+def _act_observe(k, tau_cmd, out, references, model, x, like, substeps, external, record, tip_ref, geometry, noise,
+                 sensor_state, constants):
+    """One step in one call: simulation._act_analytic at sample k (its arguments after `out` and
+    `references`: SampleLoop.acting), then the observation into out (_observe): at k + 1 when the run
+    goes on, else at k, the last measurement. Returns _act_analytic's (status, joint, tip error)."""
+    status, joint, error = _act_analytic(k, tau_cmd, model, x, like, substeps, external, record, tip_ref, geometry,
+                                         noise, sensor_state, constants)
+    _observe(k + 1 if status == STATUS_COMPLETED else k, record, references, out)
+    return status, joint, error
 
 
 class ArmPayloadEnv(gym.Env):
@@ -73,8 +89,8 @@ class ArmPayloadEnv(gym.Env):
         self.plant_substeps = plant_substeps
         self._limits = limits = self.robot.torque_limits_Nm
         self.action_space = spaces.Box(-limits, limits, dtype=np.float64)
-        unbounded = spaces.Box(-np.inf, np.inf, shape=(self.robot.n_joints,), dtype=np.float64)
-        self.observation_space = spaces.Dict({name: unbounded for name in OBSERVED})
+        self._observed = (len(OBSERVED), self.robot.n_joints)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=self._observed, dtype=np.float64)
         self._prepared = prepared = _prepare(self.scenario, self.robot)    # references, events and record, once
         self._references = np.stack((prepared.q_ref, prepared.qd_ref, prepared.qdd_ref), axis=1)
         # each sample's info["t"] and info["payload_kg"] as Python floats, read once a step
@@ -82,17 +98,10 @@ class ArmPayloadEnv(gym.Env):
         payload_kg = [float(p.mass_kg) for p in prepared.payloads]
         self._payload_kg = [payload_kg[i] for i in prepared.plant_index.tolist()]
         self._shape = (self.robot.n_joints,)
-        self._observed = (len(OBSERVED), self.robot.n_joints)
-        self._observe = entry(_observe, 0, prepared.record, self._references, np.empty(self._observed))
         self._worst = -1e3 * max_tip_error_m        # the reward of a non-finite tip error
         self._loop: SampleLoop | None = None
+        self._act = None                            # _act_observe's machine code (_jit.entry), at the first reset
         self._seed = 0
-
-    def _observation(self, k: int) -> dict[str, np.ndarray]:
-        """What the controllers see at sample k, in fresh arrays (the record's rows are reused)."""
-        values = np.empty(self._observed)
-        self._observe(k, self._prepared.record, self._references, values)
-        return dict(zip(OBSERVED, values))
 
     def _info(self) -> dict[str, Any]:
         loop = self._loop
@@ -105,29 +114,34 @@ class ArmPayloadEnv(gym.Env):
             plant = AnalyticPlant(self.robot.with_payload(self.scenario.initial_payload), substeps=self.plant_substeps)
             self._loop = SampleLoop(self.robot, self.scenario, plant, self.sensor, self._seed, self.max_tip_error_m,
                                     self._prepared)
+            self._act = entry(_act_observe, 0, np.zeros(self._shape), np.empty(self._observed), self._references,
+                              *self._loop.acting)
         else:
             self._loop.restart(self._seed)
         if not self._loop.sense():
             raise ConfigError(f"the scenario cannot start: {self._loop.message}")
-        return self._observation(0), self._info()
+        observation = np.empty(self._observed)
+        _observe(0, self._prepared.record, self._references, observation)
+        return observation, self._info()
 
     def step(self, action):
         loop = self._loop
         if loop is None or loop.message or loop.at_end:
             raise RuntimeError("call reset() before step(): the episode has ended or not begun")
         k = loop.k
-        worst = self._worst
-        action = np.ascontiguousarray(action, dtype=np.float64)
-        going = loop.act_unchecked(action if action.shape == self._shape else action.reshape(self._shape))
+        action = np.ascontiguousarray(action, dtype=np.float64)    # the machine code converts nothing
+        if action.shape != self._shape:
+            action = action.reshape(self._shape)
+        observation = np.empty(self._observed)      # fresh: an agent may keep it
+        going = loop.acted(*self._act(k, action, observation, self._references, *loop.acting))
         if loop.k == k:                         # a non-finite torque: the run stops at this sample
-            return self._observation(k), worst, True, False, self._info()
+            return observation, self._worst, True, False, self._info()
         penalty = (self.torque_penalty * float(np.sum((loop.run.rec["tau"][k] / self._limits) ** 2))
                    if self.torque_penalty else 0.0)
         error_mm = 1e3 * loop.tip_error_m
-        reward = (-error_mm if math.isfinite(error_mm) else worst) - penalty
-        if not going:                           # a stop rule: the last measurement is the observation
-            return self._observation(k), float(reward), True, False, self._info()
-        return self._observation(k + 1), float(reward), False, loop.at_end, self._info()
+        reward = (-error_mm if math.isfinite(error_mm) else self._worst) - penalty
+        # a stop rule: terminated, and the observation is the last measurement (_act_observe)
+        return observation, float(reward), not going, going and loop.at_end, self._info()
 
     def result(self) -> Result:
         """The episode so far as the Result `simulate` records (controller named "gymnasium agent");

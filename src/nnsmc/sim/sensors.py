@@ -100,8 +100,12 @@ class Sensor:
         """Back to the first sample, the noise seeded anew (by `seed`, when given, from now on)."""
         if seed is not None:
             self._seed = seed
-        self._rng = np.random.default_rng([self._seed, 0x5E45])
-        self._state: np.ndarray | None = None
+        self._rng: np.random.Generator | None = None     # made at the first draw (a reset is frequent in
+        self._state: np.ndarray | None = None            # the Gymnasium environment, a generator costs 25 us)
+
+    def _generator(self) -> np.random.Generator:
+        """The encoder noise's generator as seeded at the last reset."""
+        return np.random.default_rng([self._seed, 0x5E45])
 
     def filter_state(self, n_joints: int) -> np.ndarray:
         """The velocity estimator's state for n_joints (see _differentiate; zeros after a reset)."""
@@ -114,14 +118,13 @@ class Sensor:
         sample from a fresh reset (zeros without noise); for the compiled loops."""
         if self.config.mode != "encoder" or not self.noisy:
             return np.zeros((n_samples, n_joints))
-        self.reset()
-        noise = self._rng.normal(0.0, self.config.noise_counts, size=(n_samples, n_joints))
-        self.reset()
-        return noise
+        return self._generator().normal(0.0, self.config.noise_counts, size=(n_samples, n_joints))
 
     def _draw(self, n_joints: int) -> np.ndarray:
         if not self.noisy:
             return np.zeros(n_joints)
+        if self._rng is None:
+            self._rng = self._generator()
         return self._rng.normal(0.0, self.config.noise_counts, size=n_joints)
 
     def encoder(self, q_true: np.ndarray) -> np.ndarray:

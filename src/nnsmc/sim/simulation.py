@@ -231,8 +231,8 @@ class SampleLoop:
     At sample k, `sense()` puts the scheduled payload in force, records the true state, applies the
     stop rules and measures (`measurement()`); `act(tau_cmd)` records the command and the clipped
     torque and, unless k is the last sample, advances the plant to k + 1 and senses there (on the
-    analytic plant, all in one compiled call). Both say whether the run goes on; `message` says why it
-    stopped; `restart(seed)` begins again.
+    analytic plant, all in one compiled call, _act_analytic(k, tau_cmd, *acting), then `acted`). Both
+    say whether the run goes on; `message` says why it stopped; `restart(seed)` begins again.
     """
 
     def __init__(self, robot: Robot, scenario: Scenario, plant: Plant, sensor_config: SensorConfig, seed: int,
@@ -271,9 +271,9 @@ class SampleLoop:
         if not self._analytic:
             return
         plant = self.plant
-        self._acting = (plant.model, plant.x, plant.like, plant.substeps, self.run.external, *self._sensing)
+        self.acting = (plant.model, plant.x, plant.like, plant.substeps, self.run.external, *self._sensing)
         if self._act is None:
-            self._act = entry(_act_analytic, 0, np.zeros(self._shape), *self._acting)
+            self._act = entry(_act_analytic, 0, np.zeros(self._shape), *self.acting)
 
     def restart(self, seed: int) -> None:
         """Back to sample 0 (the next sense() is its) with the record's rows written so far NaN again,
@@ -301,6 +301,15 @@ class SampleLoop:
             self.plant.set_payload(self.run.payloads[self.run.plant_index[self.k]])
             self._bind_plant()
 
+    def acted(self, status: int, joint: int, tip_error_m: float) -> bool:
+        """act's bookkeeping after _act_analytic(k, tau_cmd, *acting) returned (status, joint, tip
+        error): k + 1 and its payload, unless the torque was non-finite; act's return value. For act,
+        and for a caller whose kernel calls _act_analytic (the Gymnasium step, which observes too)."""
+        if status != _loop.STATUS_NON_FINITE_TORQUE:
+            self.k += 1
+            self._set_payload()
+        return self._sensed(status, joint, tip_error_m)
+
     def _sensed(self, status: int, joint: int, tip_error_m: float) -> bool:
         """True when `status` lets the run go on past sample k; else False, with `message` set."""
         self.tip_error_m = tip_error_m
@@ -320,21 +329,12 @@ class SampleLoop:
         """Apply tau_cmd (n,) clipped to the motor limits over [t_k, t_k+1) and sense at k + 1; False
         when the run ends instead: a non-finite command at k (k stays), a stop rule at k + 1, or k the
         last sample (its command is only recorded)."""
-        tau_cmd = np.ascontiguousarray(tau_cmd, dtype=np.float64)
+        tau_cmd = np.ascontiguousarray(tau_cmd, dtype=np.float64)     # as _act_analytic's machine code needs
         if tau_cmd.shape != self._shape:
             raise ConfigError(f"the torque command must have shape {self._shape}, got {tau_cmd.shape}")
-        return self.act_unchecked(tau_cmd)
-
-    def act_unchecked(self, tau_cmd: np.ndarray) -> bool:
-        """act without its checks, for a caller that has made tau_cmd a C-contiguous float64 array of
-        shape (n,) (the Gymnasium step: it converts the action), as _act_analytic's machine code needs."""
         k = self.k
         if self._analytic and k != self._last:
-            status, joint, self.tip_error_m = self._act(k, tau_cmd, *self._acting)
-            if status != _loop.STATUS_NON_FINITE_TORQUE:
-                self.k = k + 1
-                self._set_payload()
-            return status == _loop.STATUS_COMPLETED or self._sensed(status, joint, self.tip_error_m)
+            return self.acted(*self._act(k, tau_cmd, *self.acting))
         status = _command(k, tau_cmd, self.run.record, self._constants)
         if status != _loop.STATUS_COMPLETED:
             return self._sensed(status, -1, math.nan)
