@@ -37,6 +37,7 @@ from . import _screen, state_file
 
 INPUTS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
 _F8 = np.dtype(np.float64)
+_empty = np.empty       # read once a step from module globals, not through numpy's module: 0.1 us here
 
 
 class Controller(ABC):
@@ -96,10 +97,11 @@ class Controller(ABC):
              qdd_ref: np.ndarray) -> np.ndarray:
         """Joint torque command (n,) N m for this sample: the law's, or the held torque if an input
         is not finite (_screen.py). ConfigError if an input is not n numbers."""
-        if self._entry is not None:     # the fastest path: one compiled call (docs/PERFORMANCE.md)
-            tau = np.empty(self._shape)
+        entry = self._entry
+        if entry is not None:     # the fastest path: one compiled call (docs/PERFORMANCE.md)
+            tau = _empty(self._shape)
             try:
-                if self._entry(self.mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
+                if entry(self.mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
                     return tau
             except TypeError:
                 pass
