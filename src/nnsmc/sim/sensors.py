@@ -100,8 +100,10 @@ class Sensor:
         """Back to the first sample, the noise seeded anew (by `seed`, when given, from now on)."""
         if seed is not None:
             self._seed = seed
-        self._rng: np.random.Generator | None = None     # made at the first draw (a reset is frequent in
-        self._state: np.ndarray | None = None            # the Gymnasium environment, a generator costs 25 us)
+        # the noise's generator is made at the first draw: the Gymnasium environment resets often, and
+        # a generator costs 25 us to make
+        self._rng: np.random.Generator | None = None
+        self._state: np.ndarray | None = None
 
     def _generator(self) -> np.random.Generator:
         """The encoder noise's generator as seeded at the last reset."""
