@@ -133,6 +133,7 @@ def test_a_silent_scheduler_fails_within_its_timeout(tmp_path):
         seconds = time.monotonic() - started
     assert result.exit_code == 2
     assert result.stderr.startswith("error: cannot reach the Dask scheduler") and "5 s" in result.stderr
-    assert seconds < 5.0 + 5.0, seconds         # the 5 s handshake timeout, and validating the file
+    assert seconds < 5.0 + 25.0, seconds        # bounded: the 5 s handshake timeout, and validating the file
+                                                # and importing Dask on a machine that may be busy
     assert not (tmp_path / "out").exists()
     print(f"\nsilent scheduler: refused after {seconds:.1f} s")

@@ -158,23 +158,43 @@ def test_both_links_carry_messages_in_order_and_time_out_empty():
 
 @pytest.mark.parametrize("spin", [False, True])
 @pytest.mark.parametrize("transport", ["udp", "shm"])
-def test_a_waiting_link_sleeps_or_spins_and_takes_the_message_when_it_comes(transport, spin):
-    """A waiting end leaves its CPU free; made with spin=True it polls, its CPU busy (rehearse --spin)."""
+def test_a_waiting_link_sleeps_or_spins_and_takes_the_message_when_it_comes(transport, spin, monkeypatch):
+    """A waiting end blocks in the kernel until its deadline (select, or the futex); made with spin=True
+    it never blocks and polls instead (rehearse --spin). Counted by calls, not by CPU time, which a
+    busy machine takes away."""
+    blocking = {"calls": 0}
     if transport == "udp":
+        from nnsmc.realtime import udp
+
         receiver = UdpLink(spin=spin)
         sender = UdpLink(peer=parse_address(receiver.address))
+        real_select = udp.select.select
+
+        def counted_select(*args):
+            blocking["calls"] += 1
+            return real_select(*args)
+
+        monkeypatch.setattr(udp.select, "select", counted_select)
     else:
+        from nnsmc.realtime.futex import Futex
+
         sender = ShmLink(capacity=protocol.size(protocol.KIND_MEASUREMENT, 3))
         receiver = ShmLink(sender.address, spin=spin)
+        real_wait = Futex.wait
+
+        def counted_wait(self, value, deadline_ns):
+            blocking["calls"] += 1
+            return real_wait(self, value, deadline_ns)
+
+        monkeypatch.setattr(Futex, "wait", counted_wait)
     buf = np.zeros(receiver.capacity, np.uint8)
-    cpu, wall = time.process_time(), now_ns()
+    wall = now_ns()
     assert receiver.receive_into(buf, now_ns() + 200_000_000) == 0
-    waited_s, cpu_s = (now_ns() - wall) / 1e9, time.process_time() - cpu
-    assert waited_s >= 0.2, waited_s
+    assert (now_ns() - wall) / 1e9 >= 0.2               # nothing came: it returned at its deadline, not before
     if spin:
-        assert cpu_s > 0.5 * waited_s, (waited_s, cpu_s)        # it polled
+        assert blocking["calls"] == 0, blocking           # it polled, never blocked
     else:
-        assert cpu_s < 0.25 * waited_s, (waited_s, cpu_s)       # it slept, it did not poll
+        assert 1 <= blocking["calls"] <= 3, blocking      # one wait to the deadline (a spurious wake-up or two)
     message = protocol.encode(protocol.Torque(4, 0, 0, 0, np.ones(3)))
     timer = threading.Timer(0.05, sender.send, (message,))
     timer.start()
