@@ -10,9 +10,12 @@ base; bodies fixed to the world are the base and carry no dynamics. MuJoCo place
 in its body; the link's frame is the body's frame moved to that point (axes unchanged), so the joint
 turns the link about its own origin. q is MuJoCo's qpos (a joint's `ref` is honoured).
 
-Refused, with a ConfigError naming the element: free and ball joints, a body on several joints (unless
-all are frozen), two moving branches, equality constraints (loops; a joint coupling such as a URDF
-<mimic> is accepted once every joint it couples is frozen), gravity not along -z, no joint left.
+Refused, with a ConfigError naming the file and the element: a file that is not UTF-8 or that MuJoCo
+or Pinocchio refuses (their messages and printed output in the error, none on the terminal), more
+than one root body (a link whose joint is missing), free and ball joints, a body on several joints
+(unless all are frozen), two moving branches, equality constraints (loops; a joint coupling such as a
+URDF <mimic> is accepted once every joint it couples is frozen), gravity not along -z, no joint left,
+more joints than a Robot holds.
 
 Conventions (docs/ROBOT.md):
 - torque limit: the tightest of the joint's actuatorfrcrange (URDF <limit effort> arrives as this),
@@ -27,8 +30,8 @@ Conventions (docs/ROBOT.md):
 - URDF: MuJoCo's fusing of static bodies is turned off (compiler fusestatic), so links behind fixed
   joints keep their names and can be the tip; all geometry (visual and collision meshes) is dropped
   before compiling: the dynamics need only the <inertial> elements, and missing meshes do not matter.
-- the check: verify_against_engines; Pinocchio is skipped (with an NnsmcWarning saying why) where it
-  cannot read the file or its model lacks one of the joints (e.g. a body on several joints).
+- the check: verify_against_engines; Pinocchio is skipped (with an NnsmcWarning saying why) where its
+  model lacks one of the joints (e.g. a body on several joints).
 """
 
 from __future__ import annotations
@@ -37,12 +40,13 @@ import hashlib
 import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
 
 from .dynamics import bias_torque, gravity_torque, mass_matrix
+from .._engine_output import captured
 from .._validation import finite_float
 from ..errors import ConfigError, NnsmcWarning
 from .robot import PRISMATIC, REVOLUTE, Joint, RigidBody, Robot
@@ -106,12 +110,34 @@ def _source_path(source: str | Path) -> Path:
                           f"path to an MJCF (.xml) or URDF (.urdf) file")
     if not path.is_file():
         raise ConfigError(f"robot file {str(path)!r} does not exist")
+    try:
+        path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path.name}: not UTF-8 text (byte {error.start} is "
+                          f"{error.object[error.start]:#04x}); a robot file is UTF-8 XML") from None
     return path
+
+
+def _engine_read(path: Path, engine: str, read: Callable[[], Any]) -> Any:
+    """read()'s model, the engine's printed output caught: ConfigError naming the file, with the
+    engine's message and what it printed, if the engine refuses it; an NnsmcWarning with what it
+    printed if it reads it."""
+    with captured() as printed:
+        try:
+            model, failure = read(), None
+        except (ValueError, RuntimeError) as error:     # MuJoCo's and Pinocchio's refusals
+            model, failure = None, " ".join(str(error).split())
+    if failure is not None:
+        said = f" (it printed: {printed.brief()})" if printed.text and printed.text not in failure else ""
+        raise ConfigError(f"{path.name}: {engine} cannot read it: {failure}{said}")
+    if printed.text:
+        warnings.warn(NnsmcWarning(f"{path.name}: {engine} printed: {printed.brief()}"), stacklevel=4)
+    return model
 
 
 def compile_file(path: Path) -> mujoco.MjModel:
     """MuJoCo's model of the file (URDF: static bodies kept apart, geometry dropped)."""
-    try:
+    def read() -> mujoco.MjModel:
         spec = mujoco.MjSpec.from_file(str(path))
         if path.suffix.lower() == ".urdf":
             spec.compiler.fusestatic = False
@@ -120,9 +146,15 @@ def compile_file(path: Path) -> mujoco.MjModel:
             for mesh in list(spec.meshes):
                 spec.delete(mesh)
         return spec.compile()
-    except ValueError as error:
-        message = " ".join(str(error).split())
-        raise ConfigError(f"{path.name}: MuJoCo cannot read it: {message}") from None
+    return _engine_read(path, "MuJoCo", read)
+
+
+def pinocchio_model(path: Path):
+    """Pinocchio's model of the file, built by its own parser (urdfdom for a URDF)."""
+    import pinocchio as pin
+
+    build = pin.buildModelFromUrdf if path.suffix.lower() == ".urdf" else pin.buildModelFromMJCF
+    return _engine_read(path, "Pinocchio", lambda: build(str(path)))
 
 
 def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, i: int, fallback: str) -> str:
@@ -138,8 +170,14 @@ def _joint_name(model: mujoco.MjModel, j: int) -> str:
 
 
 def _refuse_unsupported(model: mujoco.MjModel, path: Path, freeze: Mapping[str, float]) -> None:
-    """Floating bases, ball joints, bodies with several joints and equality constraints (closed loops,
-    or couplings such as a URDF <mimic> unless every joint they couple is frozen)."""
+    """Several root bodies (a link whose joint is missing), floating bases, ball joints, bodies with
+    several joints and equality constraints (closed loops, or couplings such as a URDF <mimic> unless
+    every joint they couple is frozen)."""
+    roots = [_body(model, b) for b in range(1, model.nbody) if model.body_parentid[b] == 0]
+    if len(roots) > 1:
+        raise ConfigError(f"{path.name}: {len(roots)} root links {roots} (bodies on the world); a robot file "
+                          f"describes one serial chain from one base: is a joint missing, or a link attached "
+                          f"to nothing?")
     for j in range(model.njnt):
         if int(model.jnt_type[j]) in _REFUSED:
             raise ConfigError(f"{path.name}: joint {_joint_name(model, j)!r} of body "
@@ -267,12 +305,7 @@ def _speed_limits(model: mujoco.MjModel, path: Path) -> dict[int, float]:
         return {j: float(v) for j, v in enumerate(data)}
     if path.suffix.lower() != ".urdf":
         return {}
-    import pinocchio as pin
-
-    try:
-        pin_model = pin.buildModelFromUrdf(str(path))
-    except Exception:  # noqa: BLE001 - Pinocchio raises bare RuntimeErrors: then the defaults apply
-        return {}
+    pin_model = pinocchio_model(path)
     limits = {}
     for j in range(model.njnt):
         i = pin_model.getJointId(_joint_name(model, j))
@@ -373,9 +406,12 @@ def load_robot(source: str | Path, *, tip: str | None = None, freeze: Mapping[st
     _refuse_unsupported(model, path, frozen)
     chain = _chain(model, path, frozen)
     tip_m = tuple(_tip(model, path, chain, tip))
-    robot = Robot(links=_links(model, path, chain), joints=_joints(model, path, chain), tip_m=tip_m,
-                  gravity_m_s2=_gravity(model, path),
-                  name=path.stem, source=hashlib.sha256(path.read_bytes()).hexdigest())
+    links, joints, gravity = _links(model, path, chain), _joints(model, path, chain), _gravity(model, path)
+    try:
+        robot = Robot(links=links, joints=joints, tip_m=tip_m, gravity_m_s2=gravity,
+                      name=path.stem, source=hashlib.sha256(path.read_bytes()).hexdigest())
+    except ConfigError as error:
+        raise ConfigError(f"{path.name}: {error}") from None
     if check:
         verify_against_engines(robot, path, freeze=frozen)
     return robot
@@ -409,15 +445,12 @@ def _mujoco_engine(model: mujoco.MjModel, names: tuple[str, ...], freeze: Mappin
 
 def _pinocchio_engine(path: Path, robot: Robot, freeze: Mapping[str, float],
                       gravity: np.ndarray) -> _Engine | str:
-    """The same by Pinocchio built from the file itself, or the reason it cannot be built. The
-    armature is set from the robot (Pinocchio's parsers differ on it): this engine checks the
+    """The same by Pinocchio built from the file itself, or the reason it cannot check the robot (its
+    model lacks one of the joints, e.g. a body on several frozen joints). The armature is set from the robot (Pinocchio's parsers differ on it): this engine checks the
     rigid-body model, MuJoCo's checks the armature."""
     import pinocchio as pin
 
-    try:
-        model = (pin.buildModelFromUrdf if path.suffix.lower() == ".urdf" else pin.buildModelFromMJCF)(str(path))
-    except Exception as error:  # noqa: BLE001 - Pinocchio raises bare RuntimeErrors, reported as the reason
-        return f"Pinocchio cannot read {path.name}: {' '.join(str(error).split())}"
+    model = pinocchio_model(path)
     ids = {n: model.getJointId(n) for n in (*robot.joint_names, *freeze)}
     missing = [n for n, i in ids.items() if i >= model.njoints or model.joints[i].nv != 1]
     if missing:
@@ -456,7 +489,8 @@ def verify_against_engines(robot: Robot, path: str | Path, *, freeze: Mapping[st
 
     A row i fails when |ours_i - theirs_i| > rtol |theirs| + CHECK_ATOL (norms over the whole
     quantity): ConfigError naming the quantity, the joint, the engine and the state. An engine that
-    cannot read the file is skipped with an NnsmcWarning giving the reason. Returns the largest
+    refuses the file is a ConfigError naming it; Pinocchio is skipped, with an NnsmcWarning giving
+    the reason, where its model lacks one of the robot's joints. Returns the largest
     relative difference by "engine quantity" (e.g. "Pinocchio M(q)").
     """
     path = _source_path(path)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from .. import _engine_output  # noqa: F401 - MuJoCo's warnings (a run going unstable) write no MUJOCO_LOG.TXT
 from .robot import PRISMATIC, Robot
 
 
