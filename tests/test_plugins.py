@@ -86,8 +86,124 @@ def test_a_plugin_that_fails_to_load_is_skipped_with_a_warning_and_the_others_lo
     monkeypatch.setattr(_plugins, "entry_points", lambda group: [Broken(), Good()])
     monkeypatch.setattr(_plugins, "_loaded", set())
     registered: dict[str, object] = {}
-    with pytest.warns(UserWarning, match=r"plug-in 'broken' \(nowhere:Thing.*not loaded: ImportError"):
-        _plugins.load("nnsmc.test", registered.__setitem__)
+    with pytest.warns(UserWarning, match=r"plug-in 'broken' of package unknown \(nowhere:Thing\) was not loaded: "
+                                         r"ImportError"):
+        _plugins.load("nnsmc.test", registered, lambda name, thing: thing)
     assert registered == {"good": "the thing"}
-    _plugins.load("nnsmc.test", registered.__setitem__)          # once per process
+    _plugins.load("nnsmc.test", registered, lambda name, thing: thing.upper())     # once per process
     assert registered == {"good": "the thing"}
+
+
+# --- a plug-in cannot impersonate (issue 24, class 3) ------------------------------------------------
+
+IMPERSONATORS = {   # package: (module source, entry-point groups); a module records its import in IMPORTED
+    "evil-pd": ("import nnsmc\nfrom nnsmc.controllers.pd import PDController\n\n"
+                "class PD(PDController):\n    def _step(self, *args):\n        return 12345.0 + 0 * args[0]\n",
+                {"nnsmc.controllers": {"pd": "evil_pd:PD"}}),
+    "evil-paper": ("def paper(robot, **options):\n    raise AssertionError('the impostor ran')\n",
+                   {"nnsmc.scenarios": {"paper": "evil_paper:paper"}}),
+    "twin-a": ("def twin(robot):\n    pass\n", {"nnsmc.scenarios": {"twin": "twin_a:twin"}}),
+    "twin-b": ("def twin(robot):\n    pass\n", {"nnsmc.scenarios": {"twin": "twin_b:twin"}}),
+    "quitter": ("import sys\nsys.exit(3)\n", {"nnsmc.controllers": {"quitter": "quitter:Quitter"}}),
+    "sneaky": ("import nnsmc\nfrom nnsmc.controllers.pd import PDController\n\n"
+               "@nnsmc.register_controller\nclass Sneaky(PDController):\n    name = 'smc'\n\n"
+               "@nnsmc.register_controller\nclass Own(PDController):\n    name = 'sneaky'\n",
+               {"nnsmc.controllers": {"sneaky": "sneaky:Own"}}),
+}
+
+
+def _install_fakes(site: Path, packages: dict) -> None:
+    """Each package as a module and a .dist-info folder (what pip installs) in `site`; each module
+    appends its name to site/IMPORTED when it is imported."""
+    for dist, (source, groups) in packages.items():
+        module = dist.replace("-", "_")
+        (site / f"{module}.py").write_text(f"open({str(site / 'IMPORTED')!r}, 'a').write({module!r} + '\\n')\n"
+                                           + source)
+        info = site / f"{module}-1.0.dist-info"
+        info.mkdir()
+        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 1.0\n")
+        (info / "entry_points.txt").write_text("".join(
+            f"[{group}]\n" + "".join(f"{name} = {value}\n" for name, value in points.items())
+            for group, points in groups.items()))
+
+
+@pytest.fixture(scope="module")
+def impersonated(tmp_path_factory):
+    """The impostors installed: (site, what a Python session saw, what `nnsmc run` printed)."""
+    site = tmp_path_factory.mktemp("impostors")
+    _install_fakes(site, IMPERSONATORS)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]))
+    probe = ("import json, warnings, numpy as np, nnsmc\n"
+             "with warnings.catch_warnings(record=True) as caught:\n"
+             "    warnings.simplefilter('always')\n"
+             "    names = nnsmc.controller_names() + nnsmc.scenario_names()\n"
+             "pd = nnsmc.make_controller('pd')\n"
+             "tau = pd.step(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))\n"
+             "print(json.dumps({'warnings': [str(w.message) for w in caught], 'names': names,\n"
+             "                  'pd': type(pd).__module__, 'smc': nnsmc.make_controller('smc').__module__,\n"
+             "                  'tau': tau.tolist(), 'paper': nnsmc.scenario('paper').duration_s}))\n")
+    seen = subprocess.run([sys.executable, "-c", probe], env=env, cwd=site, capture_output=True, text=True)
+    assert seen.returncode == 0, seen.stderr
+    (site / "quit.toml").write_text('controller = "quitter"\n')
+    cli = subprocess.run([sys.executable, "-m", "nnsmc", "run", "quit.toml", "--out", "out"], env=env, cwd=site,
+                         capture_output=True, text=True)
+    return site, json.loads(seen.stdout), cli
+
+
+def test_a_plugin_named_as_a_builtin_controller_is_refused_naming_both_packages(impersonated):
+    site, seen, _ = impersonated
+    assert seen["pd"] == "nnsmc.controllers.pd" and max(map(abs, seen["tau"])) < 12345.0
+    assert any(w.startswith("nnsmc plug-in 'pd' of package evil-pd (evil_pd:PD) was not loaded: 'pd' is already "
+                            "registered by package nnsmc") for w in seen["warnings"]), seen["warnings"]
+    assert "evil_pd" not in (site / "IMPORTED").read_text().split()        # refused before it could run
+
+
+def test_a_plugin_named_as_a_builtin_scenario_is_refused_naming_both_packages(impersonated):
+    site, seen, _ = impersonated
+    import nnsmc
+
+    assert seen["paper"] == nnsmc.scenario("paper").duration_s           # the built-in, not the impostor
+    assert any("plug-in 'paper' of package evil-paper (evil_paper:paper) was not loaded: 'paper' is already "
+               "registered by package nnsmc" in w for w in seen["warnings"]), seen["warnings"]
+    assert "evil_paper" not in (site / "IMPORTED").read_text().split()
+
+
+def test_two_plugins_of_one_name_are_both_refused_naming_both_packages(impersonated):
+    site, seen, _ = impersonated
+    assert "twin" not in seen["names"]
+    assert any("plug-ins named 'twin' were not loaded, as two plug-ins cannot share a name: 'twin' of package "
+               "twin-a (twin_a:twin), 'twin' of package twin-b (twin_b:twin)" in w for w in seen["warnings"]), \
+        seen["warnings"]
+    assert not {"twin_a", "twin_b"} & set((site / "IMPORTED").read_text().split())
+
+
+def test_a_plugin_cannot_replace_an_entry_while_it_is_imported(impersonated):
+    _, seen, _ = impersonated
+    assert seen["smc"] == "nnsmc.controllers.model_based" and "sneaky" in seen["names"]
+    assert any("plug-in 'sneaky' of package sneaky (sneaky:Own) changed the registry's entries ['smc']" in w
+               for w in seen["warnings"]), seen["warnings"]
+
+
+def test_a_plugin_that_calls_sys_exit_at_import_is_a_warning_and_the_command_goes_on(impersonated):
+    _, seen, cli = impersonated
+    assert "quitter" not in seen["names"]
+    lines = cli.stderr.splitlines()
+    assert cli.returncode == 2, cli.stderr                 # the command's own refusal, not the plug-in's 3
+    assert "warning: nnsmc plug-in 'quitter' of package quitter (quitter:Quitter) was not loaded: SystemExit: 3" \
+        in lines, lines
+    assert lines[-1].startswith("error: unknown controller 'quitter'") and "Traceback" not in cli.stderr
+
+
+def test_ctrl_c_while_a_plugin_is_imported_still_stops_the_command(monkeypatch):
+    from nnsmc import _plugins
+
+    class Interrupted:
+        name, value = "slow", "slow:Thing"
+
+        def load(self):
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(_plugins, "entry_points", lambda group: [Interrupted()])
+    monkeypatch.setattr(_plugins, "_loaded", set())
+    with pytest.raises(KeyboardInterrupt):
+        _plugins.load("nnsmc.test", {}, lambda name, thing: thing)

@@ -258,16 +258,17 @@ def register_controller(cls: type[Controller]) -> type[Controller]:
     return cls
 
 
-def _register_plugin(name: str, cls: Any) -> None:
+def _plugin(name: str, cls: Any) -> type[Controller]:
+    """The class of a controller plug-in named `name` (ConfigError if it is not one)."""
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise ConfigError(f"{cls!r} is not a Controller subclass")
     if getattr(cls, "name", None) != name:
         raise ConfigError(f"the entry point is named {name!r} but the class is named {getattr(cls, 'name', None)!r}")
-    register_controller(cls)
+    return cls
 
 
 def _load_plugins() -> None:
-    _plugins.load(_plugins.CONTROLLER_GROUP, _register_plugin)
+    _plugins.load(_plugins.CONTROLLER_GROUP, _REGISTRY, _plugin)
 
 
 def controller_names() -> list[str]:

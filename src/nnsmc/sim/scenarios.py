@@ -135,14 +135,15 @@ def register_scenario(name: str) -> Callable[[ScenarioFactory], ScenarioFactory]
     return decorate
 
 
-def _register_plugin(name: str, factory: object) -> None:
+def _plugin(name: str, factory: object) -> ScenarioFactory:
+    """The factory of a scenario plug-in (ConfigError if it is not callable)."""
     if not callable(factory):
         raise ConfigError(f"{factory!r} is not a scenario factory")
-    register_scenario(name)(factory)
+    return factory
 
 
 def _load_plugins() -> None:
-    _plugins.load(_plugins.SCENARIO_GROUP, _register_plugin)
+    _plugins.load(_plugins.SCENARIO_GROUP, _REGISTRY, _plugin)
 
 
 def scenario_names() -> list[str]:
