@@ -291,15 +291,19 @@ def _paper(robot: Robot, *, start_rad: JointValues | None = None, goal_rad: Join
     )
 
 
+CIRCLE_RADII_M = (0.1, 0.05, 0.025)     # the default circle: the first radius the arm reaches all round
+
+
 @register_scenario("circle")
-def _circle(robot: Robot, *, radius_m: float = 0.1, period_s: float = 2.0, laps: float = 2.0,
+def _circle(robot: Robot, *, radius_m: float | None = None, period_s: float = 2.0, laps: float = 2.0,
             centre_q_rad: JointValues | None = None,
             payload_kg: float = 0.0, duration_s: float = 7.0, sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """Tracking: the tip follows a vertical circle of radius_m, centred on the tip at joint angles
     centre_q_rad (default (1, 1, 1.5) rad on the PUMA-like arms, the goal of reference_poses on any
     other, where the inverse kinematics starts from it), in the vertical plane through the base z
     axis and that centre, from rest, for `laps` turns of period_s, with a constant tip payload (0 by
-    default)."""
+    default). The default radius is the first of CIRCLE_RADII_M that the arm reaches all round (0.1 m
+    on every built-in arm but the Pelican, whose reference pose is 64 mm inside its reach: 0.05 m)."""
     default_centre = np.array([1.0, 1.0, 1.5]) if robot.geometry is not None else reference_poses(robot)[1]
     q_c = _joint_values(robot, "centre_q_rad", centre_q_rad, default_centre)
     from ..model.kinematics import tip_position
@@ -310,8 +314,19 @@ def _circle(robot: Robot, *, radius_m: float = 0.1, period_s: float = 2.0, laps:
         raise ConfigError(f"the circle's centre {centre.tolist()} lies on the base z axis: choose centre_q_rad "
                           f"so that the tip is off the axis")
     radial = np.array([centre[0], centre[1], 0.0]) / horizontal
-    circle = TipCircle(robot, as_tuple(centre), radius_m, u=as_tuple(radial), v=(0.0, 0.0, 1.0),
-                       period_s=period_s, laps=laps, seed_q_rad=as_tuple(q_c))
+    radii = CIRCLE_RADII_M if radius_m is None else (radius_m,)
+    for i, radius in enumerate(radii):
+        try:
+            circle = TipCircle(robot, as_tuple(centre), radius, u=as_tuple(radial), v=(0.0, 0.0, 1.0),
+                               period_s=period_s, laps=laps, seed_q_rad=as_tuple(q_c))
+            break
+        except ConfigError as exc:
+            if i == len(radii) - 1:
+                if radius_m is not None:
+                    raise
+                raise ConfigError(f"the arm reaches no circle of the default radii {list(CIRCLE_RADII_M)} m "
+                                  f"around the tip at centre_q_rad = {q_c.tolist()} ({exc}): choose "
+                                  f"centre_q_rad or radius_m") from None
     return Scenario(name="circle", duration_s=duration_s, trajectory=circle,
                     initial_payload=Payload(payload_kg), sample_time_s=sample_time_s)
 
