@@ -23,6 +23,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from .._atomic import replacing
 from .result import Result
 
 def joint_label(result: Result, j: int) -> str:
@@ -250,7 +251,8 @@ def save_figure(fig: Figure, path: str | Path, style: FigureStyle = FigureStyle(
     """Write `fig` to `path` in the style's format and resolution and release it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=style.dpi, format=style.format)
+    with replacing(path, "wb") as file:
+        fig.savefig(file, dpi=style.dpi, format=style.format)
     if "matplotlib.pyplot" in sys.modules:
         sys.modules["matplotlib.pyplot"].close(fig)   # a no-op for a bare Figure
     return path

@@ -20,6 +20,8 @@ from typing import Any
 
 import markdown
 
+from .._atomic import write_file
+
 PAGE = "report.html"
 VERSIONED = ("nnsmc", "numpy", "numba", "matplotlib", "mujoco", "pandas")
 MEDIA_TYPES = {".png": "image/png", ".svg": "image/svg+xml"}
@@ -77,5 +79,4 @@ def write_report_page(out: Path, *, title: str, reports: Sequence[Path], figures
             f"<title>{html.escape(title)}</title><style>{STYLE}</style></head>\n<body>\n"
             + "\n".join(body) + "\n</body></html>\n")
     path = out / PAGE
-    path.write_text(page, encoding="utf-8")
-    return path
+    return write_file(path, page)

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from .._atomic import replacing
 from ..errors import ConfigError
 
 COMPONENTS = {"q_ref": "joint", "qd_ref": "joint", "qdd_ref": "joint", "q": "joint", "qd": "joint",
@@ -131,7 +132,8 @@ class Result:
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {name: getattr(self, name) for name in SERIES}
         meta = dict(self.meta, format_version=FORMAT_VERSION)
-        np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
+        with replacing(path, "wb") as file:
+            np.savez_compressed(file, meta=np.array(json.dumps(meta)), **arrays)
         return path
 
     @classmethod

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._atomic import replacing
+
 TIMESTAMPS = ("t_target_ns", "t_sample_ns", "t_sent_ns", "t_reply_ns", "ctrl_received_ns", "ctrl_sent_ns")
 
 
@@ -50,7 +52,8 @@ class PeriodLog:
         return np.diff(self.t_sample_ns)
 
     def save(self, path: Path) -> Path:
-        np.savez_compressed(path, **{f.name: getattr(self, f.name) for f in fields(self)})
+        with replacing(path, "wb") as file:
+            np.savez_compressed(file, **{f.name: getattr(self, f.name) for f in fields(self)})
         return path
 
     @classmethod

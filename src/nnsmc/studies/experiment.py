@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..analysis import metrics
+from .._atomic import write_file
 from .._validation import integer, positive_float, read_toml, reject_unknown
 from ..controllers import controller_names, controller_options, make_controller
 from ..errors import ConfigError
@@ -258,8 +259,7 @@ def json_safe(value: Any) -> Any:
 
 def write_json(path: Path, data: Any) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
-    return path
+    return write_file(path, json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
 
 
 def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
@@ -301,7 +301,7 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
             write_json(out / "summary.json", summary)   # after every run: nothing finished is lost
             figures.write(out, f"{name}_tip_error", plot_tip_error, result)
             figures.write(out, f"{name}_joints", plot_joints, result, torque_limits_Nm=prep.robot.torque_limits_Nm)
-        (out / "summary.md").write_text(summary_markdown(summary))
+        write_file(out / "summary.md", summary_markdown(summary))
         if len(results) > 1:
             figures.write(out, "all_tip_error", plot_tip_error_multiples, results)
     write_report_page(out, title=f"nnsmc: scenario {summary['scenario']}, plant {summary['plant']}",
@@ -471,7 +471,7 @@ def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, An
     for scen, configs in configs_by_scenario.items():
         label = None if progress is None else (lambda name, k, n, _scen=scen: progress(f"{_scen}/{name}", k, n))
         summaries[scen] = run_experiments(configs, out / scen, progress=label, style=style)
-    (out / "compare.md").write_text(compare_markdown(summaries, plant))
+    write_file(out / "compare.md", compare_markdown(summaries, plant))
     write_report_page(out, title=f"nnsmc: controller comparison, plant {plant.get('name', 'analytic')}",
                       reports=[out / "compare.md", *(out / scen / "summary.md" for scen in summaries)],
                       figures=[path for scen in summaries for path in sorted((out / scen).glob(f"*tip_error.{style.format}"))],

@@ -36,6 +36,7 @@ from typing import Any, Union
 
 import numpy as np
 
+from .._atomic import write_file
 from .._validation import integer
 from ..controllers import make_controller
 from ..errors import ConfigError
@@ -366,7 +367,7 @@ def report(results: Sequence[TuningResult], procedure: Procedure) -> str:
 def write_results(out: Path, results: Sequence[TuningResult], procedure: Procedure) -> str:
     """tuning.md (the report, also returned) and tuning.json (every result) in out."""
     text = report(results, procedure)
-    (out / "tuning.md").write_text(text)
+    write_file(out / "tuning.md", text)
     write_json(out / "tuning.json", {"procedure": asdict(procedure),
                                      "controllers": {r.controller: r.as_dict() for r in results}})
     return text

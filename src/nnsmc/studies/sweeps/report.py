@@ -13,6 +13,7 @@ import pandas as pd
 
 from matplotlib.figure import Figure
 
+from ..._atomic import write_file
 from ...analysis.metrics import SETTLING_TOLERANCE_M
 from ...analysis.paper import MISSING_DECADES
 from ...analysis.plotting import FigureQueue, FigureStyle, axes_grid
@@ -215,7 +216,7 @@ def write_report(frame: pd.DataFrame, axes: list[str], out: Path, title: str, *,
     `log` on a log scale); returns the Markdown report's path."""
     frame = with_derived(frame)
     path = out / "report.md"
-    path.write_text(report_markdown(frame, axes, title))
+    write_file(path, report_markdown(frame, axes, title))
     with FigureQueue(style) as figures:
         figures.write(out, "distributions", plot_distributions, frame)
         for axis in numeric_axes(frame, axes):

@@ -19,6 +19,7 @@ from typing import Any
 
 import pandas as pd
 
+from ..._atomic import naming, replacing, write_file
 from ..._extras import require
 from ...errors import ConfigError, NnsmcWarning
 from .spec import Sweep
@@ -37,7 +38,7 @@ class SweepStore:
                 raise ConfigError(f"{out} holds the results of another sweep plan; choose another --out")
         else:
             out.mkdir(parents=True, exist_ok=True)
-            _write_atomic(plan_path, json.dumps(plan, indent=2) + "\n")
+            write_file(plan_path, json.dumps(plan, indent=2) + "\n")
         if self.rows_path.exists():
             _drop_cut_line(self.rows_path)
 
@@ -61,7 +62,7 @@ class SweepStore:
         return rows
 
     def append(self, row: dict[str, Any]) -> None:
-        with self.rows_path.open("ab") as f:
+        with naming(self.rows_path), self.rows_path.open("ab") as f:
             f.write((json.dumps(row, allow_nan=True) + "\n").encode())
             f.flush()
             os.fsync(f.fileno())
@@ -82,17 +83,10 @@ class SweepStore:
     def write_tables(self, frame: pd.DataFrame | None = None) -> pd.DataFrame:
         """Write sweep.parquet and sweep.csv atomically from `frame` (default: table()); returns it."""
         frame = self.table() if frame is None else frame
-        tmp = self.out / ".sweep.parquet.tmp"
-        frame.to_parquet(tmp, index=False)
-        os.replace(tmp, self.out / "sweep.parquet")
-        _write_atomic(self.out / "sweep.csv", frame.to_csv(index=False))
+        with replacing(self.out / "sweep.parquet", "wb") as file:
+            frame.to_parquet(file, index=False)
+        write_file(self.out / "sweep.csv", frame.to_csv(index=False))
         return frame
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def _drop_cut_line(path: Path) -> None:
