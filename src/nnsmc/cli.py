@@ -79,7 +79,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 @click.group(cls=_Group)
 @click.version_option(package_name="nnsmc")
 def main() -> None:
-    """Neural-network sliding-mode control of a simulated direct-drive PUMA-like arm."""
+    """Neural-network sliding-mode control of robot manipulators, simulated: the paper's arm or any serial arm."""
 
 
 @main.command()
