@@ -8,6 +8,7 @@ import os
 import tomllib
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -45,6 +46,14 @@ def integer(name: str, value: object, *, low: int, high: int = INT64_MAX) -> int
     if value > high:
         raise ConfigError(f"{name} must be at most {high}, got {value!r}")
     return int(value)
+
+
+def typed(name: str, value: object, kind: type | tuple[type, ...], what: str) -> Any:
+    """Return `value` if it is a `kind` and not a bool (unless bool is the kind); else ConfigError
+    "{name} must be {what}"."""
+    if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
+        raise ConfigError(f"{name} must be {what}, got {value!r}")
+    return value
 
 
 def reject_unknown(kind: str, given: Iterable[str], allowed: Iterable[str], where: str = "") -> None:

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .._atomic import replacing
+from .._archive import Archive, Member
 from ..errors import ConfigError
 
 COMPONENTS = {"q_ref": "joint", "qd_ref": "joint", "qdd_ref": "joint", "q": "joint", "qd": "joint",
@@ -143,31 +144,25 @@ class Result:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"no result file at {path}")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                missing = [n for n in SERIES + ("meta",) if n not in data.files]
-                if missing:
-                    raise ConfigError(f"{path} is not an nnsmc result: missing {missing}")
-                arrays = {name: data[name] for name in SERIES}
-                meta = json.loads(str(data["meta"]))
-        except ConfigError:
-            raise
-        except Exception as exc:  # noqa: BLE001 - zipfile, zlib and NumPy raise a dozen kinds on damaged files
-            raise ConfigError(f"{path} is not a readable nnsmc result: {type(exc).__name__}: {exc}") from None
-        _check_loaded(path, arrays, meta)
-        return cls(**arrays, meta=meta)
+        with Archive(path, "nnsmc result") as archive:
+            missing = [n for n in SERIES + ("meta",) if n not in archive.names]
+            if missing:
+                raise ConfigError(f"{path} is not an nnsmc result: missing {missing}")
+            meta = archive.json("meta")
+            _check_loaded(path, {name: archive.member(name) for name in SERIES}, meta)
+            return cls(**archive.read(SERIES), meta=meta)
 
 
-def _check_loaded(path: Path, arrays: dict[str, np.ndarray], meta: Any) -> None:
-    """The format version, and every series: real numbers, N samples along axis 0, 3 columns where
-    the joints or the tip's coordinates are."""
+def _check_loaded(path: Path, arrays: dict[str, Member], meta: Any) -> None:
+    """The format version, and every series as its header declares it (before it is read): real
+    numbers, N samples along axis 0, 3 columns where the joints or the tip's coordinates are."""
     if not isinstance(meta, dict):
         raise ConfigError(f"{path}: its metadata is not a JSON object")
     version = meta.get("format_version")
     if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= FORMAT_VERSION:
         raise ConfigError(f"{path} has format_version {version!r}; this nnsmc reads versions 1 to {FORMAT_VERSION}"
                           f" (a newer file needs a newer nnsmc)")
-    n = arrays["t"].shape[0] if arrays["t"].ndim == 1 else -1
+    n = arrays["t"].shape[0] if len(arrays["t"].shape) == 1 else -1
     for name, values in arrays.items():
         expected = (n,) if name in SCALAR_SERIES else (n, 3)
         if values.shape != expected or values.dtype.kind not in "iuf":

@@ -169,9 +169,8 @@ class Controller(ABC):
         and state_options): the next step is the one the saver would have made. reset() then keeps
         the learned arrays (a warm start) and clears the rest. ConfigError for a mismatched file."""
         self._require_learned("load")
-        meta, arrays = state_file.read(path)
-        state_file.check(path, meta, arrays, self._state_meta(), self.state_options,
-                         {name: values.shape for name, values in self.state_dict().items()})
+        arrays = state_file.read(path, self._state_meta(), self.state_options,
+                                 {name: values.shape for name, values in self.state_dict().items()})
         for name, target in self._state_arrays().items():
             target[...] = arrays[name]
         self._held[:] = arrays[state_file.HELD]

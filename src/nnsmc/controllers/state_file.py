@@ -7,9 +7,11 @@ An .npz archive, nothing pickled (docs/CONTROLLERS.md, "Saving and restoring a l
     <name>     float64, one array per entry of the controller's state (its weights and filters)
     held       (n + 1,) the last torque returned [N m], then the number of samples rejected (_screen.py)
 
-A load is refused (ConfigError) unless the file is of this format and its controller name, joint
-count, the options that give the arrays their meaning (the controller's `state_options`), and the
-names and shapes of its arrays match the controller loading it, and every value is finite.
+A load is refused (ConfigError naming the file) unless the file is of this format, every meta field
+of its type, its controller name, joint count, the options that give the arrays their meaning (the
+controller's `state_options`), and the names and shapes of its arrays match the controller loading
+it (all judged before an array is read), every value is finite and the count of rejected samples is
+a non-negative integer.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from .._archive import Archive
+from .._validation import integer, positive_float, typed
 from ..errors import ConfigError
 
 FORMAT = "nnsmc-controller-state"
@@ -42,48 +46,68 @@ def write(path: str | Path, meta: Mapping[str, Any], arrays: Mapping[str, np.nda
     return path
 
 
-def read(path: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """(meta, arrays) of a file written by `write`; ConfigError naming the file if it is not one."""
+def read(path: str | Path, expected_meta: Mapping[str, Any], state_options: tuple[str, ...],
+         expected_shapes: Mapping[str, tuple[int, ...]]) -> dict[str, np.ndarray]:
+    """The arrays of the state file at `path` for the controller loading it (expected_meta as `write`
+    gets it, its state_options, the shapes of its arrays, `held` included); ConfigError naming the
+    file and the first difference. The meta and the arrays' shapes and types are checked from the
+    archive's directory and headers before an array is read (_archive.py)."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"no controller state file at {path}")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {name: data[name] for name in data.files}
-        meta = json.loads(str(arrays.pop("meta")))
-    except Exception as exc:  # noqa: BLE001 - zipfile, zlib, json and NumPy raise many kinds on a damaged file
-        raise ConfigError(f"{path} is not a readable nnsmc controller state: {type(exc).__name__}: {exc}") from None
+    with Archive(path, "nnsmc controller state") as archive:
+        if "meta" not in archive.names:
+            raise ConfigError(f"{path} is not an nnsmc controller state file")
+        meta = _checked_meta(path, archive.json("meta"))
+        _check_meta(path, meta, expected_meta, state_options)
+        if archive.names != {"meta", *expected_shapes}:
+            raise ConfigError(f"{path} holds the arrays {sorted(archive.names - {'meta'})}; controller "
+                              f"{expected_meta['controller']['name']!r} has {sorted(expected_shapes)}")
+        for name, shape in expected_shapes.items():
+            member = archive.member(name)
+            if member.shape != shape or member.dtype != np.float64:
+                raise ConfigError(f"{path}: array {name} has shape {member.shape} and type {member.dtype}, "
+                                  f"expected float64 of shape {shape}")
+        arrays = archive.read(expected_shapes)
+    for name, values in arrays.items():
+        if not np.isfinite(values).all():
+            raise ConfigError(f"{path}: array {name} holds non-finite values")
+    rejected = arrays[HELD][-1]
+    if rejected < 0 or rejected != np.floor(rejected):
+        raise ConfigError(f"{path}: the last entry of {HELD}, the count of rejected samples, must be a "
+                          f"non-negative integer, got {rejected}")
+    return arrays
+
+
+def _checked_meta(path: Path, meta: Any) -> dict[str, Any]:
+    """`meta` if it is the metadata of this format, every field of its type (ConfigError naming it)."""
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise ConfigError(f"{path} is not an nnsmc controller state file")
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise ConfigError(f"{path} has format_version {meta.get('format_version')!r}; this nnsmc reads "
-                          f"version {FORMAT_VERSION}")
-    return meta, arrays
+    version = meta.get("format_version")
+    if isinstance(version, bool) or version != FORMAT_VERSION:
+        raise ConfigError(f"{path} has format_version {version!r}; this nnsmc reads version {FORMAT_VERSION}")
+    field = f"{path}: meta field"
+    typed(f"{field} robot", meta.get("robot"), str, "text")
+    integer(f"{field} n_joints", meta.get("n_joints"), low=1)
+    controller = typed(f"{field} controller", meta.get("controller"), dict, "a JSON object")
+    typed(f"{field} controller.name", controller.get("name"), str, "text")
+    integer(f"{field} controller.seed", controller.get("seed"), low=0)
+    positive_float(f"{field} controller.sample_time_s", controller.get("sample_time_s"))
+    typed(f"{field} controller.options", controller.get("options"), dict, "a JSON object")
+    return meta
 
 
-def check(path: str | Path, meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
-          expected_meta: Mapping[str, Any], state_options: tuple[str, ...],
-          expected_shapes: Mapping[str, tuple[int, ...]]) -> None:
-    """ConfigError naming the first difference between the file (meta, arrays) and the controller
-    loading it (expected_meta as `write` gets it, the shapes of its arrays, `held` included)."""
-    saved, own = meta.get("controller", {}), expected_meta["controller"]
-    if saved.get("name") != own["name"]:
-        raise ConfigError(f"{path} holds the state of controller {saved.get('name')!r}, not {own['name']!r}")
-    if meta.get("n_joints") != expected_meta["n_joints"]:
-        raise ConfigError(f"{path} holds the state of a {meta.get('n_joints')}-joint arm; this controller's arm "
+def _check_meta(path: Path, meta: Mapping[str, Any], expected_meta: Mapping[str, Any],
+                state_options: tuple[str, ...]) -> None:
+    """ConfigError naming the first difference of controller, joint count or state_options."""
+    saved, own = meta["controller"], expected_meta["controller"]
+    if saved["name"] != own["name"]:
+        raise ConfigError(f"{path} holds the state of controller {saved['name']!r}, not {own['name']!r}")
+    if meta["n_joints"] != expected_meta["n_joints"]:
+        raise ConfigError(f"{path} holds the state of a {meta['n_joints']}-joint arm; this controller's arm "
                           f"has {expected_meta['n_joints']} joints")
     for name in state_options:
-        theirs, ours = saved.get("options", {}).get(name), own["options"][name]
+        theirs, ours = saved["options"].get(name), own["options"][name]
         if theirs != ours:
             raise ConfigError(f"{path} was saved with option {name} = {theirs!r}; this controller has {ours!r} "
                               f"(the state's arrays mean something else under another {name})")
-    if set(arrays) != set(expected_shapes):
-        raise ConfigError(f"{path} holds the arrays {sorted(arrays)}; controller {own['name']!r} has "
-                          f"{sorted(expected_shapes)}")
-    for name, shape in expected_shapes.items():
-        values = arrays[name]
-        if values.shape != shape or values.dtype != np.float64:
-            raise ConfigError(f"{path}: array {name} has shape {values.shape} and type {values.dtype}, expected "
-                              f"float64 of shape {shape}")
-        if not np.isfinite(values).all():
-            raise ConfigError(f"{path}: array {name} holds non-finite values")
