@@ -138,3 +138,15 @@ def test_an_oversized_header_is_refused_unread(result_members, tmp_path):
         archive.writestr("t.npy", b"\x93NUMPY\x02\x00" + (2 ** 31).to_bytes(4, "little") + b"{")
     with pytest.raises(nnsmc.ConfigError, match=rf"{path} is not a readable nnsmc result: .*header of 2147483648 bytes"):
         nnsmc.Result.load(path)
+
+
+def test_a_rehearsal_period_log_of_mismatched_lengths_is_refused_unread(tmp_path):
+    from nnsmc.realtime.timing import PeriodLog
+
+    log = PeriodLog.empty(4)
+    log.save(tmp_path / "periods.npz")
+    assert PeriodLog.load(tmp_path / "periods.npz").periods == 4
+    members = dict(_members(tmp_path / "periods.npz"), missed=Declared(GIB_OF_FLOAT64, "|b1"))
+    _write_npz(tmp_path / "bomb.npz", members)
+    _refused_cheaply(lambda: PeriodLog.load(tmp_path / "bomb.npz"),
+                     rf"{tmp_path / 'bomb.npz'} is not a rehearsal period log")

@@ -14,7 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .._archive import Archive
 from .._atomic import replacing
+from ..errors import ConfigError
 
 TIMESTAMPS = ("t_target_ns", "t_sample_ns", "t_sent_ns", "t_reply_ns", "ctrl_received_ns", "ctrl_sent_ns")
 
@@ -58,8 +60,15 @@ class PeriodLog:
 
     @classmethod
     def load(cls, path: Path) -> PeriodLog:
-        with np.load(path) as data:
-            return cls(**{f.name: data[f.name] for f in fields(cls)})
+        """The log `save` wrote; ConfigError naming the file unless it holds every field, one value a
+        period (checked from its headers before anything is read, _archive.py)."""
+        names = [f.name for f in fields(cls)]
+        with Archive(path, "rehearsal period log") as archive:
+            shapes = {name: archive.member(name).shape if name in archive.names else None for name in names}
+            if len({*shapes.values()}) != 1 or len(shapes["missed"] or ()) != 1:
+                raise ConfigError(f"{path} is not a rehearsal period log: its arrays {shapes} are not "
+                                  f"{names}, one value a period")
+            return cls(**archive.read(names))
 
 
 def percentiles_us(values_ns: np.ndarray) -> dict[str, float | None]:
