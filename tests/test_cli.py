@@ -116,3 +116,18 @@ def test_usage_errors_are_one_error_line(args):
     assert result.exit_code == 2
     assert result.stderr.startswith("error: ") and len(result.stderr.strip().splitlines()) == 1, result.stderr
     assert "Usage:" not in result.output and "Traceback" not in result.output
+
+
+def test_a_run_that_compiles_kernels_first_says_so_once(tmp_path, monkeypatch):
+    """The first run of a law, plant and joint count in a kernel cache names what it compiles and where
+    the cache is (minutes of silence otherwise); a second run of the same says nothing of it."""
+    from nnsmc import _jit
+
+    monkeypatch.setattr(_jit, "CACHE_DIR", tmp_path / "cache")     # a cache no run has marked yet
+    args = ["demo", "--duration", "3.2"]
+    first = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "a")])
+    assert first.exit_code == 0, first.output
+    notices = [line for line in first.stderr.splitlines() if line.startswith("compiling the numerical kernels")]
+    assert notices == [notices[0]] and "pd on the analytic plant, 3 joints" in notices[0]
+    again = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "b")])
+    assert again.exit_code == 0 and "compiling" not in again.stderr

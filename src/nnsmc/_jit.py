@@ -30,7 +30,8 @@ def _cache_dir() -> Path:
     return Path(base) / "nnsmc" / f"numba-{numba.__version__}-{_source_hash()}"
 
 
-numba.config.CACHE_DIR = str(_cache_dir())
+CACHE_DIR = _cache_dir()
+numba.config.CACHE_DIR = str(CACHE_DIR)
 # The kernels loop over the joints with a trip count fixed by the joint tuples' length (model/_vecn.py):
 # unrolled, the tuples live in registers; LLVM's default threshold (150) leaves the larger loop
 # bodies rolled, and each tuple_setitem then copies the whole tuple through memory (measured: a 7-
@@ -47,3 +48,21 @@ def entry(dispatcher, *args):
     every call (about 0.3 us an argument on this project's machine). It converts nothing and checks no
     dtype or layout: its caller passes arguments of exactly these types, or they are misread."""
     return dispatcher.compile(tuple(dispatcher.typeof_pyval(a) for a in args))
+
+
+def not_compiled(keys: set[str]) -> list[str]:
+    """Those of `keys` (what a run compiles, e.g. "analytic/cnnsmc/3 joints") that no run has marked
+    compiled into this cache yet: their first run compiles kernels for a minute or more."""
+    return sorted(k for k in keys if not _marker(k).exists())
+
+
+def mark_compiled(keys: set[str]) -> None:
+    """Record `keys` as compiled into this cache (after a run of each has finished)."""
+    for key in keys:
+        path = _marker(key)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.touch()
+
+
+def _marker(key: str) -> Path:
+    return CACHE_DIR / "compiled" / hashlib.sha256(key.encode()).hexdigest()[:16]

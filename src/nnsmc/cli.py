@@ -136,6 +136,13 @@ class _ProgressBar:
             self._bar.update(reached - self._done.get(label, 0))
             self._done[label] = reached
 
+    def note(self, line: str) -> None:
+        """One line on stderr, above the bar once it is shown."""
+        if self._bar is None:
+            click.echo(line, err=True)
+        else:
+            self._bar.write(line, file=sys.stderr)
+
     @property
     def n(self) -> int:
         """Samples counted so far."""
@@ -153,7 +160,7 @@ def _run_with_progress(configs, out: Path, style, force: bool) -> dict:
     total = sum(Prepared(c).scenario.n_samples for c in configs)
     bar = _ProgressBar(total)
     try:
-        return run_experiments(configs, out, progress=bar.update, style=style, force=force)
+        return run_experiments(configs, out, progress=bar.update, notify=bar.note, style=style, force=force)
     finally:
         bar.close()
 
@@ -251,7 +258,7 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
     total = len(names) * sum(scenario(s, arm).n_samples for s in COMPARE_SCENARIOS)
     bar = _ProgressBar(total)
     try:
-        run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=bar.update,
+        run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=bar.update, notify=bar.note,
                        style=_style(figure_format, dpi), force=force)
     finally:
         bar.close()

@@ -18,6 +18,7 @@ from typing import Any
 
 from ..analysis import metrics
 from .._atomic import write_file
+from .._jit import CACHE_DIR, mark_compiled, not_compiled
 from .._validation import integer, positive_float, read_toml, reject_unknown
 from ..controllers import controller_names, controller_options, make_controller
 from ..errors import ConfigError
@@ -224,6 +225,13 @@ class Prepared:
         self.sensor = build_sensor(config.sensor)
         build_plant(self.plant_robot, config.plant, self.scenario.sample_time_s)  # validate now
 
+    @property
+    def kernels(self) -> str:
+        """What this experiment's run compiles (the loop's and the law's kernels are per plant, law and
+        joint count), as the first run's notice names it."""
+        return f"{self.config.controller} on the {self.config.plant.get('name', 'analytic')} plant, " \
+               f"{self.robot.n_joints} joints"
+
     def run(self, progress: Callable[[int, int], None] | None = None) -> Result:
         plant = build_plant(self.plant_robot.with_payload(self.scenario.initial_payload), self.config.plant,
                             self.scenario.sample_time_s)
@@ -264,10 +272,12 @@ def write_json(path: Path, data: Any) -> Path:
 
 def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
                     progress: Callable[[str, int, int], None] | None = None,
+                    notify: Callable[[str], None] | None = None,
                     style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
     """Run each configuration (validated all first), write every output into `out` (new or empty;
     `force`: an earlier output there is replaced, outputs.claim_folder), return the summary.
-    progress(name, k, n) gets the controller's name; figures are written in `style`."""
+    progress(name, k, n) gets the controller's name; notify(line) is told before a run that compiles
+    kernels no run has compiled into the cache yet; figures are written in `style`."""
     prepared = [Prepared(c) for c in configs]
     names = [p.config.controller for p in prepared]
     if len(set(names)) != len(names):
@@ -284,6 +294,9 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
         for prep in prepared:
             name = prep.config.controller
             callback = None if progress is None else (lambda k, n, _name=name: progress(_name, k, n))
+            if notify is not None and not_compiled({prep.kernels}):
+                notify(f"compiling the numerical kernels of {prep.kernels} (once for this version of "
+                       f"nnsmc: up to a few minutes on a slow machine; cached in {CACHE_DIR})")
             result = prep.run(callback)
             result.save(out / f"{name}.npz")
             results[name] = result
@@ -293,6 +306,7 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
             timing = step_timing(prep.controller, result)
             entry["step_time_us"] = timing["median_us"]
             entry["step_time_p99_us"] = timing["p99_us"]
+            mark_compiled({prep.kernels})
             entry["config"] = {"seed": prep.config.seed, "robot": prep.config.robot,
                                "controller": prep.controller.describe(),
                                "scenario": prep.config.scenario, "plant": prep.config.plant,
@@ -455,10 +469,12 @@ def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]
 
 def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, Any], seed: int = 0,
                    robot: str = DEFAULT_ROBOT, progress: Callable[[str, int, int], None] | None = None,
+                   notify: Callable[[str], None] | None = None,
                    style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
     """Each controller (its default preset) through each comparison scenario; each scenario's outputs
     in out/SCENARIO/ as for reproduce, and out/compare.md (`out` new or empty, or `force`). progress(label, k, n) gets
-    "SCENARIO/CONTROLLER": a run is named by both (a controller runs once per scenario)."""
+    "SCENARIO/CONTROLLER": a run is named by both (a controller runs once per scenario); notify as for
+    run_experiments."""
     summaries = {}
     configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, robot=robot_table(robot), scenario={"name": scen},
                                                    plant=plant)
@@ -470,7 +486,7 @@ def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, An
     claim_folder(out, force=force)
     for scen, configs in configs_by_scenario.items():
         label = None if progress is None else (lambda name, k, n, _scen=scen: progress(f"{_scen}/{name}", k, n))
-        summaries[scen] = run_experiments(configs, out / scen, progress=label, style=style)
+        summaries[scen] = run_experiments(configs, out / scen, progress=label, notify=notify, style=style)
     write_file(out / "compare.md", compare_markdown(summaries, plant))
     write_report_page(out, title=f"nnsmc: controller comparison, plant {plant.get('name', 'analytic')}",
                       reports=[out / "compare.md", *(out / scen / "summary.md" for scen in summaries)],
