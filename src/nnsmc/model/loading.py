@@ -12,7 +12,7 @@ turns the link about its own origin. q is MuJoCo's qpos (a joint's `ref` is hono
 
 Refused, with a ConfigError naming the file and the element: a file that is not UTF-8 or that MuJoCo
 or Pinocchio refuses (their messages and printed output in the error, none on the terminal), more
-than one root body (a link whose joint is missing), free and ball joints, a body on several joints
+than one root body (a link whose joint is missing), a negative mass or inertia, free and ball joints, a body on several joints
 (unless all are frozen), two moving branches, equality constraints (loops; a joint coupling such as a
 URDF <mimic> is accepted once every joint it couples is frozen), gravity not along -z, no joint left,
 more joints than a Robot holds.
@@ -49,7 +49,7 @@ from .dynamics import bias_torque, gravity_torque, mass_matrix
 from .._engine_output import captured
 from .._validation import finite_float
 from ..errors import ConfigError, NnsmcWarning
-from .robot import PRISMATIC, REVOLUTE, Joint, RigidBody, Robot
+from .robot import MAX_JOINTS, PRISMATIC, REVOLUTE, Joint, RigidBody, Robot
 from .robots import ROBOT_FILE_SUFFIXES, builtin_robot, robot_names
 
 DEFAULT_TORQUE_LIMIT_NM = 100.0
@@ -136,17 +136,20 @@ def _engine_read(path: Path, engine: str, read: Callable[[], Any]) -> Any:
 
 
 def compile_file(path: Path) -> mujoco.MjModel:
-    """MuJoCo's model of the file (URDF: static bodies kept apart, geometry dropped)."""
-    def read() -> mujoco.MjModel:
-        spec = mujoco.MjSpec.from_file(str(path))
-        if path.suffix.lower() == ".urdf":
-            spec.compiler.fusestatic = False
-            for geom in list(spec.geoms):
-                spec.delete(geom)
-            for mesh in list(spec.meshes):
-                spec.delete(mesh)
-        return spec.compile()
-    return _engine_read(path, "MuJoCo", read)
+    """MuJoCo's model of the file (URDF: static bodies kept apart, geometry dropped). A negative
+    mass or inertia is refused here: MuJoCo's compiler would set it to 0 on a body without a joint."""
+    spec = _engine_read(path, "MuJoCo", lambda: mujoco.MjSpec.from_file(str(path)))
+    for body in spec.bodies:
+        for what, value in (("mass", body.mass), ("principal inertia", np.asarray(body.inertia).tolist())):
+            if not np.all(np.asarray(value) >= 0.0):
+                raise ConfigError(f"{path.name}: body {body.name!r} has {what} {value}; it must be >= 0")
+    if path.suffix.lower() == ".urdf":
+        spec.compiler.fusestatic = False
+        for geom in list(spec.geoms):
+            spec.delete(geom)
+        for mesh in list(spec.meshes):
+            spec.delete(mesh)
+    return _engine_read(path, "MuJoCo", spec.compile)
 
 
 def pinocchio_model(path: Path):
@@ -249,6 +252,9 @@ def _chain(model: mujoco.MjModel, path: Path, freeze: Mapping[str, float]) -> _C
     if not joints:
         raise ConfigError(f"{path.name}: no hinge or slide joint left to control"
                           + (f" (frozen: {sorted(freeze)})" if freeze else ""))
+    if len(joints) > MAX_JOINTS:
+        raise ConfigError(f"{path.name}: {len(joints)} moving joints; a robot has at most {MAX_JOINTS} (freeze "
+                          f"the others)")
     return _Chain(joints, placement, link, frame)
 
 
