@@ -4,10 +4,15 @@ start, and a file that does not fit the controller loading it is refused."""
 
 from __future__ import annotations
 
+import functools
 import json
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import nnsmc
 from nnsmc.controllers import learned_controllers
@@ -149,3 +154,86 @@ def test_controllers_without_learned_state_say_so(name, tmp_path, robot):
         ctrl.save_state(tmp_path / "s.npz")
     with pytest.raises(nnsmc.ConfigError, match=f"controller '{name}' has no learned state to load"):
         ctrl.load_state(tmp_path / "s.npz")
+
+
+# --- tampered files (issue 24, class 7) ---------------------------------------------------------------
+
+META_FIELDS = [("format",), ("format_version",), ("robot",), ("n_joints",), ("controller",), ("controller", "name"),
+               ("controller", "seed"), ("controller", "sample_time_s"), ("controller", "options"),
+               ("controller", "options", "hidden")]
+JSON_OF_KIND = {"none": st.none(), "bool": st.booleans(),
+                "number": st.one_of(st.integers(-2 ** 70, 2 ** 70), st.floats(allow_nan=False)),
+                "text": st.text(max_size=8), "list": st.lists(st.integers(), max_size=3),
+                "object": st.dictionaries(st.text(max_size=4), st.integers(), max_size=3)}
+
+
+def _kind(value) -> str:
+    return {bool: "bool", int: "number", float: "number", str: "text", list: "list", dict: "object"}.get(
+        type(value), "none")
+
+
+_MISSING = object()
+
+
+@functools.cache
+def _saved_state() -> dict:
+    """The members of a cnnsmc state file on the default arm, saved once."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = nnsmc.make_controller("cnnsmc", hidden=7).save_state(Path(folder) / "good.npz")
+        with np.load(path) as data:
+            return dict(data)
+
+
+def _tampered(members: dict, field: tuple[str, ...], value, folder: Path) -> Path:
+    meta = json.loads(str(members["meta"]))
+    *parents, last = field
+    holder = meta
+    for key in parents:
+        holder = holder[key]
+    if value is _MISSING:
+        del holder[last]
+    else:
+        holder[last] = value
+    path = folder / "tampered.npz"
+    np.savez(path, **dict(members, meta=np.array(json.dumps(meta))))
+    return path
+
+
+@given(data=st.data())
+def test_every_meta_field_of_another_type_or_missing_is_a_config_error_naming_the_file(data, robot):
+    members = _saved_state()
+    field = data.draw(st.sampled_from(META_FIELDS))
+    meta = json.loads(str(members["meta"]))
+    original = functools.reduce(lambda holder, key: holder[key], field, meta)
+    others = [strategy for kind, strategy in JSON_OF_KIND.items() if kind != _kind(original)]
+    value = data.draw(st.one_of(st.just(_MISSING), *others))
+    ctrl = nnsmc.make_controller("cnnsmc", robot, hidden=7)
+    with tempfile.TemporaryDirectory() as folder:
+        path = _tampered(members, field, value, Path(folder))
+        with pytest.raises(nnsmc.ConfigError) as refused:
+            ctrl.load_state(path)
+    assert str(path) in str(refused.value)
+
+
+@pytest.mark.parametrize("field, value, message", [
+    (("controller",), "cnnsmc", "meta field controller must be a JSON object, got 'cnnsmc'"),
+    (("controller", "options"), None, "meta field controller.options must be a JSON object, got None"),
+    (("n_joints",), True, "meta field n_joints must be an integer >= 1, got True"),
+    (("format_version",), True, "has format_version True"),
+])
+def test_the_audits_tampered_meta_fields_are_refused_by_name(field, value, message, tmp_path, robot):
+    members = _saved_state()
+    path = _tampered(members, field, value, tmp_path)
+    with pytest.raises(nnsmc.ConfigError, match=f"{path}: {message}" if "meta field" in message else message):
+        nnsmc.make_controller("cnnsmc", robot, hidden=7).load_state(path)
+
+
+@pytest.mark.parametrize("count", [-5.0, 1.5])
+def test_a_count_of_rejected_samples_that_is_not_a_non_negative_integer_is_refused(count, tmp_path, robot):
+    members = _saved_state()
+    held = members["held"].copy()
+    held[-1] = count
+    np.savez(tmp_path / "held.npz", **dict(members, held=held))
+    with pytest.raises(nnsmc.ConfigError, match=f"the count of rejected samples, must be a non-negative integer, "
+                                                f"got {count}"):
+        nnsmc.make_controller("cnnsmc", robot, hidden=7).load_state(tmp_path / "held.npz")

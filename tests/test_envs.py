@@ -7,6 +7,8 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 gym = pytest.importorskip("gymnasium")
 
@@ -110,3 +112,36 @@ def test_an_action_of_any_array_form_steps_as_the_same_float64_torques():
             assert reward == ref_reward, name
             np.testing.assert_array_equal(obs, ref_obs, err_msg=name)
     assert runs["float64"][0][1] != runs["float64"][1][1]
+
+
+NUMERIC_OPTIONS = {"torque_penalty": "finite_nonnegative", "max_tip_error_m": "positive", "plant_substeps": "count"}
+NOT_A_NUMBER = st.one_of(st.sampled_from([float("nan"), float("inf"), -float("inf"), np.nan, True, False, None,
+                                          np.True_, 1j, "1", "nan", b"1", [1.0], (2,), {}, np.zeros(2)]),
+                         st.text(max_size=5), st.floats(allow_nan=True).filter(lambda x: not np.isfinite(x)))
+OUT_OF_RANGE = {"finite_nonnegative": st.floats(max_value=-1e-300, allow_infinity=False),
+                "positive": st.floats(max_value=0.0, allow_infinity=False),
+                "count": st.one_of(st.integers(max_value=0), st.floats(allow_nan=False, allow_infinity=False))}
+
+
+@given(data=st.data())
+def test_every_numeric_option_refuses_non_finite_boolean_text_and_out_of_range_values(data):
+    option = data.draw(st.sampled_from(sorted(NUMERIC_OPTIONS)))
+    value = data.draw(st.one_of(NOT_A_NUMBER, OUT_OF_RANGE[NUMERIC_OPTIONS[option]]))
+    with pytest.raises(nnsmc.ConfigError, match=rf"^{option} must be"):
+        envs.ArmPayloadEnv("hold", {"duration_s": 1.0}, **{option: value})
+
+
+@pytest.mark.parametrize("argument, value", [("scenario", 3), ("scenario", None), ("scenario_options", ["duration_s"]),
+                                              ("robot", "direct-drive"), ("sensor", {"mode": "ideal"})])
+def test_the_other_arguments_are_of_their_type(argument, value):
+    with pytest.raises(nnsmc.ConfigError, match=rf"^{argument} must be"):
+        envs.ArmPayloadEnv(**{"scenario": "hold", argument: value})
+
+
+def test_a_nan_divergence_bound_is_refused_so_the_divergence_stop_always_fires():
+    with pytest.raises(nnsmc.ConfigError, match="max_tip_error_m must be finite, got nan"):
+        envs.ArmPayloadEnv("hold", max_tip_error_m=float("nan"))
+    env = envs.ArmPayloadEnv("hold", {"duration_s": 1.0}, max_tip_error_m=1e-9, torque_penalty=np.float64(0.5))
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(env.robot.torque_limits_Nm)
+    assert terminated and "diverged" in info["message"] and env.torque_penalty == 0.5

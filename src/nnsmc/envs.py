@@ -22,12 +22,14 @@ scenario's payload changes happen as in `simulate`.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from ._jit import entry, kernel
+from ._validation import finite_float, integer, positive_float, typed
 from .errors import ConfigError
 from .sim.plant import AnalyticPlant
 from .analysis.result import Result
@@ -78,15 +80,15 @@ class ArmPayloadEnv(gym.Env):
     def __init__(self, scenario: str | Scenario = "paper", scenario_options: dict[str, Any] | None = None, *,
                  robot: Robot | None = None, sensor: SensorConfig | None = None, torque_penalty: float = 0.0,
                  max_tip_error_m: float = MAX_TIP_ERROR_M, plant_substeps: int = 2) -> None:
-        self.robot = robot if robot is not None else default_robot()
-        self.scenario = (scenario if isinstance(scenario, Scenario)
-                         else make_scenario(scenario, self.robot, **(scenario_options or {})))
-        self.sensor = sensor if sensor is not None else SensorConfig()
-        if not (np.isfinite(torque_penalty) and torque_penalty >= 0.0):
-            raise ConfigError(f"torque_penalty must be a finite number >= 0, got {torque_penalty!r}")
-        self.torque_penalty = float(torque_penalty)
-        self.max_tip_error_m = max_tip_error_m
-        self.plant_substeps = plant_substeps
+        self.torque_penalty = finite_float("torque_penalty", torque_penalty, low=0.0)
+        self.max_tip_error_m = positive_float("max_tip_error_m", max_tip_error_m)
+        self.plant_substeps = integer("plant_substeps", plant_substeps, low=1)
+        self.robot = default_robot() if robot is None else typed("robot", robot, Robot, "an nnsmc.Robot")
+        self.sensor = SensorConfig() if sensor is None else typed("sensor", sensor, SensorConfig, "a SensorConfig")
+        scenario_options = typed("scenario_options", scenario_options or {}, Mapping, "a mapping of options")
+        self.scenario = (scenario if isinstance(scenario, Scenario) else
+                         make_scenario(typed("scenario", scenario, str, "a Scenario or the name of one"), self.robot,
+                                       **scenario_options))
         self._limits = limits = self.robot.torque_limits_Nm
         self.action_space = spaces.Box(-limits, limits, dtype=np.float64)
         self._observed = (len(OBSERVED), self.robot.n_joints)
