@@ -6,7 +6,7 @@ import math
 import numbers
 import os
 import tomllib
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +54,14 @@ def typed(name: str, value: object, kind: type | tuple[type, ...], what: str) ->
     if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
         raise ConfigError(f"{name} must be {what}, got {value!r}")
     return value
+
+
+def str_mapping(name: str, value: object) -> dict[str, Any]:
+    """Return `value` (None: empty) as a dict if it is a mapping whose keys are strings."""
+    value = {} if value is None else value
+    if not isinstance(value, Mapping) or not all(isinstance(key, str) for key in value):
+        raise ConfigError(f"{name} must be a mapping of names to values, got {value!r}")
+    return dict(value)
 
 
 def reject_unknown(kind: str, given: Iterable[str], allowed: Iterable[str], where: str = "") -> None:

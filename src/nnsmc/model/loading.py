@@ -37,6 +37,7 @@ Conventions (docs/ROBOT.md):
 from __future__ import annotations
 
 import hashlib
+import os
 import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -47,7 +48,7 @@ import numpy as np
 
 from .dynamics import bias_torque, gravity_torque, mass_matrix
 from .._engine_output import captured
-from .._validation import finite_float
+from .._validation import finite_float, str_mapping, typed
 from ..errors import ConfigError, NnsmcWarning
 from .robot import MAX_JOINTS, PRISMATIC, REVOLUTE, Joint, RigidBody, Robot
 from .robots import ROBOT_FILE_SUFFIXES, builtin_robot, robot_names
@@ -404,6 +405,11 @@ def load_robot(source: str | Path, *, tip: str | None = None, freeze: Mapping[st
     check: verify_against_engines before returning (raises ConfigError on a disagreement).
     The result's name is the file's stem, its source the file's SHA-256.
     """
+    typed("source", source, (str, os.PathLike), "a built-in arm's name or a path to an MJCF or URDF file")
+    freeze = str_mapping("freeze", freeze)
+    if tip is not None:
+        typed("tip", tip, str, "the name of a body, link or site")
+    typed("check", check, bool, "True or False")
     if isinstance(source, str) and source in robot_names():
         return builtin_robot(source)
     path = _source_path(source)
