@@ -136,7 +136,8 @@ def test_an_oversized_header_is_refused_unread(result_members, tmp_path):
     _write_npz(path, {name: values for name, values in result_members.items() if name != "t"})
     with zipfile.ZipFile(path, "a") as archive:
         archive.writestr("t.npy", b"\x93NUMPY\x02\x00" + (2 ** 31).to_bytes(4, "little") + b"{")
-    with pytest.raises(nnsmc.ConfigError, match=rf"{path} is not a readable nnsmc result: .*header of 2147483648 bytes"):
+    with pytest.raises(nnsmc.ConfigError,
+                       match=rf"{path} is not a readable nnsmc result: .*header of 2147483648 bytes"):
         nnsmc.Result.load(path)
 
 

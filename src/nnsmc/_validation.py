@@ -56,6 +56,11 @@ def typed(name: str, value: object, kind: type | tuple[type, ...], what: str) ->
     return value
 
 
+def file_path(name: str, value: object) -> Path:
+    """Return `value`, a str or os.PathLike, as a Path."""
+    return Path(typed(name, value, (str, os.PathLike), "a path"))
+
+
 def str_mapping(name: str, value: object) -> dict[str, Any]:
     """Return `value` (None: empty) as a dict if it is a mapping whose keys are strings."""
     value = {} if value is None else value

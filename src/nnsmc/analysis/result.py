@@ -16,6 +16,7 @@ import numpy as np
 
 from .._atomic import replacing
 from .._archive import Archive, Member
+from .._validation import file_path
 from ..errors import ConfigError
 
 COMPONENTS = {"q_ref": "joint", "qd_ref": "joint", "qdd_ref": "joint", "q": "joint", "qd": "joint",
@@ -141,7 +142,7 @@ class Result:
     def load(cls, path: str | Path) -> Result:
         """Read a result written by save(); ConfigError naming the file if it is not one (damaged,
         of a newer format, or with series of inconsistent shapes). Nothing is ever unpickled."""
-        path = Path(path)
+        path = file_path("path", path)
         if not path.is_file():
             raise ConfigError(f"no result file at {path}")
         with Archive(path, "nnsmc result") as archive:

@@ -27,7 +27,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .. import _plugins
-from .._validation import as_tuple, integer, per_joint, positive_float, reject_unknown, require_memory
+from .._validation import as_tuple, integer, per_joint, positive_float, reject_unknown, require_memory, typed
 from ..errors import ConfigError
 from ..model.robot import Robot
 from ..model.robots import default_robot
@@ -303,7 +303,7 @@ def make_controller(name: str, robot: Robot | None = None, seed: int = 0, *,
     """Build the registered controller `name` on the nominal model `robot` (default_robot())."""
     cls = _controller_class(name)
     opts = build_options(cls.Options, options, what=f"controller {name!r}")
-    robot = robot if robot is not None else default_robot()
+    robot = default_robot() if robot is None else typed("robot", robot, Robot, "an nnsmc.Robot")
     require_memory(f"controller {name!r} with these options", cls.memory_bytes(opts, robot.n_joints))
     return cls(robot, opts, seed=seed, sample_time_s=sample_time_s)
 

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from .._archive import Archive
-from .._validation import integer, positive_float, typed
+from .._validation import file_path, integer, positive_float, typed
 from ..errors import ConfigError
 
 FORMAT = "nnsmc-controller-state"
@@ -34,7 +34,7 @@ HELD = "held"
 
 def write(path: str | Path, meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> Path:
     """Write meta and arrays to `path` (.npz appended if missing); returns the path written."""
-    path = Path(path)
+    path = file_path("path", path)
     if path.suffix != ".npz":
         path = path.with_suffix(path.suffix + ".npz")
     header = dict(meta, format=FORMAT, format_version=FORMAT_VERSION)
@@ -52,7 +52,7 @@ def read(path: str | Path, expected_meta: Mapping[str, Any], state_options: tupl
     gets it, its state_options, the shapes of its arrays, `held` included); ConfigError naming the
     file and the first difference. The meta and the arrays' shapes and types are checked from the
     archive's directory and headers before an array is read (_archive.py)."""
-    path = Path(path)
+    path = file_path("path", path)
     if not path.is_file():
         raise ConfigError(f"no controller state file at {path}")
     with Archive(path, "nnsmc controller state") as archive:

@@ -25,7 +25,7 @@ import numpy as np
 from . import _loop
 from ..model import _vec3 as v3
 from .._jit import entry, kernel
-from .._validation import positive_float, require_memory
+from .._validation import integer, positive_float, require_memory, typed
 from ..controllers.base import Controller
 from ..controllers.compiled import compiled_step
 from ..errors import ConfigError
@@ -409,6 +409,14 @@ def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant:
     has diverged) stops there: the record is kept up to that sample and meta["status"] is "aborted"
     with the reason in meta["message"]. engine: "auto", "python", "compiled" or "mujoco" (module docstring).
     """
+    typed("robot", robot, Robot, "an nnsmc.Robot")
+    typed("controller", controller, Controller, "an nnsmc.Controller")
+    typed("scenario", scenario, Scenario, "an nnsmc.Scenario")
+    if plant is not None:
+        typed("plant", plant, Plant, "a Plant")
+    if sensor is not None:
+        typed("sensor", sensor, SensorConfig, "a SensorConfig")
+    integer("seed", seed, low=0)
     max_tip_error_m = positive_float("max_tip_error_m", max_tip_error_m)
     if engine not in ENGINES:
         raise ConfigError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
