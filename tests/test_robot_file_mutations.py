@@ -7,6 +7,8 @@ joints of the file, in order); either way no engine prints anything on the termi
 from __future__ import annotations
 
 import copy
+import subprocess
+import sys
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator
@@ -105,6 +107,7 @@ def _urdf_mutations() -> Iterator[tuple[str, Mutation, bool]]:
         yield f"disconnect-child-of-{name}", lambda r, n=name: (
             joint(r, n).find("child").set("link", "orphan"), _urdf_link(r, "orphan")), REFUSE
     for name in joints[:-1]:
+        yield f"no-limit-{name}", lambda r, n=name: joint(r, n).remove(joint(r, n).find("limit")), EITHER
         for kind in ("floating", "planar", "spherical", "screw"):
             yield f"type-{kind}-{name}", lambda r, n=name, k=kind: joint(r, n).set("type", k), REFUSE
         for kind in ("continuous", "prismatic", "fixed"):
@@ -209,3 +212,34 @@ def test_a_mutated_file_is_refused_naming_it_or_loads_as_the_chain_it_describes(
         assert list(robot.joint_names) == moving_joints(data, suffix)
     assert capfd.readouterr() == ("", ""), "an engine printed on the terminal"
     assert sorted(p.name for p in tmp_path.iterdir()) == [path.name], "a file was written"
+
+
+def _mutated_urdf(mutate: Mutation) -> str:
+    root = urdf_chain()
+    mutate(root)
+    return ET.tostring(root, encoding="unicode")
+
+
+# A missing joint (MuJoCo would weld the link to the world), one urdfdom refuses printing 2 lines
+# (a revolute joint without <limit>), one MuJoCo refuses printing a warning (a NaN mass).
+BROKEN = {
+    "two_roots": _mutated_urdf(lambda r: r.remove(r.find("joint[@name='j2']"))),
+    "no_limit": _mutated_urdf(lambda r: r.find("joint[@name='j2']").remove(r.find("joint[@name='j2']/limit"))),
+    "nan_mass": _mutated_urdf(lambda r: r.find("link[@name='l2']/inertial/mass").set("value", "nan")),
+}
+
+
+@pytest.mark.parametrize("command", ["compare", "tune", "run"])
+@pytest.mark.parametrize("broken", sorted(BROKEN))
+def test_a_command_refuses_a_broken_robot_file_in_one_line_and_writes_nothing(tmp_path, command, broken):
+    (tmp_path / "exp.toml").write_text('controller = "pd"\n')
+    (tmp_path / f"{broken}.urdf").write_text(BROKEN[broken])
+    before = sorted(p.name for p in tmp_path.iterdir())
+    args = {"compare": ["compare", "--controllers", "pd"], "tune": ["tune", "--controllers", "pd"],
+            "run": ["run", "exp.toml"]}[command]
+    done = subprocess.run([sys.executable, "-m", "nnsmc", *args, "--robot", f"{broken}.urdf"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and f"{broken}.urdf" in lines[0], done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == before, "a refused command wrote a file"

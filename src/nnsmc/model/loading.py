@@ -121,16 +121,18 @@ def _source_path(source: str | Path) -> Path:
 
 def _engine_read(path: Path, engine: str, read: Callable[[], Any]) -> Any:
     """read()'s model, the engine's printed output caught: ConfigError naming the file, with the
-    engine's message and what it printed, if the engine refuses it; an NnsmcWarning with what it
-    printed if it reads it."""
+    engine's message (or read()'s own ConfigError) and what the engine printed, if it is refused;
+    an NnsmcWarning with what the engine printed if it is read."""
     with captured() as printed:
         try:
             model, failure = read(), None
+        except ConfigError as error:                    # read()'s own check of what the engine read
+            model, failure = None, str(error)
         except (ValueError, RuntimeError) as error:     # MuJoCo's and Pinocchio's refusals
-            model, failure = None, " ".join(str(error).split())
+            model, failure = None, f"{path.name}: {engine} cannot read it: {' '.join(str(error).split())}"
     if failure is not None:
-        said = f" (it printed: {printed.brief()})" if printed.text and printed.text not in failure else ""
-        raise ConfigError(f"{path.name}: {engine} cannot read it: {failure}{said}")
+        said = f" ({engine} printed: {printed.brief()})" if printed.text and printed.text not in failure else ""
+        raise ConfigError(failure + said)
     if printed.text:
         warnings.warn(NnsmcWarning(f"{path.name}: {engine} printed: {printed.brief()}"), stacklevel=4)
     return model
@@ -139,18 +141,20 @@ def _engine_read(path: Path, engine: str, read: Callable[[], Any]) -> Any:
 def compile_file(path: Path) -> mujoco.MjModel:
     """MuJoCo's model of the file (URDF: static bodies kept apart, geometry dropped). A negative
     mass or inertia is refused here: MuJoCo's compiler would set it to 0 on a body without a joint."""
-    spec = _engine_read(path, "MuJoCo", lambda: mujoco.MjSpec.from_file(str(path)))
-    for body in spec.bodies:
-        for what, value in (("mass", body.mass), ("principal inertia", np.asarray(body.inertia).tolist())):
-            if not np.all(np.asarray(value) >= 0.0):
-                raise ConfigError(f"{path.name}: body {body.name!r} has {what} {value}; it must be >= 0")
-    if path.suffix.lower() == ".urdf":
-        spec.compiler.fusestatic = False
-        for geom in list(spec.geoms):
-            spec.delete(geom)
-        for mesh in list(spec.meshes):
-            spec.delete(mesh)
-    return _engine_read(path, "MuJoCo", spec.compile)
+    def read() -> mujoco.MjModel:
+        spec = mujoco.MjSpec.from_file(str(path))
+        for body in spec.bodies:
+            for what, value in (("mass", body.mass), ("principal inertia", np.asarray(body.inertia).tolist())):
+                if not np.all(np.asarray(value) >= 0.0):
+                    raise ConfigError(f"{path.name}: body {body.name!r} has {what} {value}; it must be >= 0")
+        if path.suffix.lower() == ".urdf":
+            spec.compiler.fusestatic = False
+            for geom in list(spec.geoms):
+                spec.delete(geom)
+            for mesh in list(spec.meshes):
+                spec.delete(mesh)
+        return spec.compile()
+    return _engine_read(path, "MuJoCo", read)
 
 
 def pinocchio_model(path: Path):
