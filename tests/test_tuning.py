@@ -120,3 +120,28 @@ def test_cli_rejects_bad_input_with_status_2(args, tmp_path):
     result = CliRunner().invoke(main, ["tune", "--out", str(out), *args])
     assert result.exit_code == 2, result.output
     assert not out.exists()
+
+
+def test_tune_loads_the_robot_before_any_run_and_starts_from_its_joint_count(tmp_path, monkeypatch):
+    broken = tmp_path / "two_roots.urdf"
+    broken.write_text('<robot name="r"><link name="a"/><link name="b"/></robot>')
+    executor, log = Serial(), tmp_path / "pd.jsonl"
+    with pytest.raises(ConfigError, match=r"two_roots.urdf: 2 root links \['a', 'b'\]"):
+        tuning.tune("pd", executor, tuning.Procedure(seeds=(0,), samples=1, starts=1, budget=1),
+                    robot=str(broken), log=log)
+    assert executor.executed == 0 and not log.exists()
+
+    seen = []
+    monkeypatch.setattr(tuning, "summarize", lambda base, run: seen.append(run.values) or SUMMARY)
+    result = tuning.tune("pd", Serial(), tuning.Procedure(seeds=(0,), samples=1, starts=1, budget=1), robot="pelican")
+    assert [len(result.start[k]) for k in ("kp", "kd")] == [2, 2]
+    assert all(len(v["controller_options.kp"]) == 2 for v in seen)
+
+
+def test_a_tuning_in_which_no_candidate_ran_is_an_error(tmp_path, monkeypatch):
+    def fails(base, run):
+        raise RuntimeError("the plant cannot be built")
+    monkeypatch.setattr(tuning, "summarize", fails)
+    with pytest.raises(ConfigError, match=r"tuning pd on direct-drive: no candidate ran \(all 3 failed\); the first "
+                                          r"error: RuntimeError: the plant cannot be built"):
+        tuning.tune("pd", Serial(), tuning.Procedure(seeds=(0,), samples=2, starts=1, budget=1))

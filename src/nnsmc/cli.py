@@ -388,6 +388,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     from tqdm import tqdm
 
     from .controllers import controller_names
+    from .studies.experiment import build_robot, robot_table
     from .studies.outputs import FolderLock
     from .studies.sweeps.executors import LocalPool
     from .studies.tuning import SCORED_SCENARIOS, Procedure, runs_per_controller, write_results
@@ -400,6 +401,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
         raise click.BadParameter(f"not a comma-separated list of integers: {seeds!r}", param_hint="--seeds")
     procedure = Procedure(seeds=seed_list, samples=samples, starts=starts, budget=budget)
     names = _controller_list(controllers) or controller_names()
+    build_robot(robot_table(robot))             # a robot file that cannot load is refused before any work
     check_seeds = list(range(max(procedure.seeds) + 1, max(procedure.seeds) + 1 + check))
     executor = LocalPool(workers)
     results = []

@@ -40,7 +40,8 @@ from .._atomic import write_file
 from .._validation import integer
 from ..controllers import make_controller
 from ..errors import ConfigError
-from .experiment import write_json
+from .experiment import build_robot, write_json
+from ..model.robot import Robot
 from ..model.robots import DEFAULT_ROBOT
 from .sweeps.runner import summarize
 from .sweeps.spec import Run
@@ -77,12 +78,14 @@ def run_score(summary: dict[str, Any]) -> float:
 
 
 def score_run(base: dict[str, Any], run: Run) -> dict[str, Any]:
-    """One run of a candidate, in a worker: its score, never an exception."""
+    """One run of a candidate, in a worker: its score and whether it ran (a diverging run did, one
+    that raised did not), never an exception."""
     try:
         summary = summarize(base, run)
     except Exception as exc:  # noqa: BLE001 - a failing candidate scores FAILED, the tuning goes on
-        return {"run": run.index, "score": FAILED, "error": f"{type(exc).__name__}: {exc}"}
-    return {"run": run.index, "score": run_score(summary), "error": summary["message"] if summary["diverged"] else ""}
+        return {"run": run.index, "score": FAILED, "error": f"{type(exc).__name__}: {exc}", "ran": False}
+    return {"run": run.index, "score": run_score(summary), "error": summary["message"] if summary["diverged"] else "",
+            "ran": True}
 
 
 @dataclass(frozen=True)
@@ -153,9 +156,9 @@ def tuned_options(controller: str) -> tuple[str, ...]:
     return names
 
 
-def start_gains(controller: str) -> Gains:
-    """The controller's current defaults of its tuned options."""
-    options = make_controller(controller).options
+def start_gains(controller: str, robot: Robot | None = None) -> Gains:
+    """The controller's current defaults of its tuned options on `robot` (default_robot())."""
+    options = make_controller(controller, robot).options
     return {name: _plain(getattr(options, name)) for name in tuned_options(controller)}
 
 
@@ -232,10 +235,10 @@ class _Evaluator:
     def __call__(self, candidates: Sequence[Gains], stage: str) -> list[float]:
         new = {_key(g): g for g in candidates if _key(g) not in self.scores}
         scored = seed_scores(self.base, self.executor, list(new.values()), self.procedure.seeds, self.progress)
-        for key, (per_seed, errors) in zip(new, scored):
+        for key, (per_seed, errors, ran) in zip(new, scored):
             self.scores[key] = max(per_seed)
             record = {"stage": stage, "gains": json.loads(key), "score": self.scores[key],
-                      "seed_scores": per_seed, "errors": errors[:3]}
+                      "seed_scores": per_seed, "errors": errors[:3], "ran": ran}
             self.history.append(record)
             if self.log is not None:
                 with self.log.open("a") as f:
@@ -251,9 +254,9 @@ def base_experiment(controller: str, robot: str) -> dict[str, Any]:
 
 
 def seed_scores(base: dict[str, Any], executor, candidates: Sequence[Gains], seeds: Sequence[int],
-                progress: Callable[[int], None] | None = None) -> list[tuple[list[float], list[str]]]:
-    """For each candidate: its score on each seed (the sum over SCORED_SCENARIOS) and the runs' errors;
-    `base` is base_experiment()."""
+                progress: Callable[[int], None] | None = None) -> list[tuple[list[float], list[str], int]]:
+    """For each candidate: its score on each seed (the sum over SCORED_SCENARIOS), the runs' errors
+    and how many of its runs ran (score_run); `base` is base_experiment()."""
     runs, owners = [], []
     for i, gains in enumerate(candidates):
         options = {f"controller_options.{k}": v for k, v in _jsonable(gains).items()}
@@ -261,15 +264,16 @@ def seed_scores(base: dict[str, Any], executor, candidates: Sequence[Gains], see
             for scenario in SCORED_SCENARIOS:
                 runs.append(Run(len(runs), {"seed": seed, **options, **scenario}))
                 owners.append((i, j))
-    out = [([0.0] * len(seeds), []) for _ in candidates]
+    scores, errors, ran = [[0.0] * len(seeds) for _ in candidates], [[] for _ in candidates], [0] * len(candidates)
     for row in executor.results(score_run, base, runs):
         i, j = owners[row["run"]]
-        out[i][0][j] += row.get("score", FAILED)
+        scores[i][j] += row.get("score", FAILED)
         if row.get("error"):
-            out[i][1].append(row["error"])
+            errors[i].append(row["error"])
+        ran[i] += bool(row.get("ran"))         # a worker that died yields a row without it
         if progress is not None:
             progress(1)
-    return out
+    return list(zip(scores, errors, ran))
 
 
 def _descend(evaluate: _Evaluator, gains: Gains, score: float, budget: int, stage: str) -> tuple[Gains, float]:
@@ -295,15 +299,21 @@ def _descend(evaluate: _Evaluator, gains: Gains, score: float, budget: int, stag
 
 def tune(controller: str, executor, procedure: Procedure = Procedure(), *, robot: str = DEFAULT_ROBOT,
          log: Path | None = None, progress: Callable[[int], None] | None = None) -> TuningResult:
-    """Run the procedure for one controller on a built-in robot from its current defaults on
-    `executor` (a LocalPool or DaskCluster); `progress(1)` after every run; `log` (JSONL) makes it
-    resumable."""
-    start = start_gains(controller)
+    """Run the procedure for one controller on a built-in robot or a robot file from its current
+    defaults on `executor` (a LocalPool or DaskCluster); `progress(1)` after every run; `log` (JSONL)
+    makes it resumable. The robot is loaded (and checked) before anything runs; a tuning in which no
+    candidate of the random stage ran (every run raised) is a ConfigError with the first error."""
+    base = base_experiment(controller, robot)
+    start = start_gains(controller, build_robot(base["robot"]))
     header = json.loads(json.dumps({"controller": controller, "robot": robot, "start": _jsonable(start),
                                     "procedure": asdict(procedure), "scenarios": SCORED_SCENARIOS}))
-    evaluate = _Evaluator(base_experiment(controller, robot), executor, procedure, header, log, progress)
+    evaluate = _Evaluator(base, executor, procedure, header, log, progress)
     stage1 = [start, *random_candidates(start, procedure.samples, procedure.draw_seed)]
     scores = evaluate(stage1, "random")
+    if not any(record.get("ran", True) for record in evaluate.history):   # logs before "ran": they ran
+        first = next((e for record in evaluate.history for e in record["errors"]), "no error recorded")
+        raise ConfigError(f"tuning {controller} on {robot}: no candidate ran (all {len(stage1)} failed); the first "
+                          f"error: {first}")
     start_score = scores[0]
     order = sorted(range(len(stage1)), key=lambda i: scores[i])
     seeds = list(_distinct((stage1[i], scores[i]) for i in order))[:procedure.starts]
