@@ -11,6 +11,7 @@ import ctypes
 import os
 import sys
 import tempfile
+import threading
 from collections.abc import Iterator
 
 import mujoco
@@ -21,6 +22,7 @@ _log = mujoco.MjLogConfig.get()
 _log.logto_file = False        # MuJoCo's default log handler still prints its warnings to stderr
 _log.set()
 _libc = ctypes.CDLL(None)
+_one_at_a_time = threading.RLock()     # the descriptors are the process's: threads take turns
 
 
 class Printed:
@@ -33,22 +35,27 @@ class Printed:
         return self.text if len(self.text) <= BRIEF_CHARS else self.text[:BRIEF_CHARS - 3] + "..."
 
 
-@contextlib.contextmanager
-def captured() -> Iterator[Printed]:
-    """File descriptors 1 and 2 into a temporary file while the block runs (C stdio flushed on both
-    sides, Python's streams before); the yielded Printed holds what was written once the block ends."""
-    printed = Printed()
+def _flush() -> None:
     sys.stdout.flush()
     sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
-    with tempfile.TemporaryFile() as sink:
+    _libc.fflush(None)
+
+
+@contextlib.contextmanager
+def captured() -> Iterator[Printed]:
+    """File descriptors 1 and 2 into a temporary file while the block runs (Python's and C's
+    buffered streams flushed on both sides; one thread at a time); the yielded Printed holds what was
+    written once the block ends."""
+    printed = Printed()
+    with _one_at_a_time, tempfile.TemporaryFile() as sink:
+        _flush()
+        saved = [os.dup(1), os.dup(2)]
         try:
-            _libc.fflush(None)
             os.dup2(sink.fileno(), 1)
             os.dup2(sink.fileno(), 2)
             yield printed
         finally:
-            _libc.fflush(None)
+            _flush()
             for fd, copy in zip((1, 2), saved):
                 os.dup2(copy, fd)
                 os.close(copy)
