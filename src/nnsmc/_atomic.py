@@ -8,11 +8,14 @@ complete one stays until the new one replaces it. An OSError (a full disk, say) 
 
 from __future__ import annotations
 
+import glob
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
+
+SUFFIX = ".tmp"
 
 
 @contextmanager
@@ -22,7 +25,7 @@ def replacing(path: str | Path, mode: str = "w") -> Iterator[IO]:
     if mode not in ("w", "wb"):
         raise ValueError(f"mode must be 'w' or 'wb', got {mode!r}")
     path = Path(path)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary = path.with_name(f".{path.name}.{os.getpid()}{SUFFIX}")
     try:
         with naming(path):
             fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o666)
@@ -50,3 +53,10 @@ def write_file(path: str | Path, data: str | bytes) -> Path:
     with replacing(path, "wb" if isinstance(data, bytes) else "w") as file:
         file.write(data)
     return Path(path)
+
+
+def discard_partial(path: str | Path) -> None:
+    """Remove what processes killed while writing `path` left of it (their temporary files)."""
+    path = Path(path)
+    for temporary in path.parent.glob(f".{glob.escape(path.name)}.*{SUFFIX}"):
+        temporary.unlink(missing_ok=True)

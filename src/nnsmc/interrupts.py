@@ -3,9 +3,9 @@
 Inside `stop_requests()`, the first SIGINT (Ctrl-C) or SIGTERM raises KeyboardInterrupt in the main
 thread, where the work stops its workers and writes what it has; every later one is ignored, until
 the process has ended, so that a second Ctrl-C cannot cut that clean-up short (it is bounded in
-time: executors.LocalPool). Worker
-processes call `die_with_parent` first, so that they end with the process that started them, even
-when it is killed (SIGKILL) and cannot stop them itself.
+time: `stop_workers`). Worker processes call `start_worker` first, and every other process nnsmc
+starts `die_with_parent`, so that they end with the process that started them, even when it is
+killed (SIGKILL) and cannot stop them itself.
 """
 
 from __future__ import annotations
@@ -15,11 +15,15 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _PR_SET_PDEATHSIG = 1
+_LIBC = ctypes.CDLL(None, use_errno=True) if sys.platform.startswith("linux") else None   # loaded before any fork
+TERMINATE_TIMEOUT_S = 3.0
 
 
 @contextmanager
@@ -48,7 +52,7 @@ def stop_requests() -> Iterator[None]:
 def signals_deferred() -> Iterator[None]:
     """Hold SIGINT and SIGTERM back while the block runs (they arrive after it). Processes started
     inside inherit the blocked signals, so that a Ctrl-C reaching the whole process group cannot
-    interrupt a worker before die_with_parent has set it up."""
+    interrupt a worker before start_worker has set it up."""
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
     try:
         yield
@@ -56,18 +60,42 @@ def signals_deferred() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
-def die_with_parent(parent_pid: int) -> None:
-    """In a worker (started under signals_deferred): ignore SIGINT (the parent decides when to stop),
-    let SIGTERM through again, and be killed when the parent process ends (Linux: PR_SET_PDEATHSIG;
-    elsewhere a watcher thread); exit now if it already has."""
+def start_worker(parent_pid: int) -> None:
+    """First thing in a worker process (started under signals_deferred): ignore SIGINT (the parent
+    decides when to stop), end at SIGTERM (a forked worker would otherwise keep the parent's
+    stop_requests handler, which ignores every SIGTERM after the first), let both through again, and
+    die with the parent."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    die_with_parent(parent_pid)
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Be killed when the process `parent_pid`, which started this one, ends (Linux: PR_SET_PDEATHSIG;
+    elsewhere a watcher thread); exit now if it already has. Also a subprocess's preexec_fn: on
+    Linux the setting outlives exec."""
+    if _LIBC is not None:
+        _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
     else:
         threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
     if os.getppid() != parent_pid:
         os._exit(1)
+
+
+def stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End every process of `pool` now: SIGTERM, then SIGKILL for any still alive after
+    TERMINATE_TIMEOUT_S; the pool is shut down without waiting for its work."""
+    processes = list((pool._processes or {}).values())
+    for process in processes:
+        process.terminate()
+    deadline = time.monotonic() + TERMINATE_TIMEOUT_S
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join(1.0)
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _watch_parent(parent_pid: int) -> None:

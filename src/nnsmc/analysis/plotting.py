@@ -23,7 +23,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .._atomic import replacing
+from .._atomic import discard_partial, replacing
+from ..interrupts import signals_deferred, start_worker, stop_workers
 from .result import Result
 
 def joint_label(result: Result, j: int) -> str:
@@ -272,16 +273,19 @@ def write_figure(path: Path, style: FigureStyle, plot: Callable[..., Figure], *a
 
 class FigureQueue:
     """Draws and writes figures in worker processes while the caller goes on (drawing takes most of a
-    `reproduce`); inline where processes cannot be forked or one core is all there is.
+    `reproduce`); inline where processes cannot be forked or one core is all there is. The workers
+    end at SIGTERM and die with the caller, even when it is killed (interrupts.start_worker).
 
-    Use as a context manager: leaving it waits for every figure and re-raises a drawing error.
+    Use as a context manager: leaving it waits for every figure and re-raises a drawing error;
+    leaving it by an exception (Ctrl-C) stops the workers at once, leaving no part of a figure.
     """
 
     def __init__(self, style: FigureStyle = FigureStyle(), workers: int | None = None) -> None:
         self.style = style
         workers = min(2, os.cpu_count() or 1) if workers is None else workers
         forkable = "fork" in multiprocessing.get_all_start_methods()
-        self._pool = (ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+        self._pool = (ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
+                                          initializer=start_worker, initargs=(os.getpid(),))
                       if workers > 1 and forkable else None)
         self._pending: list[Future] = []
         self.written: list[Path] = []
@@ -292,17 +296,24 @@ class FigureQueue:
         if self._pool is None:
             write_figure(path, self.style, plot, *args, **kwargs)
         else:
-            self._pending.append(self._pool.submit(write_figure, path, self.style, plot, *args, **kwargs))
+            with signals_deferred():     # the workers are forked at the first figure
+                self._pending.append(self._pool.submit(write_figure, path, self.style, plot, *args, **kwargs))
         self.written.append(path)
         return path
 
     def __enter__(self) -> FigureQueue:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, *exc) -> None:
+        finished = False
         try:
-            for future in self._pending:
+            for future in self._pending if exc_type is None else ():
                 future.result()
+            finished = True
         finally:
-            if self._pool is not None:
-                self._pool.shutdown(cancel_futures=True)
+            if self._pool is not None and finished:
+                self._pool.shutdown()
+            elif self._pool is not None:
+                stop_workers(self._pool)
+                for path in self.written:
+                    discard_partial(path)

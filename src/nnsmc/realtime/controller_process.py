@@ -23,6 +23,7 @@ import numpy as np
 
 from ..controllers import Controller, make_controller
 from ..errors import ConfigError, NnsmcError
+from ..interrupts import die_with_parent
 from .._click_types import ROBOT_SOURCE
 from ..studies.experiment import build_robot, robot_table
 from ..model.robots import DEFAULT_ROBOT
@@ -137,9 +138,12 @@ class _Signals:
 @click.option("--cpu", type=int, default=None, help="The CPU to pin to (default: the highest allowed).")
 @click.option("--spin", is_flag=True, help="Busy-poll for measurements instead of sleeping (the CPU stays busy; "
               "SCHED_FIFO is not asked).")
+@click.option("--parent-pid", type=int, default=None, help="End when this process, which started this one, ends.")
 def main(transport: str, address: str | None, robot: str, controller_name: str, options: str, seed: int, rate: float,
-         period: str, idle_timeout: float, rt: bool, cpu: int | None, spin: bool) -> None:
+         period: str, idle_timeout: float, rt: bool, cpu: int | None, spin: bool, parent_pid: int | None) -> None:
     """Serve a controller to a plant or robot driver that speaks the nnsmc message format."""
+    if parent_pid is not None:
+        die_with_parent(parent_pid)
     signals = _Signals()
     try:
         opts = json.loads(options)

@@ -18,10 +18,13 @@ from typing import Any
 
 import numpy as np
 
+from ..interrupts import die_with_parent
+
 LOAD_BYTES = 32 * 2**20
 
 
-def _burn(cpu: int) -> None:
+def _burn(cpu: int, parent_pid: int) -> None:
+    die_with_parent(parent_pid)
     try:
         os.sched_setaffinity(0, {cpu})
     except (AttributeError, OSError):
@@ -32,13 +35,16 @@ def _burn(cpu: int) -> None:
         work.sum()
 
 
-def _spin() -> None:
+def _spin(parent_pid: int) -> None:
+    die_with_parent(parent_pid)
     while True:
         pass
 
 
 def _start(target, args: tuple, name: str) -> multiprocessing.Process:
-    proc = multiprocessing.get_context("spawn").Process(target=target, args=args, daemon=True, name=name)
+    """A daemon process running target(*args, this process's id); it dies with this process."""
+    proc = multiprocessing.get_context("spawn").Process(target=target, args=(*args, os.getpid()), daemon=True,
+                                                        name=name)
     proc.start()
     return proc
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import selectors
 import signal
 import subprocess
@@ -125,7 +126,8 @@ class ControllerProcess:
                 "--address", address, "--robot", config.robot, "--controller", config.controller,
                 "--options", json.dumps(config.controller_options), "--seed", str(config.seed),
                 "--rate", repr(float(config.rate_hz)), "--period", config.period,
-                "--rt" if config.realtime else "--no-rt", *(["--spin"] if config.spin else [])]
+                "--rt" if config.realtime else "--no-rt", *(["--spin"] if config.spin else []),
+                "--parent-pid", str(os.getpid())]
         if cpu is not None:
             args += ["--cpu", str(cpu)]
         self.ended: dict[str, Any] = {}     # its `ended {...}` line, once it has ended

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import subprocess
@@ -30,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from .._jit import kernel
+from ..interrupts import die_with_parent
 from ..controllers import controller_names, make_controller
 from ..controllers.compiled import controller_step
 from ..sim.plant import AnalyticPlant
@@ -152,7 +154,8 @@ def startup_times() -> dict[str, float]:
         times = {}
         for kind in ("cold", "warm"):
             t0 = time.perf_counter()
-            subprocess.run([*command, str(Path(tmp) / kind)], env=env, check=True, capture_output=True)
+            subprocess.run([*command, str(Path(tmp) / kind)], env=env, check=True, capture_output=True,
+                           preexec_fn=functools.partial(die_with_parent, os.getpid()))
             times[f"reproduce_{kind}_s"] = time.perf_counter() - t0
     return times
 

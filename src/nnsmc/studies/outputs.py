@@ -6,7 +6,9 @@
 - `check_file`: a file (`bench --out`) can be created where it is asked for.
 - `FolderLock`: one process at a time writes a sweep (or tuning) folder; a second one is refused
   with the holder's process id. The lock is the operating system's (flock), so it goes away with
-  its holder, however that process ends; its file is removed when the holder releases it.
+  its holder, however that process ends; its file is removed when the holder releases it. A process
+  forked while a lock is held (a figure worker) closes its copy of the lock's file at once: a copy
+  would keep the lock held after the holder's death, in the name of a dead process.
 """
 
 from __future__ import annotations
@@ -70,7 +72,19 @@ def _make_folder(folder: Path) -> None:
         raise ConfigError(f"cannot write into {folder}: {exc.strerror}") from None
 
 
-_HELD: set[Path] = set()    # folders this process holds: taking one again inside is a no-op
+_HELD: dict[Path, FolderLock] = {}    # folders this process holds: taking one again inside is a no-op
+
+
+def _close_inherited_locks() -> None:
+    """In a child just forked: close the copies of the parent's lock files (closing, unlike
+    unlocking, leaves the parent's lock held)."""
+    for lock in _HELD.values():
+        lock._file.close()
+        lock._file = None
+    _HELD.clear()
+
+
+os.register_at_fork(after_in_child=_close_inherited_locks)
 
 
 class FolderLock:
@@ -107,7 +121,7 @@ class FolderLock:
                                  "since": time.strftime("%Y-%m-%d %H:%M:%S")}) + "\n")
         handle.flush()
         self._file = handle
-        _HELD.add(self.folder.resolve())
+        _HELD[self.folder.resolve()] = self
         return self
 
     def __exit__(self, *exc_info) -> None:
@@ -115,4 +129,4 @@ class FolderLock:
             (self.folder / LOCK).unlink(missing_ok=True)     # while still holding it (see __enter__)
             self._file.close()
             self._file = None
-            _HELD.discard(self.folder.resolve())
+            _HELD.pop(self.folder.resolve(), None)

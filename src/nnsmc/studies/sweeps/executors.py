@@ -3,9 +3,9 @@ existing Dask distributed cluster. Both take the same pure function and the same
 each run's row as it finishes, in whatever order; the table is put in plan order afterwards.
 
 Workers ignore Ctrl-C: the interrupt reaches the sweep's own process, which stops the workers (within
-TERMINATE_TIMEOUT_S) and keeps every row already written. Workers die with that process, even when it
-is killed (interrupts.die_with_parent); its temporary folder, left behind then, is removed by the
-next pool.
+interrupts.TERMINATE_TIMEOUT_S) and keeps every row already written. Workers die with that process,
+even when it is killed (interrupts.start_worker); its temporary folder, left behind then, is removed
+by the next pool.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ import os
 import re
 import shutil
 import tempfile
-import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -26,7 +25,7 @@ from typing import Any
 from ..._extras import require
 from ..._validation import require_memory
 from ...errors import ConfigError
-from ...interrupts import die_with_parent, signals_deferred
+from ...interrupts import signals_deferred, start_worker, stop_workers
 from .runner import identity_row
 from .spec import Run
 
@@ -35,7 +34,6 @@ RunFunction = Callable[[dict[str, Any], Run], dict[str, Any]]
 
 WORKER_DIED = "the worker process died while running this run, alone"
 MAX_WORKERS_PER_CORE = 4
-TERMINATE_TIMEOUT_S = 3.0
 TEMP_PREFIX = "nnsmc-pool-"
 WORKER_BYTES = 250e6     # a worker with nnsmc, NumPy, MuJoCo and the compiled kernels loaded: about 200 MB
 
@@ -92,7 +90,7 @@ class LocalPool:
         indices of those in flight) when a worker died."""
         if self._pool is None:
             self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=die_with_parent, initargs=(os.getpid(),))
+                                             initializer=start_worker, initargs=(os.getpid(),))
         if self._marks is None:
             remove_stale_folders()
             self._marks = tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-")
@@ -126,20 +124,10 @@ class LocalPool:
         return suspects
 
     def _terminate(self) -> None:
-        """Stop every worker now: SIGTERM, then SIGKILL for any still alive after TERMINATE_TIMEOUT_S."""
-        if self._pool is None:
-            return
-        processes = list((self._pool._processes or {}).values())
-        for process in processes:
-            process.terminate()
-        deadline = time.monotonic() + TERMINATE_TIMEOUT_S
-        for process in processes:
-            process.join(max(0.0, deadline - time.monotonic()))
-            if process.is_alive():
-                process.kill()
-                process.join(1.0)
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        self._pool = None
+        """Stop every worker now (interrupts.stop_workers)."""
+        if self._pool is not None:
+            stop_workers(self._pool)
+            self._pool = None
 
     def close(self) -> None:
         if self._pool is not None:
