@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import multiprocessing
+import os
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -77,3 +79,45 @@ def test_a_locked_folder_is_refused_naming_its_holder(tmp_path):
         holder.join(30)
     with FolderLock(tmp_path):     # free again once its holder ended
         pass
+
+
+RUN_FILE = 'controller = "pd"\n[scenario]\nname = "ptp"\nduration_s = 4.0\n'
+SWEEP_FILE = '[base]\ncontroller = "pd"\n[base.scenario]\nname = "ptp"\nduration_s = 4.0\n[grid]\nseed = [0, 1]\n'
+EVERY_COMMAND = {"demo": ["demo"], "reproduce": ["reproduce", "--controllers", "pd"],
+                 "compare": ["compare", "--controllers", "pd"], "run": ["run", "{dir}/run.toml"],
+                 "sweep": ["sweep", "{dir}/sweep.toml"], "tune": ["tune", "--controllers", "pd"],
+                 "bench": ["bench", "--no-startup"], "rehearse": ["rehearse", "--controller", "pd", "--scenario", "ptp"]}
+
+
+@pytest.fixture
+def no_work_may_start(monkeypatch):
+    def tripwire(*args, **kwargs):
+        raise AssertionError("the work started before the output place was checked")
+    for target in ["nnsmc.studies.experiment.simulate", "nnsmc.studies.bench.run_benchmarks",
+                   "nnsmc.studies.sweeps.run.run_sweep", "nnsmc.studies.tuning.tune",
+                   "nnsmc.realtime.rehearsal.ControllerProcess"]:
+        monkeypatch.setattr(target, tripwire)
+
+
+def _unwritable(tmp_path):
+    """A place where no folder can be made: a read-only folder, or for root (whom permissions do not
+    stop) a place in /sys."""
+    if os.geteuid() == 0:
+        return Path("/sys/nnsmc-test-out")
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    return locked / "out"
+
+
+@pytest.mark.parametrize("place", ["under a file", "unwritable"])
+@pytest.mark.parametrize("command", sorted(EVERY_COMMAND))
+def test_every_command_checks_its_output_place_before_any_work(tmp_path, no_work_may_start, command, place):
+    (tmp_path / "run.toml").write_text(RUN_FILE)
+    (tmp_path / "sweep.toml").write_text(SWEEP_FILE)
+    (tmp_path / "a-file").write_text("")
+    out = tmp_path / "a-file" / "sub" if place == "under a file" else _unwritable(tmp_path)
+    before = sorted(tmp_path.rglob("*"))
+    args = [a.format(dir=tmp_path) for a in EVERY_COMMAND[command]]
+    _refused(CliRunner().invoke(main, [*args, "--out", str(out)]), "cannot write")
+    assert sorted(tmp_path.rglob("*")) == before and not out.exists()

@@ -23,6 +23,7 @@ import numpy as np
 from ..analysis import metrics
 from ..errors import ConfigError
 from ..studies.experiment import ExperimentConfig, Prepared, build_plant, robot_table, write_json
+from ..studies.outputs import make_folder
 from ..analysis.result import Result
 from ..model.robots import DEFAULT_ROBOT
 from ..sim.simulation import MAX_TIP_ERROR_M, _record
@@ -198,6 +199,7 @@ def rehearse(config: RehearsalConfig, out: Path, *, on_period: Callable[[int, in
     plant = build_plant(prepared.plant_robot.with_payload(scen.initial_payload), prepared.config.plant,
                         scen.sample_time_s)
     cpu, controller_cpu, load_cpus = _cpus(config)
+    make_folder(out)                 # every check passed; before the work, so that no run is lost to its folder
     signals = _Signals()
     load_procs = []
     # shm: the plant creates the segment the controller attaches to; udp: the controller binds first
@@ -281,7 +283,6 @@ def _difference(rehearsed: Result, in_process: Result) -> dict[str, float]:
 
 def _write(config: RehearsalConfig, prepared: Prepared, plant, outcome: PlantRun, out: Path,
            granted: dict[str, Any], controller_proc: ControllerProcess, exit_code: int | None) -> dict[str, Any]:
-    out.mkdir(parents=True, exist_ok=True)
     limits = prepared.robot.torque_limits_Nm
     rehearsed = _rehearsed_result(prepared, plant, outcome, config)
     rehearsed.meta["rehearsal"] = {"transport": config.transport, "rate_hz": config.rate_hz,

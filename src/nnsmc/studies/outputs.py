@@ -3,6 +3,7 @@
 - `claim_folder`: the folder of `run`, `reproduce`, `compare` and `demo` is new or empty, so that it
   never mixes the files of two runs; `force` clears an earlier output of this tool first (a folder
   holding the MARKER file it writes), never any other folder.
+- `make_folder`: a folder (`rehearse --out`) exists or is created, and files can be written in it.
 - `check_file`: a file (`bench --out`) can be created where it is asked for.
 - `FolderLock`: one process at a time writes a sweep (or tuning) folder; a second one is refused
   with the holder's process id. The lock is the operating system's (flock), so it goes away with
@@ -29,8 +30,6 @@ LOCK = ".nnsmc-lock"
 
 def claim_folder(out: Path, *, force: bool = False) -> None:
     """Create `out` (new or empty), or with `force` empty an earlier output of this tool."""
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()):
         if not force:
             raise ConfigError(f"--out {out} is not empty: choose a new folder, or pass --force to replace "
@@ -43,7 +42,7 @@ def claim_folder(out: Path, *, force: bool = False) -> None:
                 shutil.rmtree(entry)
             else:
                 entry.unlink()
-    _make_folder(out)
+    make_folder(out)
     (out / MARKER).write_text("written by nnsmc; `--force` may replace this folder's contents\n")
 
 
@@ -51,7 +50,7 @@ def check_file(path: Path) -> None:
     """Raise ConfigError unless a file can be written at `path` (its folders are created)."""
     if path.is_dir():
         raise ConfigError(f"--out {path} is a folder; give a file name")
-    _make_folder(path.parent)
+    make_folder(path.parent)
     existed = path.exists()
     try:
         with path.open("a"):
@@ -62,7 +61,10 @@ def check_file(path: Path) -> None:
         path.unlink()
 
 
-def _make_folder(folder: Path) -> None:
+def make_folder(folder: Path) -> None:
+    """Create `folder` (and its parents) unless it exists; ConfigError unless files can be written in it."""
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f"cannot write into {folder}: it is a file, not a folder")
     try:
         folder.mkdir(parents=True, exist_ok=True)
         probe = folder / f".nnsmc-probe-{os.getpid()}"
@@ -98,9 +100,7 @@ class FolderLock:
     def __enter__(self) -> FolderLock:
         if self.folder.resolve() in _HELD:
             return self
-        if self.folder.exists() and not self.folder.is_dir():
-            raise ConfigError(f"--out {self.folder} exists and is not a folder")
-        _make_folder(self.folder)
+        make_folder(self.folder)
         path = self.folder / LOCK
         while True:
             handle = path.open("a+")
