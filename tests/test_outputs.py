@@ -121,3 +121,12 @@ def test_every_command_checks_its_output_place_before_any_work(tmp_path, no_work
     args = [a.format(dir=tmp_path) for a in EVERY_COMMAND[command]]
     _refused(CliRunner().invoke(main, [*args, "--out", str(out)]), "cannot write")
     assert sorted(tmp_path.rglob("*")) == before and not out.exists()
+
+
+def test_a_refused_bench_makes_no_folder_for_its_out(tmp_path, no_work_may_start):
+    robot = tmp_path / "arm.urdf"
+    robot.write_text('<robot name="x"><link name="a"/></robot>')
+    out = tmp_path / "new" / "b.json"
+    result = CliRunner().invoke(main, ["bench", "--no-startup", "--robot", str(robot), "--out", str(out)])
+    _refused(result)
+    assert not (tmp_path / "new").exists()

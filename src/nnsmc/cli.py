@@ -517,9 +517,9 @@ def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no
     from .studies.outputs import check_file
 
     names = _controller_list(controllers)
+    arm = build_robot(robot_table(robot))     # checked before check_file makes the folders of --out
     if out is not None:
         check_file(out)
-    arm = build_robot(robot_table(robot))
     with tqdm(total=len(stages(names, startup=not no_startup)), unit="stage", dynamic_ncols=True) as bar:
         def begin(stage: str) -> None:
             if bar.desc:                    # a stage has run before this one: it is done
