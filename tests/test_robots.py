@@ -151,7 +151,42 @@ def test_paper_payload_loads_the_most_loaded_motor_to_the_fraction(name, load_to
     load = np.abs(payload_torque + (arm if load_torque == "total" else 0.0)) / robot.torque_limits_Nm
     assert load.max() == pytest.approx(0.8, rel=1e-12)
     scen = nnsmc.scenario("paper", robot=robot, load_torque=load_torque)
-    assert scen.payload_changes[0].payload.mass_kg == pytest.approx(mass)
+    rated = robot.rated_payload_kg
+    assert scen.payload_changes[0].payload.mass_kg == pytest.approx(mass if rated is None else min(mass, rated))
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_on_other_arms_the_payload_keeps_every_joint_within_its_share_along_the_reference(name):
+    """load_torque "reference" (the default on every arm but the paper's): carried along the whole
+    reference, the payload keeps every joint's torque (gravity plus the move, Eq. 1) within 80 % of
+    its limit, and at some pose one joint is at the 80 %; a tenth of a gram more breaks it."""
+    robot = nnsmc.builtin_robot(name)
+    scen = nnsmc.scenario("paper", robot=robot, load_torque="reference")
+    mass = nnsmc.sim.scenarios.payload_along_reference(robot, scen.trajectory, 0.8)
+    t = np.linspace(0.0, scen.trajectory.end_s, 400)
+
+    def load(m):
+        return max(np.max(np.abs(nnsmc.inverse_dynamics(robot.with_payload(m), *pose)) / robot.torque_limits_Nm)
+                   for pose in zip(*scen.trajectory.sample(t)))
+
+    assert load(mass) == pytest.approx(0.8, rel=1e-9)
+    assert load(mass + 1e-4) > 0.8
+    rated = robot.rated_payload_kg
+    assert scen.payload_changes[0].payload.mass_kg == pytest.approx(mass if rated is None else min(mass, rated))
+
+
+def test_the_paper_arm_keeps_the_paper_reading_and_other_arms_their_rule_and_rating():
+    sized = {name: nnsmc.scenario("paper", robot=nnsmc.builtin_robot(name)) for name in ROBOTS}
+    assert sized["direct-drive"].payload_changes[0].payload.mass_kg == pytest.approx(9.859, abs=1e-3)
+    assert "the paper's reading" in sized["direct-drive"].payload_rule
+    assert all("load_torque = 'reference'" in sized[n].payload_rule for n in ROBOTS if n != "direct-drive")
+    panda = nnsmc.builtin_robot("panda")
+    assert panda.rated_payload_kg == 3.0
+    assert max(c.payload.mass_kg for c in sized["panda"].payload_changes) <= 3.0
+    with pytest.warns(nnsmc.errors.NnsmcWarning, match="exceeds the arm's rated payload of 3 kg"):
+        given = nnsmc.scenario("paper", robot=panda, payload_kg=5.0)      # a payload given is used as given
+    assert given.payload_changes[0].payload.mass_kg == 5.0 and given.payload_rule == "payload_kg given"
+    assert nnsmc.scenario("ptp", robot=nnsmc.builtin_robot("direct-drive")).payload_changes[0].payload.mass_kg == 5.0
 
 
 @pytest.mark.parametrize("name", ROBOTS)

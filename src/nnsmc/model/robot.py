@@ -228,7 +228,8 @@ def unpacked(flat) -> RobotArrays:
 class Robot:
     """The whole arm: n links and n joints, the tip point (in link n's frame), the current tip
     payload and gravity. `geometry` (PUMA-like arms only) gives a closed-form inverse kinematics;
-    `name` and `source` (a file's SHA-256 for a loaded arm) say which arm this is."""
+    `name` and `source` (a file's SHA-256 for a loaded arm) say which arm this is; `rated_payload_kg`
+    is the payload its maker rates it for, where one is declared (it caps the scenarios' sized payloads)."""
 
     links: tuple[RigidBody, ...]
     joints: tuple[Joint, ...]
@@ -239,6 +240,7 @@ class Robot:
     geometry: Geometry | None = None
     name: str = "custom"
     source: str = ""
+    rated_payload_kg: float | None = None
 
     def __post_init__(self) -> None:
         links, joints = tuple(self.links), tuple(self.joints)
@@ -256,6 +258,8 @@ class Robot:
         object.__setattr__(self, "gravity_m_s2", finite_float("gravity_m_s2", self.gravity_m_s2, low=0.0))
         object.__setattr__(self, "coulomb_smoothing_rad_s",
                            positive_float("coulomb_smoothing_rad_s", self.coulomb_smoothing_rad_s))
+        if self.rated_payload_kg is not None:
+            object.__setattr__(self, "rated_payload_kg", positive_float("rated_payload_kg", self.rated_payload_kg))
 
     @property
     def n_joints(self) -> int:

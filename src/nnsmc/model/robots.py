@@ -13,7 +13,7 @@ term is needed.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -184,22 +184,29 @@ def random_chain(n: int, seed: int = 0) -> Robot:
     return Robot(tuple(links), tuple(joints), (0.2, 0.0, 0.0), name=f"chain{n}")
 
 
-def _robot_file(name: str) -> Callable[[], Robot]:
+def _robot_file(name: str, rated_payload_kg: float | None = None) -> Callable[[], Robot]:
     """The built-in arm of the package's file data/robots/<name>.xml (checked against MuJoCo and
-    Pinocchio by the test suite, not at every load)."""
+    Pinocchio by the test suite, not at every load), with its maker's payload rating if it has one."""
     def load() -> Robot:
         from importlib.resources import as_file, files
 
         from .loading import load_robot
 
         with as_file(files("nnsmc") / "data" / "robots" / f"{name}.xml") as path:
-            return load_robot(path, check=False)
+            return replace(load_robot(path, check=False), rated_payload_kg=rated_payload_kg)
     return load
 
 
 _BUILTIN: dict[str, Callable[[], Robot]] = {"direct-drive": direct_drive_arm, "puma560": puma560_arm,
-                                            "pelican": _robot_file("pelican"), "panda": _robot_file("panda")}
+                                            "pelican": _robot_file("pelican"),
+                                            "panda": _robot_file("panda", rated_payload_kg=3.0)}  # Franka's datasheet
 DEFAULT_ROBOT = "direct-drive"
+PAPER_ARM = "direct-drive"      # the arm of the paper's experiment: its scenarios keep the paper's reading
+
+
+def is_paper_arm(robot: Robot) -> bool:
+    """True for the built-in arm of the paper's experiment (not a file of the same name)."""
+    return robot.name == PAPER_ARM and not robot.source
 ROBOT_FILE_SUFFIXES = (".xml", ".urdf")     # MJCF, URDF: the files loading.load_robot reads
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
@@ -17,15 +18,16 @@ import numpy as np
 
 from .. import _plugins
 from .._validation import as_tuple, finite_float, integer, joint_vector, positive_float, reject_unknown, vector
-from ..errors import ConfigError
+from ..errors import ConfigError, NnsmcWarning
 from ..model.robot import Payload, Robot
-from ..model.robots import default_robot
+from ..model.robots import default_robot, is_paper_arm
 from ..sampling import DEFAULT_SAMPLE_TIME_S
 from .trajectory import JointSpline, PTPMove, TipCircle, TipPath, Trajectory, ptp_duration
 
 JointValues = float | tuple[float, ...]    # one value for every joint, or one per joint
 LIMIT_MARGIN = 0.1      # reference poses keep this fraction of each joint's range from its limits
 MOVE_RAD = 1.0          # the paper's move: every joint by 1 rad
+PTP_PAPER_ARM_PAYLOAD_KG = 5.0   # the ptp scenario's payload step on the paper's arm
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,7 @@ class Scenario:
     payload_changes: tuple[PayloadChange, ...] = ()
     disturbances: tuple[Disturbance, ...] = ()
     sample_time_s: float = DEFAULT_SAMPLE_TIME_S
+    payload_rule: str = ""      # how the payload was sized (PayloadSize.rule), for the summary
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "duration_s", positive_float("duration_s", self.duration_s))
@@ -196,7 +199,77 @@ def _move(robot: Robot, start: np.ndarray, goal: np.ndarray, move_duration_s: fl
     return PTPMove(0.0, move_duration_s, as_tuple(goal))
 
 
-LOAD_TORQUES = ("payload", "total")
+LOAD_TORQUES = ("payload", "total", "reference")
+REFERENCE_SAMPLES = 400     # poses of the reference at which payload_along_reference checks the torques
+
+
+@dataclass(frozen=True)
+class PayloadSize:
+    """A scenario's payload mass and the rule, in words, that gave it."""
+
+    mass_kg: float
+    rule: str
+
+
+def payload_along_reference(robot: Robot, trajectory: Trajectory, fraction: float) -> float:
+    """The largest tip point mass (kg) with which every joint's torque, the payload carried along the
+    whole reference (gravity plus the move: M qdd + h + G + friction of Eq. 1, the arm's own part
+    included), stays within `fraction` of its motor's maximal torque. The torque is affine in the
+    mass, tau_j(m) = tau0_j + m tau1_j, so each pose and joint bounds m in closed form."""
+    from ..model.dynamics import inverse_dynamics
+
+    fraction = finite_float("load_fraction", fraction, low=0.0, high=1.0)
+    t = np.linspace(0.0, trajectory.end_s, REFERENCE_SAMPLES)
+    poses = list(zip(*trajectory.sample(t)))
+    bare, unit = robot.with_payload(0.0), robot.with_payload(1.0)
+    own = np.array([inverse_dynamics(bare, *pose) for pose in poses])
+    per_kg = np.array([inverse_dynamics(unit, *pose) for pose in poses]) - own
+    limit = fraction * robot.torque_limits_Nm
+    over = np.abs(own) > limit
+    if over.any():
+        k, j = np.argwhere(over)[0]
+        raise ConfigError(f"the arm's own torque along the reference exceeds {fraction:g} of the limit of joint "
+                          f"{robot.joint_names[j]} at t = {t[k]:.3f} s ({own[k, j]:.3g} of {limit[j] / fraction:.3g} N m): "
+                          f"no payload fits; slow the move (move_duration_s) or give payload_kg")
+    loaded = np.abs(per_kg) > 0.0
+    if not loaded.any():
+        raise ConfigError("a tip payload exerts no torque on any joint along the reference")
+    return float(np.min((limit - np.sign(per_kg) * own)[loaded] / np.abs(per_kg[loaded])))
+
+
+def sized_payload(robot: Robot, trajectory: Trajectory, fraction: float, load_torque: str | None) -> PayloadSize:
+    """The payload of a scenario for `robot`: on the paper's arm by the paper's reading
+    (load_torque None: "total", at the goal pose, payload_for_load_fraction); on any other arm the
+    largest that keeps every joint within `fraction` of its limit along the reference
+    (payload_along_reference), capped by the arm's rated payload where it declares one."""
+    if load_torque is None:
+        load_torque = "total" if is_paper_arm(robot) else "reference"
+    if load_torque not in LOAD_TORQUES:
+        raise ConfigError(f"load_torque must be one of {list(LOAD_TORQUES)}, got {load_torque!r}")
+    if load_torque != "reference":
+        goal = np.array(trajectory.moves[-1].goal_rad) if trajectory.moves else trajectory.q0_rad
+        mass = payload_for_load_fraction(robot, np.asarray(goal), fraction, load_torque)
+        held = "the payload's and the arm's own" if load_torque == "total" else "the payload's own"
+        reading = ", the paper's reading" if is_paper_arm(robot) else ""
+        rule = (f"{held} gravity torque at the goal pose is {fraction:.0%} of the most loaded motor's maximal "
+                f"torque (load_torque = {load_torque!r}{reading})")
+    else:
+        mass = payload_along_reference(robot, trajectory, fraction)
+        rule = (f"the largest payload with which every joint's torque along the reference (gravity plus the move, "
+                f"the arm's own included) stays within {fraction:.0%} of its limit (load_torque = 'reference')")
+    rated = robot.rated_payload_kg
+    if rated is not None and mass > rated:
+        return PayloadSize(rated, f"the arm's rated payload, {rated:g} kg (the rule, {rule}, gives {mass:.3g} kg)")
+    return PayloadSize(mass, rule)
+
+
+def _given_payload(robot: Robot, payload_kg: float) -> PayloadSize:
+    """A payload given as payload_kg: used as it is, with a warning if it exceeds the arm's rating."""
+    rated = robot.rated_payload_kg
+    if rated is not None and payload_kg > rated:
+        warnings.warn(f"payload_kg = {payload_kg:g} kg exceeds the arm's rated payload of {rated:g} kg",
+                      NnsmcWarning, stacklevel=3)
+    return PayloadSize(payload_kg, "payload_kg given")
 
 
 def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float, load_torque: str = "payload") -> float:
@@ -226,19 +299,27 @@ def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float, load
 
 @register_scenario("ptp")
 def _ptp(robot: Robot, *, start_rad: JointValues | None = None, goal_rad: JointValues | None = None,
-         move_duration_s: float | None = 1.0, speed_fraction: float = 1.0, payload_kg: float = 5.0,
+         move_duration_s: float | None = 1.0, speed_fraction: float = 1.0, payload_kg: float | None = None,
          payload_time_s: float = 3.0, duration_s: float = 6.0,
          sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """PTP move of all joints from start_rad to goal_rad (default: reference_poses, 0 to 1 rad on the
-    3-joint arms), then a payload step at rest."""
+    3-joint arms), then a payload step at rest: payload_kg, by default 5 kg on the paper's arm and on
+    any other the payload sized_payload gives at 80 % (load_torque "reference")."""
     start, goal = (_joint_values(robot, name, value, default) for name, value, default
                    in zip(("start_rad", "goal_rad"), (start_rad, goal_rad), reference_poses(robot)))
+    trajectory = Trajectory(as_tuple(start), (_move(robot, start, goal, move_duration_s, speed_fraction),))
+    if payload_kg is None:
+        load = (PayloadSize(PTP_PAPER_ARM_PAYLOAD_KG, "5 kg on the paper's arm") if is_paper_arm(robot)
+                else sized_payload(robot, trajectory, 0.8, "reference"))
+    else:
+        load = _given_payload(robot, positive_float("payload_kg", payload_kg))
     return Scenario(
         name="ptp",
         duration_s=duration_s,
-        trajectory=Trajectory(as_tuple(start), (_move(robot, start, goal, move_duration_s, speed_fraction),)),
-        payload_changes=(PayloadChange(payload_time_s, Payload(payload_kg)),),
+        trajectory=trajectory,
+        payload_changes=(PayloadChange(payload_time_s, Payload(load.mass_kg)),),
         sample_time_s=sample_time_s,
+        payload_rule=load.rule,
     )
 
 
@@ -264,30 +345,33 @@ def _hold(robot: Robot, *, q_rad: JointValues | None = None, payload_kg: float =
 @register_scenario("paper")
 def _paper(robot: Robot, *, start_rad: JointValues | None = None, goal_rad: JointValues | None = None,
            move_duration_s: float | None = 1.0,
-           speed_fraction: float = 1.0, load_fraction: float = 0.8, load_torque: str = "total",
+           speed_fraction: float = 1.0, load_fraction: float = 0.8, load_torque: str | None = None,
            payload_kg: float | None = None, first_change_s: float = 5.0, change_interval_s: float = 5.0,
            n_changes: int = 4, duration_s: float = 25.0,
            sample_time_s: float = DEFAULT_SAMPLE_TIME_S) -> Scenario:
     """Section 2 of the paper, for any robot: PTP of all joints from start_rad to goal_rad (default:
     reference_poses, 0 to 1 rad on the 3-joint arms), then at rest the payload is put on and taken
-    off n_changes times. The payload mass defaults to load_fraction (80 %) of the most loaded
-    motor's maximal torque at the goal pose, read as load_torque (payload_for_load_fraction;
-    "total", the payload's and the arm's own gravity together, is the reading the reading search
-    chose, docs/RESULTS.md)."""
+    off n_changes times. The payload mass defaults to sized_payload at load_fraction (80 %): on the
+    paper's arm the most loaded motor's maximal torque at the goal pose, the payload's and the arm's
+    own gravity together (load_torque "total", the reading the reading search chose,
+    docs/RESULTS.md); on any other arm every joint along the reference ("reference"), capped by the
+    arm's rated payload."""
     start, goal = (_joint_values(robot, name, value, default) for name, value, default
                    in zip(("start_rad", "goal_rad"), (start_rad, goal_rad), reference_poses(robot)))
     n_changes = integer("n_changes", n_changes, low=1)
     change_interval_s = positive_float("change_interval_s", change_interval_s)
-    mass = (payload_for_load_fraction(robot, goal, load_fraction, load_torque) if payload_kg is None
-            else positive_float("payload_kg", payload_kg))
-    changes = tuple(PayloadChange(first_change_s + i * change_interval_s, Payload(mass if i % 2 == 0 else 0.0))
-                    for i in range(n_changes))
+    trajectory = Trajectory(as_tuple(start), (_move(robot, start, goal, move_duration_s, speed_fraction),))
+    load = (sized_payload(robot, trajectory, load_fraction, load_torque) if payload_kg is None
+            else _given_payload(robot, positive_float("payload_kg", payload_kg)))
+    changes = tuple(PayloadChange(first_change_s + i * change_interval_s,
+                                  Payload(load.mass_kg if i % 2 == 0 else 0.0)) for i in range(n_changes))
     return Scenario(
         name="paper",
         duration_s=duration_s,
-        trajectory=Trajectory(as_tuple(start), (_move(robot, start, goal, move_duration_s, speed_fraction),)),
+        trajectory=trajectory,
         payload_changes=changes,
         sample_time_s=sample_time_s,
+        payload_rule=load.rule,
     )
 
 

@@ -29,7 +29,7 @@ from ..analysis.plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_
 from ..analysis.report_page import write_report_page
 from ..analysis.result import Result
 from ..model.robot import Robot
-from ..model.robots import DEFAULT_ROBOT, robot_names
+from ..model.robots import DEFAULT_ROBOT, is_paper_arm, robot_names
 from ..sim.scenarios import scenario, scenario_factory, with_payload_scale
 from ..schema import check_table, option_types, parameter_types
 from ..sim.sensors import SensorConfig
@@ -288,7 +288,9 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
                                "robot": prepared[0].robot.name,
                                "plant": prepared[0].config.plant.get("name", "analytic"),
                                "phases": [vars(p) for p in prepared[0].scenario.phases],
-                               "paper_experiment": is_paper_experiment(prepared[0].config.scenario),
+                               "paper_experiment": (is_paper_experiment(prepared[0].config.scenario)
+                                                    and is_paper_arm(prepared[0].robot)),
+                               "payload": _payload_line(prepared[0].scenario),
                                "controllers": {}}
     with FigureQueue(style) as figures:
         for prep in prepared:
@@ -301,7 +303,7 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
             result.save(out / f"{name}.npz")
             results[name] = result
             entry = metrics.summary(result, prep.robot.torque_limits_Nm)
-            if prep.scenario.name == "paper":
+            if summary["paper_experiment"]:
                 entry["paper_distance"] = paper_distance(name, entry)
             timing = step_timing(prep.controller, result)
             entry["step_time_us"] = timing["median_us"]
@@ -341,6 +343,15 @@ def is_paper_experiment(scenario_spec: dict[str, Any]) -> bool:
     return options.pop("name", None) == "paper" and scenario("paper", **options) == scenario("paper")
 
 
+def _payload_line(scen) -> str:
+    """The scenario's payloads and the rule that sized them, in words ("" for a scenario without one)."""
+    masses = sorted(({c.payload.mass_kg for c in scen.payload_changes} | {scen.initial_payload.mass_kg}) - {0.0})
+    if not masses:
+        return ""
+    rule = f", sized by this rule: {scen.payload_rule}" if scen.payload_rule else ""
+    return f"tip payload {', '.join(f'{m:.3g}' for m in masses)} kg{rule}"
+
+
 def _phases_line(phases: list[dict[str, Any]]) -> str:
     return ", ".join(f"{p['label']} {p['start_s']:g}-{p['end_s']:g} s" for p in phases)
 
@@ -367,6 +378,8 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     else:
         lines.append(f"Measured here (the paper reports numbers for its own experiment only, not for "
                      f"`{summary['scenario']}`).")
+    if summary.get("payload"):
+        lines.append(f"The {summary['payload']}.")
     lines += [f"Phases measured: {_phases_line(phases)}; the steady-state error is the largest, over these "
               f"phases, of the mean tip error in each phase's last 0.5 s." if phases else "",
               "Settling: the tip error stays within 0.1 mm for the rest of the phase (docs/METRICS.md).", ""]
