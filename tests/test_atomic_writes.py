@@ -7,6 +7,7 @@ import errno
 import json
 import os
 
+import pandas as pd
 import pytest
 from click.testing import CliRunner
 
@@ -128,3 +129,16 @@ def test_a_sweep_table_on_a_full_disk_keeps_the_rows_and_names_the_table(tmp_pat
     assert (tmp_path / "sweep.parquet").read_bytes() == earlier
     assert [r["run"] for r in store.rows()] == [0, 1]
     assert _leftovers(tmp_path) == []
+
+
+def test_a_sweep_report_on_a_full_disk_names_it_and_leaves_no_empty_file(tmp_path, full_disk):
+    pytest.importorskip("pyarrow")
+    sweep_file = tmp_path / "sweep.toml"
+    sweep_file.write_text('[base]\ncontroller = "pd"\n[base.scenario]\nname = "ptp"\nduration_s = 4.0\n'
+                          '[grid]\nseed = [0, 1]\n')
+    out = tmp_path / "out"
+    full_disk("report.md")
+    result = CliRunner().invoke(main, ["sweep", str(sweep_file), "--out", str(out), "--workers", "1"])
+    _refused_naming(result, out / "report.md")
+    assert not (out / "report.md").exists() and _leftovers(out) == []
+    assert len(pd.read_parquet(out / "sweep.parquet")) == 2      # the finished runs are kept

@@ -22,6 +22,7 @@ import socket
 import time
 from pathlib import Path
 
+from .._atomic import write_file
 from ..errors import ConfigError
 
 MARKER = ".nnsmc-output"
@@ -43,7 +44,7 @@ def claim_folder(out: Path, *, force: bool = False) -> None:
             else:
                 entry.unlink()
     make_folder(out)
-    (out / MARKER).write_text("written by nnsmc; `--force` may replace this folder's contents\n")
+    write_file(out / MARKER, "written by nnsmc; `--force` may replace this folder's contents\n")
 
 
 def check_file(path: Path) -> None:
