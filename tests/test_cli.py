@@ -40,6 +40,15 @@ def test_demo_writes_its_outputs(demo_run):
         assert fig.stat().st_size > 10_000
 
 
+def test_the_figures_drawn_after_the_last_sample_have_a_bar_of_their_own(demo_run):
+    """The samples' bar is full when the last run ends; the figures, still being drawn, are counted
+    by a second bar to the last one written (pd_tip_error and pd_joints)."""
+    out, result = demo_run
+    states = [s.strip() for s in result.stderr.replace("\r", "\n").splitlines() if s.startswith("figures written")]
+    assert states and "2/2" in states[-1], result.stderr
+    assert all((out / f"pd_{stem}.png").is_file() for stem in ("tip_error", "joints"))
+
+
 def test_demo_summary_is_strict_json(demo_run):
     out, _ = demo_run
     summary = _strict_json((out / "summary.json").read_text())

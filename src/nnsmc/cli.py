@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import errno
 import sys
+import threading
 import warnings
 from datetime import datetime
 from pathlib import Path
@@ -117,11 +118,15 @@ def _controller_list(text: str | None) -> list[str] | None:
 class _ProgressBar:
     """A tqdm bar over all samples of all runs, labelled with the running one; `update(label, k, n)`
     needs a label per run (compare's are SCENARIO/CONTROLLER), and k = n - 1 completes the run. It
-    appears at the first sample, so that a refusal before any run prints nothing but its error line."""
+    appears at the first sample, so that a refusal before any run prints nothing but its error line.
+    A second bar under it counts the figures written of those queued (`figures`), which go on being
+    drawn after the last sample."""
 
     def __init__(self, total: int) -> None:
         self.total = total
         self._bar = None
+        self._figures = None
+        self._figures_lock = threading.Lock()      # `figures` is told from the figure pool's thread
         self._done: dict[str, int] = {}
 
     def update(self, label: str, k: int, n: int) -> None:
@@ -135,6 +140,18 @@ class _ProgressBar:
             self._bar.set_description(label)
             self._bar.update(reached - self._done.get(label, 0))
             self._done[label] = reached
+            if k == n - 1:
+                self._bar.refresh()     # a finished run shows at once, not at the next sample's update
+
+    def figures(self, written: int, queued: int) -> None:
+        with self._figures_lock:
+            if self._figures is None:
+                from tqdm import tqdm
+
+                self._figures = tqdm(total=queued, unit="figure", desc="figures written", position=1,
+                                     dynamic_ncols=True, mininterval=0.5)
+            self._figures.total = queued
+            self._figures.update(written - self._figures.n)
 
     def note(self, line: str) -> None:
         """One line on stderr, above the bar once it is shown."""
@@ -149,8 +166,9 @@ class _ProgressBar:
         return 0 if self._bar is None else self._bar.n
 
     def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
+        for bar in (self._figures, self._bar):
+            if bar is not None:
+                bar.close()
 
 
 def _run_with_progress(configs, out: Path, style, force: bool) -> dict:
@@ -160,7 +178,8 @@ def _run_with_progress(configs, out: Path, style, force: bool) -> dict:
     total = sum(Prepared(c).scenario.n_samples for c in configs)
     bar = _ProgressBar(total)
     try:
-        return run_experiments(configs, out, progress=bar.update, notify=bar.note, style=style, force=force)
+        return run_experiments(configs, out, progress=bar.update, notify=bar.note, figures_progress=bar.figures,
+                               style=style, force=force)
     finally:
         bar.close()
 
@@ -259,7 +278,7 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
     bar = _ProgressBar(total)
     try:
         run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=bar.update, notify=bar.note,
-                       style=_style(figure_format, dpi), force=force)
+                       figures_progress=bar.figures, style=_style(figure_format, dpi), force=force)
     finally:
         bar.close()
     click.echo((out / "compare.md").read_text())

@@ -278,10 +278,14 @@ class FigureQueue:
 
     Use as a context manager: leaving it waits for every figure and re-raises a drawing error;
     leaving it by an exception (Ctrl-C) stops the workers at once, leaving no part of a figure.
+    on_written(written, queued) is told each time a figure is written (from a thread of the pool).
     """
 
-    def __init__(self, style: FigureStyle = FigureStyle(), workers: int | None = None) -> None:
+    def __init__(self, style: FigureStyle = FigureStyle(), workers: int | None = None,
+                 on_written: Callable[[int, int], None] | None = None) -> None:
         self.style = style
+        self._on_written = on_written
+        self._count_written = 0
         workers = min(2, os.cpu_count() or 1) if workers is None else workers
         forkable = "fork" in multiprocessing.get_all_start_methods()
         self._pool = (ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
@@ -293,13 +297,21 @@ class FigureQueue:
     def write(self, folder: Path, stem: str, plot: Callable[..., Figure], *args, **kwargs) -> Path:
         """Queue `plot(*args, **kwargs)` for folder/stem.FORMAT; returns that path."""
         path = self.style.path(folder, stem)
+        self.written.append(path)
         if self._pool is None:
             write_figure(path, self.style, plot, *args, **kwargs)
+            self._one_written()
         else:
             with signals_deferred():     # the workers are forked at the first figure
-                self._pending.append(self._pool.submit(write_figure, path, self.style, plot, *args, **kwargs))
-        self.written.append(path)
+                future = self._pool.submit(write_figure, path, self.style, plot, *args, **kwargs)
+            future.add_done_callback(lambda done: done.cancelled() or done.exception() or self._one_written())
+            self._pending.append(future)
         return path
+
+    def _one_written(self) -> None:
+        self._count_written += 1
+        if self._on_written is not None:
+            self._on_written(self._count_written, len(self.written))
 
     def __enter__(self) -> FigureQueue:
         return self

@@ -273,11 +273,13 @@ def write_json(path: Path, data: Any) -> Path:
 def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
                     progress: Callable[[str, int, int], None] | None = None,
                     notify: Callable[[str], None] | None = None,
+                    figures_progress: Callable[[int, int], None] | None = None,
                     style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
     """Run each configuration (validated all first), write every output into `out` (new or empty;
     `force`: an earlier output there is replaced, outputs.claim_folder), return the summary.
     progress(name, k, n) gets the controller's name; notify(line) is told before a run that compiles
-    kernels no run has compiled into the cache yet; figures are written in `style`."""
+    kernels no run has compiled into the cache yet; figures are written in `style`, and
+    figures_progress(written, queued) is told as each is written."""
     prepared = [Prepared(c) for c in configs]
     names = [p.config.controller for p in prepared]
     if len(set(names)) != len(names):
@@ -292,7 +294,7 @@ def run_experiments(configs: Sequence[ExperimentConfig], out: Path, *,
                                                     and is_paper_arm(prepared[0].robot)),
                                "payload": _payload_line(prepared[0].scenario),
                                "controllers": {}}
-    with FigureQueue(style) as figures:
+    with FigureQueue(style, on_written=figures_progress) as figures:
         for prep in prepared:
             name = prep.config.controller
             callback = None if progress is None else (lambda k, n, _name=name: progress(_name, k, n))
@@ -483,12 +485,14 @@ def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]
 def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, Any], seed: int = 0,
                    robot: str = DEFAULT_ROBOT, progress: Callable[[str, int, int], None] | None = None,
                    notify: Callable[[str], None] | None = None,
+                   figures_progress: Callable[[int, int], None] | None = None,
                    style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
     """Each controller (its default preset) through each comparison scenario; each scenario's outputs
     in out/SCENARIO/ as for reproduce, and out/compare.md (`out` new or empty, or `force`). progress(label, k, n) gets
-    "SCENARIO/CONTROLLER": a run is named by both (a controller runs once per scenario); notify as for
-    run_experiments."""
+    "SCENARIO/CONTROLLER": a run is named by both (a controller runs once per scenario); notify and
+    figures_progress (counted over all scenarios) as for run_experiments."""
     summaries = {}
+    figures_before = 0      # figures written for the scenarios run so far
     configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, robot=robot_table(robot), scenario={"name": scen},
                                                    plant=plant)
                                   for n in controllers]
@@ -499,7 +503,11 @@ def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, An
     claim_folder(out, force=force)
     for scen, configs in configs_by_scenario.items():
         label = None if progress is None else (lambda name, k, n, _scen=scen: progress(f"{_scen}/{name}", k, n))
-        summaries[scen] = run_experiments(configs, out / scen, progress=label, notify=notify, style=style)
+        counted = None if figures_progress is None else (
+            lambda written, queued, _before=figures_before: figures_progress(_before + written, _before + queued))
+        summaries[scen] = run_experiments(configs, out / scen, progress=label, notify=notify,
+                                          figures_progress=counted, style=style)
+        figures_before += len(list((out / scen).glob(f"*.{style.format}")))
     write_file(out / "compare.md", compare_markdown(summaries, plant))
     write_report_page(out, title=f"nnsmc: controller comparison, plant {plant.get('name', 'analytic')}",
                       reports=[out / "compare.md", *(out / scen / "summary.md" for scen in summaries)],
