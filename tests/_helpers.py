@@ -275,3 +275,25 @@ ARM3_URDF = """<robot name="arm3">
     <inertia ixx="0.0004" iyy="0.0003" izz="0.0003" ixy="0" ixz="0" iyz="0"/></inertial></link>
 </robot>
 """
+
+
+# `paper` on every arm: every built-in controller on every built-in arm and on two arms from files
+# written here (the 4-joint MJCF and the 3-joint URDF with a rotated inertial and a fixed tool link as
+# its tip). tests/test_paper_on_every_arm.py runs them, and docs/regenerate.py writes the table of
+# docs/CONTROLLERS.md from the same runs; both take the set from here.
+EVERY_ARM_CONTROLLERS = ("pd", "ctc", "smc", "adaptive", "cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
+EVERY_ARM_FILES = {"arm4.xml": (ARM4_XML, None),                   # file name: (text, tip)
+                   "arm3.urdf": (ARM3_URDF.replace("INERTIAL_RPY", "0.3 -0.2 0.5"), "tool")}
+
+
+def every_arm(folder) -> dict[str, nnsmc.Robot]:
+    """The arms of `paper` on every arm by name: the built-in ones, then EVERY_ARM_FILES written into
+    `folder` and loaded."""
+    from pathlib import Path
+
+    robots = {name: nnsmc.builtin_robot(name) for name in nnsmc.robot_names()}
+    for file_name, (text, tip) in EVERY_ARM_FILES.items():
+        path = Path(folder) / file_name
+        path.write_text(text)
+        robots[file_name] = nnsmc.load_robot(path, tip=tip)
+    return robots
