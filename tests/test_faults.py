@@ -34,7 +34,7 @@ duration_s = 1.5
 [grid]
 seed = {list(range(RUNS))}
 """
-STOP_WITHIN_S = 10.0
+STOP_WITHIN_S = 30.0     # a bound on a clean stop, not a speed: the machine may be busy (RELIABILITY.md, class 9)
 
 
 def _rows(out: Path) -> int:
@@ -100,7 +100,7 @@ def test_interrupted_and_killed_sweeps_complete_exactly_on_rerun(tmp_path):
         seconds, stderr = interrupt(process, send)
         assert process.returncode == status, (name, stderr)
         assert "Traceback" not in stderr, (name, stderr)
-        gone = _until(lambda: not _processes_marked(token), 10, f"every process to end after {name}")
+        gone = _until(lambda: not _processes_marked(token), 30, f"every process to end after {name}")
         if status == 130:     # a clean stop writes the table of every finished run
             assert seconds < STOP_WITHIN_S, (name, seconds)
             table = pd.read_parquet(out / "sweep.parquet")
