@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .._archive import Archive
+from .._atomic import replacing
 from .._validation import file_path, integer, positive_float, typed
 from ..errors import ConfigError
 
@@ -40,7 +41,8 @@ def write(path: str | Path, meta: Mapping[str, Any], arrays: Mapping[str, np.nda
     header = dict(meta, format=FORMAT, format_version=FORMAT_VERSION)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(path, meta=np.array(json.dumps(header, allow_nan=False)), **arrays)
+        with replacing(path, "wb") as file:      # whole or not at all, as every file nnsmc writes
+            np.savez(file, meta=np.array(json.dumps(header, allow_nan=False)), **arrays)
     except OSError as exc:
         raise ConfigError(f"cannot write the controller state to {path}: {exc.strerror or exc}") from None
     return path

@@ -36,7 +36,7 @@ from typing import Any, Union
 
 import numpy as np
 
-from .._atomic import write_file
+from .._atomic import naming, write_file
 from .._validation import integer
 from ..controllers import make_controller
 from ..errors import ConfigError
@@ -119,7 +119,7 @@ class TuningResult:
     best: Gains
     score: float
     history: list[dict[str, Any]] = field(default_factory=list)
-    robot: str = DEFAULT_ROBOT
+    robot: str | dict[str, Any] = DEFAULT_ROBOT      # a built-in name, a file, or a [robot] table
     checked: dict[str, list[float]] = field(default_factory=dict)   # held-out seed scores (check())
     check_seeds: list[int] = field(default_factory=list)
 
@@ -230,7 +230,7 @@ class _Evaluator:
                 self.history.append(record)
             return
         log.parent.mkdir(parents=True, exist_ok=True)
-        log.write_text(json.dumps(header) + "\n")
+        write_file(log, json.dumps(header) + "\n")
 
     def __call__(self, candidates: Sequence[Gains], stage: str) -> list[float]:
         new = {_key(g): g for g in candidates if _key(g) not in self.scores}
@@ -241,12 +241,12 @@ class _Evaluator:
                       "seed_scores": per_seed, "errors": errors[:3], "ran": ran}
             self.history.append(record)
             if self.log is not None:
-                with self.log.open("a") as f:
+                with naming(self.log), self.log.open("a") as f:     # a full disk names the log
                     f.write(json.dumps(record) + "\n")
         return [self.scores[_key(g)] for g in candidates]
 
 
-def base_experiment(controller: str, robot: str) -> dict[str, Any]:
+def base_experiment(controller: str, robot: str | dict[str, Any]) -> dict[str, Any]:
     """The experiment every scored run varies: the controller on the robot."""
     from .experiment import robot_table
 
@@ -297,7 +297,7 @@ def _descend(evaluate: _Evaluator, gains: Gains, score: float, budget: int, stag
             factors = FINE
 
 
-def tune(controller: str, executor, procedure: Procedure = Procedure(), *, robot: str = DEFAULT_ROBOT,
+def tune(controller: str, executor, procedure: Procedure = Procedure(), *, robot: str | dict[str, Any] = DEFAULT_ROBOT,
          log: Path | None = None, progress: Callable[[int], None] | None = None) -> TuningResult:
     """Run the procedure for one controller on a built-in robot or a robot file from its current
     defaults on `executor` (a LocalPool or DaskCluster); `progress(1)` after every run; `log` (JSONL)
