@@ -74,9 +74,11 @@ def test_run_command_bad_file_exits_2_without_traceback(tmp_path):
 def test_reproduce_rejects_unknown_controllers_and_short_durations(tmp_path):
     bad = _invoke(["reproduce", "--controllers", "cnnsmc,foo", "--out", str(tmp_path / "a")])
     assert bad.exit_code == 2 and "foo" in bad.output
-    short = _invoke(["reproduce", "--duration", "3", "--out", str(tmp_path / "b")])
-    assert short.exit_code == 2 and "must be longer than" in short.output
-    assert "Traceback" not in short.output
+    # a duration drops the payload changes after it (issue 25), but not the move, nor changes asked for
+    for args in (["--duration", "0.5"], ["--duration", "3", "--n-changes", "1"]):
+        short = _invoke(["reproduce", *args, "--out", str(tmp_path / "b")])
+        assert short.exit_code == 2 and "must be longer than" in short.output, args
+        assert "Traceback" not in short.output
 
 
 def test_a_diverging_run_is_marked_and_the_others_are_still_written(tmp_path):

@@ -14,7 +14,7 @@ import click
 
 from .errors import NnsmcError
 from .interrupts import stop_requests
-from ._click_types import ROBOT_SOURCE
+from ._click_types import robot_options
 from .model.robots import DEFAULT_ROBOT
 
 
@@ -29,6 +29,28 @@ def _figure_options(command):
                            help="Resolution of raster figures (png).")(command)
     return click.option("--format", "figure_format", type=click.Choice(["png", "pdf", "svg"]), default="png",
                         show_default=True, help="File format of the figures.")(command)
+
+
+def _paper_length_options(command):
+    """--duration and --n-changes: the `paper` scenario shortened (its payload changes past the
+    duration dropped) or with other changes."""
+    command = click.option("--n-changes", type=click.IntRange(min=0), default=None,
+                           help="Payload changes of `paper` (default: its 4, or those before --duration).")(command)
+    return click.option("--duration", type=float, default=None,
+                        help="Simulated seconds of `paper` (default: its 25 s); the payload changes after it are "
+                             "dropped.")(command)
+
+
+def _paper_table(duration: float | None, n_changes: int | None) -> dict[str, object]:
+    """The [scenario] table of `paper` for --duration and --n-changes."""
+    from .sim.scenarios import paper_changes_before
+
+    table: dict[str, object] = {"name": "paper"}
+    if duration is not None:
+        table["duration_s"] = duration
+    if n_changes is not None or duration is not None:
+        table["n_changes"] = n_changes if n_changes is not None else paper_changes_before(duration)
+    return table
 
 
 def _style(figure_format: str, dpi: int):
@@ -196,11 +218,10 @@ def _run_and_report(configs, out: Path, style, force: bool) -> None:
 @main.command()
 @click.option("--controllers", default="cnnsmc,dnnsmc,scnnsmc,sdnnsmc", show_default=True,
               help="Comma-separated controller names.")
-@click.option("--duration", type=float, default=None, help="Simulated seconds (default: the scenario's).")
+@_paper_length_options
 @click.option("--preset", type=click.Choice(["tuned", "paper", "paper-si"]), default="tuned", show_default=True,
               help="Gain preset of the neural-network controllers (docs/CONTROLLERS.md).")
-@click.option("--robot", type=ROBOT_SOURCE, default=DEFAULT_ROBOT, show_default=True,
-              help="A built-in arm or an MJCF/URDF file (docs/ROBOT.md, docs/BRING-YOUR-OWN-ARM.md).")
+@robot_options(DEFAULT_ROBOT)
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the initial weights (and sensor noise).")
 @click.option("--plant", type=click.Choice(["analytic", "mujoco"]), default="analytic", show_default=True,
@@ -211,19 +232,29 @@ def _run_and_report(configs, out: Path, style, force: bool) -> None:
               help="Output folder (default: results/reproduce-TIMESTAMP).")
 @_figure_options
 @click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
-def reproduce(controllers: str, duration: float | None, preset: str, robot: str, seed: int, plant: str,
-              mismatch: str, out: Path | None, figure_format: str, dpi: int, force: bool) -> None:
+def reproduce(controllers: str, duration: float | None, n_changes: int | None, preset: str, robot: str, tip: str | None,
+              freeze: dict[str, float] | None, seed: int, plant: str, mismatch: str, out: Path | None,
+              figure_format: str, dpi: int, force: bool) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
     from .controllers.nnsmc import NNSMCOptions
     from .studies.experiment import ExperimentConfig, robot_table
 
     names = _controller_list(controllers)
-    scen = {"name": "paper"} if duration is None else {"name": "paper", "duration_s": duration}
+    scen = _paper_table(duration, n_changes)
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
-    configs = [ExperimentConfig(n, seed=seed, robot=robot_table(robot), scenario=scen, plant=plant_spec,
+    arm = robot_table(robot, tip, freeze)
+    configs = [ExperimentConfig(n, seed=seed, robot=arm, scenario=scen, plant=plant_spec,
                                 controller_options={"preset": preset} if _takes_preset(n, NNSMCOptions) else {})
                for n in names]
     _run_and_report(configs, out if out is not None else _default_out("reproduce"), _style(figure_format, dpi), force)
+
+
+def _robot_given(robot: str | None, tip: str | None, freeze: dict[str, float] | None, instead: str) -> bool:
+    """True when --robot replaces `instead`; --tip or --freeze without it is a usage error."""
+    if robot is None and (tip is not None or freeze):
+        raise click.UsageError(f"--tip and --freeze apply to the arm of --robot FILE, which replaces {instead}; "
+                               f"give --robot, or set tip and freeze in the file")
+    return robot is not None
 
 
 def _parse_mismatch(text: str) -> dict[str, float]:
@@ -257,13 +288,14 @@ def _takes_preset(name: str, options_type: type) -> bool:
 @click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F",
               help="Scale the plant's masses, friction and payloads against the controllers' nominal model.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of every run.")
-@click.option("--robot", type=ROBOT_SOURCE, default=DEFAULT_ROBOT, show_default=True,
-              help="A built-in arm or an MJCF/URDF file (docs/ROBOT.md).")
+@robot_options(DEFAULT_ROBOT)
+@_paper_length_options
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/compare-TIMESTAMP).")
 @_figure_options
 @click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
-def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot: str, out: Path | None,
+def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot: str, tip: str | None,
+            freeze: dict[str, float] | None, duration: float | None, n_changes: int | None, out: Path | None,
             figure_format: str, dpi: int, force: bool) -> None:
     """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
     from .controllers import controller_names
@@ -273,11 +305,16 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
     names = _controller_list(controllers) or controller_names()
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
     out = out if out is not None else _default_out("compare")
-    arm = build_robot(robot_table(robot))
-    total = len(names) * sum(scenario(s, arm).n_samples for s in COMPARE_SCENARIOS)
+    table = robot_table(robot, tip, freeze)
+    arm = build_robot(table)
+    options = {"paper": _paper_table(duration, n_changes)}
+    tables = [options.get(name, {"name": name}) for name in COMPARE_SCENARIOS]
+    total = len(names) * sum(scenario(t["name"], arm, **{k: v for k, v in t.items() if k != "name"}).n_samples
+                             for t in tables)
     bar = _ProgressBar(total)
     try:
-        run_comparison(names, out, plant=plant_spec, seed=seed, robot=robot, progress=bar.update, notify=bar.note,
+        run_comparison(names, out, plant=plant_spec, seed=seed, robot=table, scenarios=options,
+                       progress=bar.update, notify=bar.note,
                        figures_progress=bar.figures, style=_style(figure_format, dpi), force=force)
     finally:
         bar.close()
@@ -289,19 +326,20 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
 @click.argument("config", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/run-TIMESTAMP).")
-@click.option("--robot", type=ROBOT_SOURCE, default=None,
-              help="Run on this built-in arm or MJCF/URDF file instead of the file's [robot].")
+@robot_options(None)
 @_figure_options
 @click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
-def run(config: Path, out: Path | None, robot: str | None, figure_format: str, dpi: int, force: bool) -> None:
+def run(config: Path, out: Path | None, robot: str | None, tip: str | None, freeze: dict[str, float] | None,
+        figure_format: str, dpi: int, force: bool) -> None:
     """Run one experiment described in a TOML file (see the README for an example)."""
     from dataclasses import replace
 
     from .studies.experiment import ExperimentConfig, robot_table
 
+    other_arm = _robot_given(robot, tip, freeze, "the file's [robot]")
     experiment = ExperimentConfig.from_toml(config)
-    if robot is not None:
-        experiment = replace(experiment, robot=robot_table(robot))
+    if other_arm:
+        experiment = replace(experiment, robot=robot_table(robot, tip, freeze))
     _run_and_report([experiment], out if out is not None else _default_out("run"), _style(figure_format, dpi), force)
 
 
@@ -316,11 +354,11 @@ def run(config: Path, out: Path | None, robot: str | None, figure_format: str, d
 @click.option("--max-runs", type=click.IntRange(min=1), default=None,
               help="Refuse larger sweeps without --yes (default: the file's max_runs, else 2000).")
 @click.option("--yes", is_flag=True, help="Run a sweep larger than the maximum.")
-@click.option("--robot", type=ROBOT_SOURCE, default=None,
-              help="Sweep on this built-in arm or MJCF/URDF file instead of the file's [base.robot].")
+@robot_options(None)
 @_figure_options
 def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: str | None, max_runs: int | None,
-          yes: bool, robot: str | None, figure_format: str, dpi: int) -> None:
+          yes: bool, robot: str | None, tip: str | None, freeze: dict[str, float] | None, figure_format: str,
+          dpi: int) -> None:
     """Run every variation of a base experiment given in a sweep file (see docs/SWEEPS.md)."""
     from ._extras import require
     from .studies.outputs import FolderLock
@@ -333,13 +371,14 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
 
     if scheduler is not None and workers is not None:
         raise click.UsageError("--workers applies to the local pool; a Dask cluster brings its own workers")
+    other_arm = _robot_given(robot, tip, freeze, "the file's [base.robot]")
     spec = Sweep.from_toml(sweep_file)
-    if robot is not None:
+    if other_arm:
         from dataclasses import replace
 
         from .studies.experiment import robot_table
 
-        spec = replace(spec, base={**spec.base, "robot": robot_table(robot)})
+        spec = replace(spec, base={**spec.base, "robot": robot_table(robot, tip, freeze)})
     check_size(spec, max_runs=max_runs, yes=yes)
     runs = spec.runs()
     validate(spec, runs, max_runs=max_runs, yes=yes)
@@ -399,10 +438,9 @@ def _run_sweep_with_progress(spec, out: Path, executor, title: str, style) -> No
               help="Most candidates one descent asks for.")
 @click.option("--check", type=click.IntRange(min=0), default=100, show_default=True,
               help="Score the start and the result on this many seeds after the tuning seeds (0: none).")
-@click.option("--robot", type=ROBOT_SOURCE, default=DEFAULT_ROBOT, show_default=True,
-              help="The built-in arm or MJCF/URDF file the runs are scored on (docs/ROBOT.md).")
+@robot_options(DEFAULT_ROBOT)
 def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, samples: int, starts: int,
-         budget: int, check: int, robot: str) -> None:
+         budget: int, check: int, robot: str, tip: str | None, freeze: dict[str, float] | None) -> None:
     """Search each controller's gains from its defaults by the one procedure of docs/TUNING.md."""
     from tqdm import tqdm
 
@@ -420,7 +458,8 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
         raise click.BadParameter(f"not a comma-separated list of integers: {seeds!r}", param_hint="--seeds")
     procedure = Procedure(seeds=seed_list, samples=samples, starts=starts, budget=budget)
     names = _controller_list(controllers) or controller_names()
-    build_robot(robot_table(robot))             # a robot file that cannot load is refused before any work
+    table = robot_table(robot, tip, freeze)
+    build_robot(table)                          # a robot file that cannot load is refused before any work
     check_seeds = list(range(max(procedure.seeds) + 1, max(procedure.seeds) + 1 + check))
     executor = LocalPool(workers)
     results = []
@@ -428,7 +467,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
         try:
             for name in names:
                 with tqdm(total=runs_per_controller(procedure), desc=name, unit="run", dynamic_ncols=True) as bar:
-                    result = tune_controller(name, executor, procedure, robot=robot, log=out / f"{name}.jsonl",
+                    result = tune_controller(name, executor, procedure, robot=table, log=out / f"{name}.jsonl",
                                              progress=bar.update)
                     bar.total = bar.n
                 if check_seeds:
@@ -448,8 +487,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
 
 
 @main.command()
-@click.option("--robot", type=ROBOT_SOURCE, default=DEFAULT_ROBOT, show_default=True,
-              help="A built-in arm or an MJCF/URDF file (docs/ROBOT.md).")
+@robot_options(DEFAULT_ROBOT)
 @click.option("--controller", default="cnnsmc", show_default=True, help="A registered controller.")
 @click.option("--scenario", default="paper", show_default=True, help="A registered scenario.")
 @click.option("--rate", type=float, default=500.0, show_default=True,
@@ -476,7 +514,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
 @click.option("--no-rt", is_flag=True, help="Ask for no real-time setting (pinning, SCHED_FIFO, locked memory).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/rehearse-TIMESTAMP).")
-def rehearse(robot: str, controller: str, scenario: str, rate: float, transport: str, duration: float | None, delay_us: float,
+def rehearse(robot: str, tip: str | None, freeze: dict[str, float] | None, controller: str, scenario: str, rate: float, transport: str, duration: float | None, delay_us: float,
              jitter_us: float, loss: float, seed: int, period: str, watchdog_misses: int, port: int, load: bool,
              idle_poll: bool, spin: bool, no_rt: bool, out: Path | None) -> None:
     """The controller in its own process, at the plant's clock, over a real link (docs/REALTIME.md)."""
@@ -486,7 +524,7 @@ def rehearse(robot: str, controller: str, scenario: str, rate: float, transport:
     from .realtime.rehearsal import RehearsalConfig, format_report
     from .realtime.rehearsal import rehearse as run_rehearsal
 
-    config = RehearsalConfig(controller=controller, robot=robot, scenario=scenario, duration_s=duration, rate_hz=rate,
+    config = RehearsalConfig(controller=controller, robot=robot, tip=tip, freeze=freeze or {}, scenario=scenario, duration_s=duration, rate_hz=rate,
                              transport=transport, port=port, seed=seed, period=period,
                              faults=Faults(delay_us=delay_us, jitter_us=jitter_us, loss=loss, seed=seed),
                              watchdog_misses=watchdog_misses, realtime=not no_rt, load=load,
@@ -523,12 +561,11 @@ def rehearse(robot: str, controller: str, scenario: str, rate: float, transport:
               help="Whole-scenario runs per controller on the analytic plant (the median is reported).")
 @click.option("--no-mujoco", is_flag=True, help="Skip the MuJoCo-plant runs.")
 @click.option("--no-startup", is_flag=True, help="Skip timing `nnsmc reproduce` cold and warm (about 40 s).")
-@click.option("--robot", type=ROBOT_SOURCE, default=DEFAULT_ROBOT, show_default=True,
-              help="The arm of the controller stages: a built-in arm or an MJCF/URDF file (memory, the "
-                   "Gymnasium environment and start-up are measured on the default arm).")
+@robot_options(DEFAULT_ROBOT)
 def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no_mujoco: bool,
-          no_startup: bool, robot: str) -> None:
-    """Measure step times, whole-scenario speed on both plants, memory and start-up (docs/PERFORMANCE.md)."""
+          no_startup: bool, robot: str, tip: str | None, freeze: dict[str, float] | None) -> None:
+    """Measure step times, whole-scenario speed on both plants, memory and start-up (docs/PERFORMANCE.md);
+    the controller stages on --robot (memory, the Gymnasium environment and start-up on the default arm)."""
     from tqdm import tqdm
 
     from .studies.bench import format_report, run_benchmarks, stages
@@ -536,7 +573,7 @@ def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no
     from .studies.outputs import check_file
 
     names = _controller_list(controllers)
-    arm = build_robot(robot_table(robot))     # checked before check_file makes the folders of --out
+    arm = build_robot(robot_table(robot, tip, freeze))     # checked before check_file makes the folders of --out
     if out is not None:
         check_file(out)
     with tqdm(total=len(stages(names, startup=not no_startup)), unit="stage", dynamic_ncols=True) as bar:

@@ -13,6 +13,7 @@ Types understood (TOML has no null: an optional value is simply left out):
     tuple[float, float, float]   a list of 3 finite numbers, or one for all three
     tuple[float, ...]   a list of finite numbers (one per joint of the arm, checked where the arm is known), or one
     list[X]  a list whose elements are each an X (list[list[float]]: a list of lists of numbers)
+    dict[str, float]    a table of finite numbers by name ([robot] freeze: joint = value)
     X | None, X | Y              any of the members
 Any other declared type (a plug-in's, or none at all) is not checked here but by the code using it;
 every built-in declaration is of the kinds above (tests/test_fuzz.py checks this).
@@ -72,6 +73,8 @@ def describe(annotation: Any) -> str:
         return f"a list of {len(typing.get_args(annotation))} finite numbers (or one)"
     if typing.get_origin(annotation) is list:
         return f"a list, each element {describe(typing.get_args(annotation)[0])}"
+    if _number_table(annotation):
+        return "a table of finite numbers by name"
     raise TypeError(f"no file type for {annotation!r}")
 
 
@@ -95,6 +98,8 @@ def matches(value: Any, annotation: Any) -> bool:
     args = typing.get_args(annotation)
     if typing.get_origin(annotation) is list:
         return isinstance(value, list) and all(matches(v, args[0]) for v in value)
+    if _number_table(annotation):
+        return isinstance(value, dict) and all(isinstance(k, str) and matches(v, float) for k, v in value.items())
     if matches(value, float):      # tuple[float, ...], the last kind understood
         return True
     if _any_length(annotation):
@@ -112,8 +117,15 @@ def understood(annotation: Any) -> bool:
         return True
     if typing.get_origin(annotation) is list:
         return understood(typing.get_args(annotation)[0])
+    if _number_table(annotation):
+        return True
     return typing.get_origin(annotation) is tuple and (_any_length(annotation)
                                                        or all(a is float for a in typing.get_args(annotation)))
+
+
+def _number_table(annotation: Any) -> bool:
+    """True for dict[str, float]."""
+    return typing.get_origin(annotation) is dict and typing.get_args(annotation) == (str, float)
 
 
 def _any_length(annotation: Any) -> bool:

@@ -195,7 +195,7 @@ def _refuse_unsupported(model: mujoco.MjModel, path: Path, freeze: Mapping[str, 
         names = [_joint_name(model, j) for j in _body_joints(model, b)]
         if len(names) > 1 and not set(names) <= set(freeze):
             raise ConfigError(f"{path.name}: body {_body(model, b)!r} has {len(names)} joints {names}; a link "
-                              f"moves on one joint (freeze them all to hold the body still)")
+                              f"moves on one joint (freeze them all to hold the body still: {_how_to_freeze(names)})")
     for e in np.flatnonzero(model.eq_active0):
         name = _name(model, mujoco.mjtObj.mjOBJ_EQUALITY, e, "equality")
         if model.eq_type[e] != mujoco.mjtEq.mjEQ_JOINT:
@@ -204,7 +204,13 @@ def _refuse_unsupported(model: mujoco.MjModel, path: Path, freeze: Mapping[str, 
         coupled = [_joint_name(model, j) for j in (model.eq_obj1id[e], model.eq_obj2id[e]) if j >= 0]
         if not set(coupled) <= set(freeze):
             raise ConfigError(f"{path.name}: equality constraint {name!r} couples joints {coupled} (a URDF "
-                              f"<mimic>?); freeze them to load the rest of the chain")
+                              f"<mimic>?); freeze them to load the rest of the chain: {_how_to_freeze(coupled)}")
+
+
+def _how_to_freeze(joints: list[str]) -> str:
+    """How a user holds `joints` still, for the refusals that ask for it."""
+    values = ",".join(f"{j}=0" for j in joints)
+    return f"--freeze {values} on the command line, freeze = {{ {', '.join(f'{j} = 0.0' for j in joints)} }} in [robot]"
 
 
 def _body_joints(model: mujoco.MjModel, b: int) -> range:
@@ -249,7 +255,8 @@ def _chain(model: mujoco.MjModel, path: Path, freeze: Mapping[str, float]) -> _C
             holder = _body(model, model.jnt_bodyid[joints[k - 1]]) if k else "world"
             raise ConfigError(f"{path.name}: body {holder!r} carries two moving branches (joints "
                               f"{_joint_name(model, joints[k])!r} and {name!r}); only a serial chain is "
-                              f"supported (freeze one branch's joints to merge it into its parent)")
+                              f"supported (freeze one branch's joints to merge it into its parent: "
+                              f"{_how_to_freeze([name])})")
         joints.append(j)
         placement.append(in_link @ _joint_motion(model, j, 0.0) @ _shift(jpos))
         link[b] = len(joints)
@@ -380,7 +387,8 @@ def _tip(model: mujoco.MjModel, path: Path, chain: _Chain, tip: str | None) -> n
     anywhere = (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, tip) >= 0
                 or mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, tip) >= 0)
     where = " is not on the last link" if anywhere else " is no body, link or site"
-    raise ConfigError(f"{path.name}: tip {tip!r}{where}; candidates on the last link: {candidates}")
+    raise ConfigError(f"{path.name}: tip {tip!r}{where}; candidates on the last link: {candidates} "
+                      f"(--tip NAME on the command line, tip = ... in [robot])")
 
 
 def _gravity(model: mujoco.MjModel, path: Path) -> float:

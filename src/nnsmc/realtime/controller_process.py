@@ -24,7 +24,7 @@ import numpy as np
 from ..controllers import Controller, make_controller
 from ..errors import ConfigError, NnsmcError
 from ..interrupts import die_with_parent
-from .._click_types import ROBOT_SOURCE
+from .._click_types import robot_options
 from ..studies.experiment import build_robot, robot_table
 from ..model.robots import DEFAULT_ROBOT
 from . import protocol, settings
@@ -123,8 +123,7 @@ class _Signals:
 @click.option("--transport", default="udp", show_default=True, help=f"One of {', '.join(TRANSPORTS)}.")
 @click.option("--address", default=None, help="udp: HOST:PORT to bind (default 127.0.0.1, any free port); "
               "shm: the segment's name.")
-@click.option("--robot", type=ROBOT_SOURCE, default=DEFAULT_ROBOT, show_default=True,
-              help="The built-in arm or MJCF/URDF file whose nominal model the controller uses.")
+@robot_options(DEFAULT_ROBOT)
 @click.option("--controller", "controller_name", default="cnnsmc", show_default=True, help="A registered controller.")
 @click.option("--options", default="{}", help="The controller's options as a JSON object.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="The controller's seed.")
@@ -139,7 +138,8 @@ class _Signals:
 @click.option("--spin", is_flag=True, help="Busy-poll for measurements instead of sleeping (the CPU stays busy; "
               "SCHED_FIFO is not asked).")
 @click.option("--parent-pid", type=int, default=None, help="End when this process, which started this one, ends.")
-def main(transport: str, address: str | None, robot: str, controller_name: str, options: str, seed: int, rate: float,
+def main(transport: str, address: str | None, robot: str, tip: str | None, freeze: dict[str, float] | None,
+         controller_name: str, options: str, seed: int, rate: float,
          period: str, idle_timeout: float, rt: bool, cpu: int | None, spin: bool, parent_pid: int | None) -> None:
     """Serve a controller to a plant or robot driver that speaks the nnsmc message format."""
     if parent_pid is not None:
@@ -149,7 +149,7 @@ def main(transport: str, address: str | None, robot: str, controller_name: str, 
         opts = json.loads(options)
         if not isinstance(opts, dict):
             raise ConfigError(f"--options must be a JSON object, got {options!r}")
-        controller = make_controller(controller_name, build_robot(robot_table(robot)), seed, sample_time_s=period_ns(rate) / 1e9,
+        controller = make_controller(controller_name, build_robot(robot_table(robot, tip, freeze)), seed, sample_time_s=period_ns(rate) / 1e9,
                                      **opts)
         warm_up(controller)
         link = open_link(transport, address, spin=spin)

@@ -57,6 +57,8 @@ class RehearsalConfig:
 
     controller: str = "cnnsmc"
     robot: str = DEFAULT_ROBOT
+    tip: str | None = None                  # a robot file's tip and held joints (robot_table)
+    freeze: dict[str, float] = field(default_factory=dict)
     scenario: str = "paper"
     duration_s: float | None = None
     scenario_options: dict[str, Any] = field(default_factory=dict)
@@ -94,7 +96,7 @@ class RehearsalConfig:
         scen: dict[str, Any] = {**self.scenario_options, "name": self.scenario, "sample_time_s": self.period_ns / 1e9}
         if self.duration_s is not None:
             scen["duration_s"] = self.duration_s
-        return ExperimentConfig(self.controller, seed=self.seed, robot=robot_table(self.robot),
+        return ExperimentConfig(self.controller, seed=self.seed, robot=robot_table(self.robot, self.tip, self.freeze),
                                 controller_options=dict(self.controller_options), scenario=scen)
 
 
@@ -119,18 +121,28 @@ class _Signals:
                 signal.signal(sig, handler)
 
 
+def controller_command(config: RehearsalConfig, address: str, cpu: int | None) -> list[str]:
+    """The command line of the controller's process for `config`, talking on `address`, pinned to `cpu`."""
+    args = [sys.executable, "-m", "nnsmc.realtime.controller_process", "--transport", config.transport,
+            "--address", address, "--robot", config.robot, "--controller", config.controller,
+            "--options", json.dumps(config.controller_options), "--seed", str(config.seed),
+            "--rate", repr(float(config.rate_hz)), "--period", config.period,
+            "--rt" if config.realtime else "--no-rt", *(["--spin"] if config.spin else []),
+            "--parent-pid", str(os.getpid())]
+    if config.tip is not None:
+        args += ["--tip", config.tip]
+    if config.freeze:
+        args += ["--freeze", ",".join(f"{joint}={value!r}" for joint, value in config.freeze.items())]
+    if cpu is not None:
+        args += ["--cpu", str(cpu)]
+    return args
+
+
 class ControllerProcess:
     """The controller's process, started for one rehearsal and always ended with it."""
 
     def __init__(self, config: RehearsalConfig, address: str, cpu: int | None) -> None:
-        args = [sys.executable, "-m", "nnsmc.realtime.controller_process", "--transport", config.transport,
-                "--address", address, "--robot", config.robot, "--controller", config.controller,
-                "--options", json.dumps(config.controller_options), "--seed", str(config.seed),
-                "--rate", repr(float(config.rate_hz)), "--period", config.period,
-                "--rt" if config.realtime else "--no-rt", *(["--spin"] if config.spin else []),
-                "--parent-pid", str(os.getpid())]
-        if cpu is not None:
-            args += ["--cpu", str(cpu)]
+        args = controller_command(config, address, cpu)
         self.ended: dict[str, Any] = {}     # its `ended {...}` line, once it has ended
         self._stderr = tempfile.TemporaryFile()
         # its own session: a Ctrl-C at the terminal reaches the plant, which stops it over the link

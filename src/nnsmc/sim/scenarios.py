@@ -358,7 +358,7 @@ def _paper(robot: Robot, *, start_rad: JointValues | None = None, goal_rad: Join
     arm's rated payload."""
     start, goal = (_joint_values(robot, name, value, default) for name, value, default
                    in zip(("start_rad", "goal_rad"), (start_rad, goal_rad), reference_poses(robot)))
-    n_changes = integer("n_changes", n_changes, low=1)
+    n_changes = integer("n_changes", n_changes, low=0)
     change_interval_s = positive_float("change_interval_s", change_interval_s)
     trajectory = Trajectory(as_tuple(start), (_move(robot, start, goal, move_duration_s, speed_fraction),))
     load = (sized_payload(robot, trajectory, load_fraction, load_torque) if payload_kg is None
@@ -376,6 +376,15 @@ def _paper(robot: Robot, *, start_rad: JointValues | None = None, goal_rad: Join
 
 
 CIRCLE_RADII_M = (0.1, 0.05, 0.025)     # the default circle: the first radius the arm reaches all round
+
+
+def paper_changes_before(duration_s: float) -> int:
+    """How many of the `paper` scenario's payload changes (at its default times) come before
+    duration_s: a run shortened to duration_s drops the others (reproduce and compare --duration)."""
+    defaults = inspect.signature(_paper).parameters
+    first, interval = defaults["first_change_s"].default, defaults["change_interval_s"].default
+    before = math.ceil((positive_float("duration_s", duration_s) - first) / interval)
+    return min(max(before, 0), defaults["n_changes"].default)
 
 
 @register_scenario("circle")

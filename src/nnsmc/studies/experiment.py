@@ -62,7 +62,7 @@ def plant_options(name: str) -> dict[str, Any]:
 # The tables of an experiment file: each maps the file's data to the {key: type} of that table
 # (schema.py); a new table, or a new key of one, is declared here or where its type lives.
 TABLES: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
-    "robot": lambda data: {"name": str, "file": str, "tip": str},
+    "robot": lambda data: {"name": str, "file": str, "tip": str, "freeze": dict[str, float]},
     "controller_options": lambda data: option_types(controller_options(data["controller"])),
     "scenario": lambda data: {"name": str, **parameter_types(scenario_factory(_named(data, "scenario", "paper")))},
     "plant": lambda data: {"name": str, **plant_options(_named(data, "plant", "analytic"))},
@@ -102,6 +102,9 @@ class ExperimentConfig:
         robot = dict(data.get("robot", {}))
         if "name" in robot and "file" in robot:
             raise ConfigError(f"[robot] in {source} takes a built-in name or a file, not both")
+        if "file" not in robot and {"tip", "freeze"} & set(robot):
+            raise ConfigError(f"[robot] tip and freeze in {source} choose the tip and the held joints of a robot "
+                              f"file: give file = ..., not a built-in name")
         if "file" not in robot:
             robot.setdefault("name", DEFAULT_ROBOT)
         return cls(controller=str(data["controller"]), seed=seed, robot=robot,
@@ -148,17 +151,28 @@ def robot_file_beside(experiment: dict[str, Any], path: Path) -> dict[str, Any]:
     return {**experiment, "robot": {**robot, "file": str(path.parent / robot["file"])}}
 
 
-def robot_table(source: str) -> dict[str, str]:
-    """The [robot] table of a robot given as a built-in name or as the path of an MJCF/URDF file."""
-    return {"name": source} if source in robot_names() else {"file": source}
+def robot_table(source: str | dict[str, Any], tip: str | None = None,
+                freeze: dict[str, float] | None = None) -> dict[str, Any]:
+    """The [robot] table of a robot given as a built-in name or as the path of an MJCF/URDF file, with
+    a file's `tip` and `freeze` (a table given is returned as it is)."""
+    if isinstance(source, dict):
+        return source
+    if source in robot_names():
+        if tip is not None or freeze:
+            raise ConfigError(f"tip and freeze choose the tip and the held joints of a robot file; {source!r} is "
+                              f"a built-in arm (docs/BRING-YOUR-OWN-ARM.md)")
+        return {"name": source}
+    return {"file": source, **({"tip": tip} if tip is not None else {}), **({"freeze": dict(freeze)} if freeze else {})}
 
 
 def build_robot(spec: dict[str, Any]) -> Robot:
     """The nominal arm of an experiment's [robot] table: a built-in `name`, or a `file` (MJCF or
-    URDF, checked against MuJoCo and Pinocchio when loaded) with an optional `tip` (docs/ROBOT.md)."""
+    URDF, checked against MuJoCo and Pinocchio when loaded) with an optional `tip` and `freeze`
+    ({joint: value} held still, e.g. a gripper's fingers; docs/BRING-YOUR-OWN-ARM.md)."""
     from ..model.loading import load_robot
 
-    return load_robot(spec.get("file") or spec.get("name", DEFAULT_ROBOT), tip=spec.get("tip"))
+    return load_robot(spec.get("file") or spec.get("name", DEFAULT_ROBOT), tip=spec.get("tip"),
+                      freeze=spec.get("freeze"))
 
 
 def _canonical(table: dict[str, Any]) -> str | None:
@@ -483,17 +497,20 @@ def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]
 
 
 def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, Any], seed: int = 0,
-                   robot: str = DEFAULT_ROBOT, progress: Callable[[str, int, int], None] | None = None,
+                   robot: str | dict[str, Any] = DEFAULT_ROBOT, scenarios: dict[str, dict[str, Any]] | None = None,
+                   progress: Callable[[str, int, int], None] | None = None,
                    notify: Callable[[str], None] | None = None,
                    figures_progress: Callable[[int, int], None] | None = None,
                    style: FigureStyle = FigureStyle(), force: bool = False) -> dict[str, Any]:
     """Each controller (its default preset) through each comparison scenario; each scenario's outputs
-    in out/SCENARIO/ as for reproduce, and out/compare.md (`out` new or empty, or `force`). progress(label, k, n) gets
+    in out/SCENARIO/ as for reproduce, and out/compare.md (`out` new or empty, or `force`); `scenarios`
+    gives a scenario's [scenario] table where it is not the default one. progress(label, k, n) gets
     "SCENARIO/CONTROLLER": a run is named by both (a controller runs once per scenario); notify and
     figures_progress (counted over all scenarios) as for run_experiments."""
     summaries = {}
     figures_before = 0      # figures written for the scenarios run so far
-    configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, robot=robot_table(robot), scenario={"name": scen},
+    tables = {scen: (scenarios or {}).get(scen, {"name": scen}) for scen in COMPARE_SCENARIOS}
+    configs_by_scenario = {scen: [ExperimentConfig(n, seed=seed, robot=robot_table(robot), scenario=tables[scen],
                                                    plant=plant)
                                   for n in controllers]
                            for scen in COMPARE_SCENARIOS}
