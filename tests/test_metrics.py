@@ -173,3 +173,16 @@ def test_final_sample_belongs_to_the_last_phase():
     load = phase_metrics(_result(tip_error=err))[1]
     assert load.peak_error_m == 9e-3
     assert math.isnan(load.settling_time_s)
+
+
+def test_a_completed_run_whose_phase_rests_beyond_the_aim_missed_its_aim(robot):
+    """The outcome says what happened: completed (every phase rests within AIM_M, 1 mm), missed aim
+    (naming the phases that rest farther), or diverged (the run stopped)."""
+    err = _two_phase_error()
+    assert metrics.summary(_result(tip_error=err), robot.torque_limits_Nm)["outcome"] == "completed"
+    err[130:201] = 1.5e-3                        # load1 rests 1.5 mm off: completed, but not at the aim
+    missed = metrics.summary(_result(tip_error=err), robot.torque_limits_Nm)
+    assert (missed["outcome"], missed["missed_aim_phases"], missed["aim_mm"]) == ("missed aim", ["load1"], 1.0)
+    assert missed["status"] == "completed" and missed["diverged"] is False
+    aborted = metrics.summary(_result(tip_error=err, status="aborted"), robot.torque_limits_Nm)
+    assert (aborted["outcome"], aborted["missed_aim_phases"]) == ("diverged", [])

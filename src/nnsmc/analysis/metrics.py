@@ -15,6 +15,8 @@ from .result import Result
 
 SETTLING_TOLERANCE_M = 1e-4   # the paper's 0.1 mm static-error aim
 STEADY_WINDOW_S = 0.5         # final stretch of each phase averaged for its steady-state error
+AIM_M = 1e-3                  # a completed run rests within this of the reference tip in every phase, or
+                              # "missed aim" (the paper's loosest rest figure: SDNNSMC's 1 mm)
 
 
 @dataclass(frozen=True)
@@ -122,10 +124,14 @@ def summary(result: Result, torque_limits_Nm: np.ndarray, *,
     def s(x: float) -> float | None:
         return None if math.isnan(x) else x
 
+    missed = [p.label for p in phases if p.steady_state_error_m > AIM_M]     # NaN (no rest measured) is not
     return {
         "status": result.meta.get("status"),
         "message": result.meta.get("message", ""),
         "diverged": not result.completed,
+        "outcome": "diverged" if not result.completed else ("missed aim" if missed else "completed"),
+        "aim_mm": 1e3 * AIM_M,
+        "missed_aim_phases": missed if result.completed else [],
         "ptp_peak_error_mm": mm(ptp.peak_error_m),
         "ptp_settling_time_s": s(ptp.settling_time_s),
         "load_peak_error_mm": [mm(p.peak_error_m) for p in loads],

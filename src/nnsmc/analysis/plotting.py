@@ -77,14 +77,17 @@ def axes_grid(ax, shape: tuple[int, int], figsize: tuple[float, float], **subplo
 
 
 def run_title(result: Result) -> str:
-    """Controller (and preset), scenario, robot and plant of a run, for a figure title."""
+    """Controller (and where its gains come from), scenario, robot and plant of a run, for a figure
+    title (a record older than the gains' label names the preset)."""
     meta = result.meta
     controller = meta.get("controller", {})
     name = str(controller.get("name", "?")).upper()
     preset = controller.get("options", {}).get("preset")
+    gains = controller.get("gains") or (f"{preset} gains" if preset else None)
+    gains = f"gains {gains}" if gains == "given" else gains
     plant = meta.get("plant")
     plant = plant.get("name", "analytic") if isinstance(plant, dict) else plant
-    parts = [f"{name} ({preset} gains)" if preset else name, f"scenario {meta.get('scenario', {}).get('name', '?')}",
+    parts = [f"{name} ({gains})" if gains else name, f"scenario {meta.get('scenario', {}).get('name', '?')}",
              f"robot {meta.get('robot', 'default')}", f"plant {plant}"]
     return ", ".join(parts)
 

@@ -47,6 +47,7 @@ class Controller(ABC):
     name: ClassVar[str]
     Options: ClassVar[type]
     tuned_options: ClassVar[tuple[str, ...]] = ()   # options `nnsmc tune` searches (plug-ins declare theirs)
+    gain_options: ClassVar[tuple[str, ...]] = ()    # the per-joint gains a preset or the gain rule fills when not given
     screens_inputs: ClassVar[bool] = False   # True: _step applies _screen.py itself, in its kernel
     learned: ClassVar[tuple[str, ...]] = ()  # the state arrays a warm start keeps (reset() after load_state)
     state_options: ClassVar[tuple[str, ...]] = ()   # options a state file must share to be loaded
@@ -61,6 +62,7 @@ class Controller(ABC):
         self.seed = integer("seed", seed, low=0)
         self.sample_time_s = positive_float("sample_time_s", sample_time_s)
         self.period_s = self.sample_time_s
+        self.gains = self._gains_label(options)
         self.options = self.resolve(options)
         self._shape = (robot.n_joints,)
         self._held = np.zeros(robot.n_joints + 1)   # _screen.py: last torque, rejected samples
@@ -72,6 +74,21 @@ class Controller(ABC):
             if method in vars(cls):
                 raise ConfigError(f"controller class {cls.__name__} defines {method}(); implement _{method}() "
                                   f"instead (Controller.{method} screens the inputs and calls it)")
+
+    def _gains_label(self, options: Any) -> str:
+        """Where the gains come from, in words, for titles and records: "given", the source of those
+        not given (gains_from), or both."""
+        if not self.gain_options:
+            return "its own options"
+        given = [name for name in self.gain_options if getattr(options, name, None) is not None]
+        if len(given) == len(self.gain_options):
+            return "given"
+        return f"{self.gains_from(options)} ({', '.join(given)} given)" if given else self.gains_from(options)
+
+    def gains_from(self, options: Any) -> str:
+        """The source of the gains not given, on this arm: the tuned preset on the arms it was tuned
+        on (has_presets), the default-gain rule on any other."""
+        return "the tuned preset" if has_presets(self.robot) else "the gain rule"
 
     def resolve(self, options: Any) -> Any:
         """The options with every value left unset filled for this robot and sample time, validated
@@ -196,9 +213,9 @@ class Controller(ABC):
         return None
 
     def describe(self) -> dict[str, Any]:
-        """Name, seed and options as plain data (for result metadata)."""
+        """Name, seed, where the gains come from and the options, as plain data (result metadata)."""
         return {"name": self.name, "seed": self.seed, "sample_time_s": self.sample_time_s,
-                "options": _plain(dataclasses.asdict(self.options))}
+                "gains": self.gains, "options": _plain(dataclasses.asdict(self.options))}
 
 
 def _as_input(name: str, value: Any, shape: tuple[int]) -> np.ndarray:

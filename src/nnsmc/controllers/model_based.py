@@ -89,6 +89,7 @@ class ComputedTorque(KernelLaw):
 
     name = "ctc"
     Options = CTCOptions
+    gain_options = ("kp", "kd")
     kind = CONTROLLER_CTC
     screened_step = staticmethod(_screened_ctc_step)
 
@@ -130,6 +131,7 @@ class SlidingMode(KernelLaw):
 
     name = "smc"
     Options = SMCOptions
+    gain_options = ("lam", "kd", "k")
     kind = CONTROLLER_SMC
     screened_step = staticmethod(_screened_smc_step)
 

@@ -165,6 +165,7 @@ class NeuralAdaptive(Controller):
 
     name = "adaptive"
     Options = NeuralAdaptiveOptions
+    gain_options = ("lam", "kv")
     screens_inputs = True
     learned = ("v", "w")           # V (1 + 5 n, hidden), W (hidden + 1, n)
     state_options = ("hidden",)

@@ -267,11 +267,20 @@ class NNSMCController(Controller):
     centralized: ClassVar[bool]
     simplified: ClassVar[bool]
     Options = NNSMCOptions
+    gain_options = GAIN_FIELDS
     screens_inputs = True
     learned = ("w_hidden", "w_out")
     # options that give the arrays their meaning (the estimated Z = f + dB u + d depends on Mhat)
     state_options = ("hidden", "input_scale", "output_scale", "output_activation", "nominal_inertia",
                      "identity_inertia")
+
+    def gains_from(self, options: NNSMCOptions) -> str:
+        """The preset named (_preset_values), or the gain rule where "tuned" has no values for this arm
+        (with the arm's own adjustments, ARM_PRESETS)."""
+        if options.preset != "tuned" or has_presets(self.robot):
+            return f"the {options.preset!r} preset"
+        adjusted = sorted(ARM_PRESETS.get(self.robot.name, {}).get(self.name, {}))
+        return f"the gain rule ({', '.join(adjusted)} of this arm's preset)" if adjusted else "the gain rule"
 
     def resolve(self, options: NNSMCOptions) -> NNSMCOptions:
         return resolve_options(options, self.name, self.robot, self.sample_time_s, centralized=self.centralized,

@@ -57,6 +57,7 @@ class PDController(KernelLaw):
 
     name = "pd"
     Options = PDOptions
+    gain_options = ("kp", "kd")
     kind = CONTROLLER_PD
     screened_step = staticmethod(_screened_pd_step)
 

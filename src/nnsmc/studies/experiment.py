@@ -419,10 +419,19 @@ def summary_markdown(summary: dict[str, Any]) -> str:
         _fmt(summary["controllers"][n]["max_abs_torque_Nm"]) for n in names) + " |")
     lines.append("| saturation time [s] | " + " | ".join(
         _fmt(summary["controllers"][n]["saturation_time_s"]) for n in names) + " |")
-    lines.append("| status | " + " | ".join(
-        ("diverged: " + summary["controllers"][n]["message"]) if summary["controllers"][n]["diverged"]
-        else "completed" for n in names) + " |")
+    lines.append("| gains | " + " | ".join(summary["controllers"][n]["config"]["controller"].get("gains", "-")
+                                          for n in names) + " |")
+    lines.append("| status | " + " | ".join(_outcome(summary["controllers"][n]) for n in names) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _outcome(entry: dict[str, Any]) -> str:
+    """A run's outcome for the summary: completed, missed aim (which phases, the aim) or diverged (why)."""
+    if entry["diverged"]:
+        return "diverged: " + entry["message"]
+    if entry.get("missed_aim_phases"):
+        return f"missed aim: {', '.join(entry['missed_aim_phases'])} rest above {entry['aim_mm']:g} mm"
+    return "completed"
 
 
 def demo_config(duration_s: float | None = None) -> ExperimentConfig:
@@ -434,7 +443,7 @@ def demo_config(duration_s: float | None = None) -> ExperimentConfig:
 def demo_report(summary: dict[str, Any]) -> str:
     """The demo's one-line report from its summary."""
     s = summary["controllers"]["pd"]
-    return (f"pd on ptp: status {s['status']}; PTP peak tip error {_fmt(s['ptp_peak_error_mm'])} mm; "
+    return (f"pd on ptp: status {_outcome(s)}; PTP peak tip error {_fmt(s['ptp_peak_error_mm'])} mm; "
             f"load-step peak {_fmt(s['load_peak_error_mm'])} mm; "
             f"steady-state error {_fmt(s['steady_state_error_mm'])} mm")
 

@@ -10,6 +10,7 @@ from typing import Any
 
 from ...analysis import metrics
 from ...analysis.paper import paper_distance
+from ...model.robots import is_paper_arm
 from .spec import Run, prepare
 
 # the summary's nested per-phase records are left out: their values are in the flattened lists
@@ -48,7 +49,7 @@ def summarize(base: dict[str, Any], run: Run) -> dict[str, Any]:
     figures for a run of the `paper` scenario); bad input or a failure raises."""
     prepared = prepare(base, run.values)
     summary = metrics.summary(prepared.run(), prepared.robot.torque_limits_Nm)
-    if prepared.scenario.name == "paper":
+    if prepared.scenario.name == "paper" and is_paper_arm(prepared.robot):     # the paper's numbers are its arm's
         summary["paper_distance"] = paper_distance(prepared.config.controller, summary)
     return summary
 
