@@ -144,9 +144,9 @@ def test_presets_carry_their_reading():
     paper = nnsmc.make_controller("cnnsmc", preset="paper").options
     reading = nnsmc.controllers.nnsmc.PAPER_READING
     assert all(getattr(paper, name) == v for name, v in reading.items())
-    assert paper.output_scale == nnsmc.controllers.nnsmc.PAPER_OUTPUT_SCALE["centralized"]
+    assert paper.output_scale == nnsmc.controllers.nnsmc.PAPER_OUTPUT_SCALE["cnnsmc"]
     decentralized = nnsmc.make_controller("sdnnsmc", preset="paper").options
-    assert decentralized.output_scale == nnsmc.controllers.nnsmc.PAPER_OUTPUT_SCALE["decentralized"]
+    assert decentralized.output_scale == nnsmc.controllers.nnsmc.PAPER_OUTPUT_SCALE["sdnnsmc"]
     assert paper.eta == si.eta == (1e-8,) * 3
     tanh = nnsmc.make_controller("cnnsmc", output_activation="tanh").options
     assert tanh.output_scale == (1000.0, 1000.0)

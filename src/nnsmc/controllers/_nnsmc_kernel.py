@@ -18,6 +18,8 @@ header's B, H and m:
     FILTER + 2n                 1 once the first sample has been seen
     FILTER + (2n+1..3n)         last learning signal D sigma + sigma_dot
     HELD + (0..n)               the screen's last torque and rejected-sample count (_screen.py)
+    DELAYED + (0..n-1)          with a computation delay (P_DELAY): the torque computed at the last
+                                accepted sample, applied at the next one (zeros before the first)
     [WORK, end)                 scratch of one step (inputs, hidden outputs, output signals, ...)
 
 The transposed storage lets the sums over inputs run across neurons (vectorized) while each sum
@@ -38,8 +40,8 @@ from ._screen import finite, hold, keep
 P_XSCALE = 0                   # 3 values: divisors of q, qd, q_ref - q
 P_OUT_SCALE = 3                # 2 values: scale of the position block N_p, of the velocity block N_v
 (P_ACCEL_GAIN, P_TS, P_LINEAR, P_LEARNING, P_LEARN_FIRST, P_BLOCKS, P_HIDDEN,
- P_PER_BLOCK, P_CONFIGURATION) = range(5, 14)
-N_PAR = 14
+ P_PER_BLOCK, P_CONFIGURATION, P_DELAY) = range(5, 15)
+N_PAR = 15
 
 
 def filter_size(n_joints: int) -> int:
@@ -50,7 +52,7 @@ def filter_size(n_joints: int) -> int:
 @kernel
 def mem_layout(n_blocks: int, n_hidden: int, per_block: int):
     """Offsets into `mem` (module docstring): (kp, kv, d, eta, mhat, w_hidden, w_out, filter, held,
-    work, total size)."""
+    delayed, work, total size)."""
     n = n_blocks * per_block
     n_in = 3 * per_block
     n_out = 2 * per_block
@@ -60,9 +62,10 @@ def mem_layout(n_blocks: int, n_hidden: int, per_block: int):
     w_out = w_hidden + n_blocks * n_hidden * (n_in + 1)
     filt = w_out + n_blocks * n_out * (n_hidden + 1)
     held = filt + 3 * n + 1
-    work = held + n + 1
+    delayed = held + n + 1
+    work = delayed + n
     size = work + (n_in + 1) + (n_hidden + 1) + n_out + n_hidden + 4 * n
-    return kp, kp + n, kp + 2 * n, kp + 3 * n, mhat, w_hidden, w_out, filt, held, work, size
+    return kp, kp + n, kp + 2 * n, kp + 3 * n, mhat, w_hidden, w_out, filt, held, delayed, work, size
 
 
 @kernel
@@ -119,8 +122,10 @@ def _output(scale, net, linear):
 def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
     """One control period: acceleration estimate, Eq. (22) sigma, network pass, Eq. (19) law,
     one learning step (Eq. 23-24 / 33-34 and back-propagation), before or after the law's network
-    pass (P_LEARN_FIRST). Writes tau (n,), updates mem. A sample with a non-finite input changes
-    nothing but the count: tau is the held torque (_screen.py)."""
+    pass (P_LEARN_FIRST). Writes tau (n,), updates mem; with P_DELAY set, tau is the torque computed
+    at the previous accepted sample (zeros at the first) and this sample's is kept for the next (one
+    sample of computation delay). A sample with a non-finite input changes nothing but the count: tau
+    is the held torque (_screen.py), the torque applied at the last accepted sample."""
     par = mem[:N_PAR]
     n_blocks = int(par[P_BLOCKS])
     n_hidden = int(par[P_HIDDEN])
@@ -128,8 +133,9 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
     n_joints = n_blocks * m
     n_in = 3 * m
     n_out = 2 * m
-    p_kp, p_kv, p_d, p_eta, p_mhat, w_hidden_at, w_out_at, filt, held_at, work, _ = mem_layout(n_blocks, n_hidden, m)
-    held = mem[held_at:work]
+    p_kp, p_kv, p_d, p_eta, p_mhat, w_hidden_at, w_out_at, filt, held_at, delayed_at, work, _ = \
+        mem_layout(n_blocks, n_hidden, m)
+    held = mem[held_at:delayed_at]
     if not finite(q, qd, q_ref, qd_ref, qdd_ref):
         hold(held, tau)
         return
@@ -216,6 +222,11 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
         for c in range(1, n_joints):
             acc += mem[row + c] * v[c]
         tau[r] = -acc
+    if par[P_DELAY] > 0.0:                # one sample late: apply the previous sample's torque, keep this one
+        for j in range(n_joints):
+            fresh = tau[j]
+            tau[j] = mem[delayed_at + j]
+            mem[delayed_at + j] = fresh
     keep(held, tau)
 
 

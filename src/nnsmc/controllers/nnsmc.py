@@ -41,7 +41,8 @@ from .base import Controller, has_presets, register_controller
 
 GAIN_FIELDS = ("kp", "kv", "d", "eta")
 READING_FIELDS = ("output_activation", "output_scale", "input_scale", "learning_order", "acceleration",
-                  "accel_cutoff_hz", "nominal_inertia", "identity_inertia")
+                  "accel_cutoff_hz", "nominal_inertia", "identity_inertia", "compute_delay_samples")
+COMPUTE_DELAYS = (0, 1)
 LEARNING_ORDERS = ("control_first", "learn_first")
 NOMINAL_INERTIAS = ("constant", "configuration")
 ACCELERATION_ESTIMATES = ("filtered", "raw")
@@ -72,7 +73,10 @@ class NNSMCOptions:
         at accel_cutoff_hz, default 40 Hz) or "raw" (the backward difference alone), for sigma_dot.
       nominal_inertia "constant" (the paper: Mhat = M(nominal_pose_rad)) or "configuration" (Mhat =
         M(q) of the nominal model at the measured q, each period); full controllers only;
-      identity_inertia mu > 0: the simplified laws' input matrix mu I, kg m^2 (default 1: SI units).
+      identity_inertia mu > 0: the simplified laws' input matrix mu I, kg m^2 (default 1: SI units);
+      compute_delay_samples 0 or 1: 1 applies the torque computed from sample k at sample k + 1 (zero
+        torque at the first sample), the computation taking most of a period (the paper's 1.05-1.75 ms
+        of 2 ms); default 0: applied at once.
     nominal_pose_rad (n,): the pose whose M(q) gives the constant Mhat / Jhat_k (default 0.5 rad each
     on the preset arms, the middle of the position limits on any other; full controllers, constant
     nominal inertia only); learning: False freezes the initial random weights; init_range: weights
@@ -93,6 +97,7 @@ class NNSMCOptions:
     accel_cutoff_hz: float | None = None
     nominal_inertia: str | None = None
     identity_inertia: float | None = None
+    compute_delay_samples: int | None = None
     nominal_pose_rad: tuple[float, ...] | None = None
     learning: bool = True
     init_range: float = 1.0
@@ -107,34 +112,39 @@ _PAPER_DECENTRALIZED = {"kp": (115.0, 150.0, 180.0), "kv": (25.0, 40.0, 20.0), "
 # the acceleration filtered at 40 Hz: the defaults of every option left open.
 SI_READING: dict[str, Any] = {"output_activation": "linear", "input_scale": (1.0, 1.0, 1.0),
                               "learning_order": "control_first", "acceleration": "filtered",
-                              "accel_cutoff_hz": 40.0, "nominal_inertia": "constant", "identity_inertia": 1.0}
+                              "accel_cutoff_hz": 40.0, "nominal_inertia": "constant", "identity_inertia": 1.0,
+                              "compute_delay_samples": 0}
 _DEFAULT_OUTPUT_SCALE = {"linear": (1.0, 1.0), "tanh": (1000.0, 1000.0)}
 # The reading under which the published gains are used ("paper"), chosen by the reading search
 # (examples/study-readings*.toml, docs/RESULTS.md): inputs normalised, learning before control, the
-# raw acceleration, linear outputs scaled per block, with scales per network family (no common scale
-# serves both families' published learning rates).
+# raw acceleration, linear outputs scaled per block, with output scales per controller (no common
+# scale serves both families' published learning rates, and SCNNSMC, whose input matrix is the
+# identity rather than CNNSMC's Mhat, is broken by CNNSMC's: its initial output saturates every joint).
+# CNNSMC's and DNNSMC's were chosen by stages 2-3 of the search; SDNNSMC keeps DNNSMC's; SCNNSMC's by
+# the same two stages run for it (examples/study-readings-scnnsmc*.toml: the lowest mean distance to
+# the paper over seeds 0-9 of the ten closest of stage 2's grid).
 PAPER_READING: dict[str, Any] = {"output_activation": "linear", "input_scale": (1.0, 2.0, 0.1),
                                  "learning_order": "learn_first", "acceleration": "raw",
-                                 "nominal_inertia": "constant", "identity_inertia": 1.0}
-PAPER_OUTPUT_SCALE = {"centralized": (3.0, 50.0), "decentralized": (1.0, 5.0)}
+                                 "nominal_inertia": "constant", "identity_inertia": 1.0,
+                                 "compute_delay_samples": 0}
+PAPER_OUTPUT_SCALE: dict[str, tuple[float, float]] = {"cnnsmc": (3.0, 50.0), "dnnsmc": (1.0, 5.0),
+                                                      "scnnsmc": (0.1, 15.0), "sdnnsmc": (1.0, 5.0)}
 
 
 def _preset(gains: dict[str, Any], reading: dict[str, Any], **tuned: Any) -> dict[str, Any]:
     return {**gains, **reading, **tuned}
 
 
-# "paper": the published gains of Section 2.1 under the reading PAPER_READING; the paper reports none
-# for the simplified controllers, which take their full counterpart's. "paper-si": the same gains in
+# "paper": the published gains of Section 2.1 under the reading PAPER_READING, each controller with
+# its own output scale (PAPER_OUTPUT_SCALE); the paper reports no gains for the simplified
+# controllers, which take their full counterpart's. "paper-si": the same gains in
 # SI units, unscaled (SI_READING). "tuned": Kp, Kv and hidden of the paper, D and eta found by
 # `nnsmc tune`, the one procedure of every controller's defaults (docs/TUNING.md), written to the last
 # digit: a learning controller's runs can change at rounding level (docs/PERFORMANCE.md).
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    "paper": {"cnnsmc": _preset(_PAPER_CENTRALIZED, PAPER_READING, output_scale=PAPER_OUTPUT_SCALE["centralized"]),
-              "scnnsmc": _preset(_PAPER_CENTRALIZED, PAPER_READING, output_scale=PAPER_OUTPUT_SCALE["centralized"]),
-              "dnnsmc": _preset(_PAPER_DECENTRALIZED, PAPER_READING,
-                                output_scale=PAPER_OUTPUT_SCALE["decentralized"]),
-              "sdnnsmc": _preset(_PAPER_DECENTRALIZED, PAPER_READING,
-                                 output_scale=PAPER_OUTPUT_SCALE["decentralized"])},
+    "paper": {name: _preset(gains, PAPER_READING, output_scale=PAPER_OUTPUT_SCALE[name])
+              for name, gains in (("cnnsmc", _PAPER_CENTRALIZED), ("scnnsmc", _PAPER_CENTRALIZED),
+                                  ("dnnsmc", _PAPER_DECENTRALIZED), ("sdnnsmc", _PAPER_DECENTRALIZED))},
     "paper-si": {"cnnsmc": _preset(_PAPER_CENTRALIZED, SI_READING),
                  "scnnsmc": _preset(_PAPER_CENTRALIZED, SI_READING),
                  "dnnsmc": _preset(_PAPER_DECENTRALIZED, SI_READING),
@@ -233,6 +243,10 @@ def resolve_options(options: NNSMCOptions, controller: str, robot: Robot, sample
     values["learning_order"] = _choice("learning_order", values["learning_order"], LEARNING_ORDERS)
     values["nominal_inertia"] = _choice("nominal_inertia", values["nominal_inertia"], NOMINAL_INERTIAS)
     values["identity_inertia"] = positive_float("identity_inertia", values["identity_inertia"])
+    delay = 0 if values["compute_delay_samples"] is None else values["compute_delay_samples"]
+    if isinstance(delay, bool) or delay not in COMPUTE_DELAYS:
+        raise ConfigError(f"compute_delay_samples must be one of {list(COMPUTE_DELAYS)}, got {delay!r}")
+    values["compute_delay_samples"] = int(delay)
     values["acceleration"] = _choice("acceleration", values["acceleration"], ACCELERATION_ESTIMATES)
     if values["acceleration"] == "raw":
         values["accel_cutoff_hz"] = None
@@ -301,7 +315,8 @@ class NNSMCController(Controller):
         n_blocks, per_block = self.blocks.shape
         self._x_scale = np.repeat(np.array(o.input_scale), per_block)
         self._out_scale = np.repeat(np.array(o.output_scale), per_block)
-        *_, w_hidden_at, w_out_at, filter_at, held_at, work_at, size = k.mem_layout(n_blocks, o.hidden, per_block)
+        *_, w_hidden_at, w_out_at, filter_at, held_at, delayed_at, work_at, size = \
+            k.mem_layout(n_blocks, o.hidden, per_block)
         self.mem = np.zeros(size)
         self.par = self.mem[:w_hidden_at]     # the header and the per-joint gains
         self._set_parameters(n_blocks, per_block)
@@ -312,7 +327,8 @@ class NNSMCController(Controller):
         self.w_hidden = self.mem[w_hidden_at:w_out_at].reshape(n_blocks, 3 * per_block + 1, o.hidden).transpose(0, 2, 1)
         self.w_out = self.mem[w_out_at:filter_at].reshape(n_blocks, o.hidden + 1, 2 * per_block).transpose(0, 2, 1)
         self._filter = self.mem[filter_at:held_at]
-        self._held = self.mem[held_at:work_at]
+        self._held = self.mem[held_at:delayed_at]
+        self._delayed = self.mem[delayed_at:work_at]    # the torque computed, not yet applied (delay 1)
         self.state = self.mem[:held_at]   # parameters, weights and filter; then the screen's and the scratch
         self.reset()
 
@@ -326,7 +342,7 @@ class NNSMCController(Controller):
         weights = n_blocks * (hidden * (3 * per_block + 1) + 2 * per_block * (hidden + 1))
         parameters = k.N_PAR + 4 * n_joints + n_joints * n_joints
         scratch = 3 * per_block + 2 * hidden + 2 * per_block + 2 + 4 * n_joints
-        return 16.0 * (parameters + weights + k.filter_size(n_joints) + n_joints + 1 + scratch)
+        return 16.0 * (parameters + weights + k.filter_size(n_joints) + 2 * n_joints + 1 + scratch)
 
     def _input_matrix(self, q: np.ndarray | None = None) -> np.ndarray:
         """Mhat of the law: nominal M, its diagonal, or mu times the identity (Eq. 18, 28, 36, 38); M
@@ -355,6 +371,7 @@ class NNSMCController(Controller):
         par[k.P_LEARN_FIRST] = float(o.learning_order == "learn_first")
         par[k.P_BLOCKS], par[k.P_HIDDEN], par[k.P_PER_BLOCK] = n_blocks, o.hidden, per_block
         par[k.P_CONFIGURATION] = float(self._configuration)
+        par[k.P_DELAY] = float(o.compute_delay_samples)
 
     def _reset(self) -> None:
         rng = np.random.default_rng(self.seed)
@@ -364,9 +381,15 @@ class NNSMCController(Controller):
         self.w_hidden[...] = w_hidden
         self.w_out[...] = w_out
         self._filter[:] = 0.0
+        self._delayed[:] = 0.0
 
     def _state_arrays(self) -> dict[str, np.ndarray]:
-        return {"w_hidden": self.w_hidden, "w_out": self.w_out, "filter": self._filter}
+        """Weights and filter; with a computation delay also the torque not yet applied, so that a
+        loaded state's next step applies what the saver's would have."""
+        arrays = {"w_hidden": self.w_hidden, "w_out": self.w_out, "filter": self._filter}
+        if self.options.compute_delay_samples:
+            arrays["delayed"] = self._delayed
+        return arrays
 
     def network_inputs(self, q, qd, q_ref) -> np.ndarray:
         """(B, 3 n) scaled inputs (q_J, qd_J, (q_ref - q)_J) of each block."""
@@ -433,7 +456,10 @@ class NNSMCController(Controller):
         v = self.kp * (n_p - qd_ref) + self.kv * (n_v - qdd_ref) + self.d * sigma
         if self._configuration:
             self.m_hat[...] = self._input_matrix(q)
-        return -self.m_hat @ (v / self.kv)
+        tau = -self.m_hat @ (v / self.kv)
+        if self.options.compute_delay_samples:     # applied one sample late (the kernel's P_DELAY)
+            tau, self._delayed[:] = self._delayed.copy(), tau
+        return tau
 
 
 @register_controller
