@@ -175,6 +175,18 @@ def test_on_other_arms_the_payload_keeps_every_joint_within_its_share_along_the_
     assert scen.payload_changes[0].payload.mass_kg == pytest.approx(mass if rated is None else min(mass, rated))
 
 
+def test_a_move_the_arm_alone_takes_most_of_a_limit_for_is_left_out_of_the_sizing():
+    """A move as fast as the speed limits allow takes more than 80 % of the waist's limit on the
+    Puma560-derived arm by itself: the payload is sized at the rest at the goal, where it is put on,
+    which is the static reading at the goal pose, and the rule says so."""
+    puma = nnsmc.builtin_robot("puma560")
+    fast = nnsmc.scenario("ptp", robot=puma, move_duration_s=None)
+    at_rest = nnsmc.sim.scenarios.payload_for_load_fraction(puma, np.ones(3), 0.8, "total")
+    assert fast.payload_changes[0].payload.mass_kg == pytest.approx(at_rest, rel=1e-9)
+    assert "at rest at the goal" in fast.payload_rule and "waist" in fast.payload_rule
+    assert "along the reference (gravity plus the move" in nnsmc.scenario("ptp", robot=puma).payload_rule
+
+
 def test_the_paper_arm_keeps_the_paper_reading_and_other_arms_their_rule_and_rating():
     sized = {name: nnsmc.scenario("paper", robot=nnsmc.builtin_robot(name)) for name in ROBOTS}
     assert sized["direct-drive"].payload_changes[0].payload.mass_kg == pytest.approx(9.859, abs=1e-3)

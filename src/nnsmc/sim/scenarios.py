@@ -211,15 +211,21 @@ class PayloadSize:
     rule: str
 
 
-def payload_along_reference(robot: Robot, trajectory: Trajectory, fraction: float) -> float:
+class MoveTooFast(ConfigError):
+    """The arm's own torque along a reference's move exceeds the share a payload is sized to."""
+
+
+def payload_along_reference(robot: Robot, trajectory: Trajectory, fraction: float, *,
+                            rest_only: bool = False) -> float:
     """The largest tip point mass (kg) with which every joint's torque, the payload carried along the
     whole reference (gravity plus the move: M qdd + h + G + friction of Eq. 1, the arm's own part
-    included), stays within `fraction` of its motor's maximal torque. The torque is affine in the
-    mass, tau_j(m) = tau0_j + m tau1_j, so each pose and joint bounds m in closed form."""
+    included; rest_only: at the rest at its end alone), stays within `fraction` of its motor's
+    maximal torque. The torque is affine in the mass, tau_j(m) = tau0_j + m tau1_j, so each pose
+    and joint bounds m in closed form. MoveTooFast if the arm's own torque already exceeds it."""
     from ..model.dynamics import inverse_dynamics
 
     fraction = finite_float("load_fraction", fraction, low=0.0, high=1.0)
-    t = np.linspace(0.0, trajectory.end_s, REFERENCE_SAMPLES)
+    t = np.array([trajectory.end_s]) if rest_only else np.linspace(0.0, trajectory.end_s, REFERENCE_SAMPLES)
     poses = list(zip(*trajectory.sample(t)))
     bare, unit = robot.with_payload(0.0), robot.with_payload(1.0)
     own = np.array([inverse_dynamics(bare, *pose) for pose in poses])
@@ -228,9 +234,8 @@ def payload_along_reference(robot: Robot, trajectory: Trajectory, fraction: floa
     over = np.abs(own) > limit
     if over.any():
         k, j = np.argwhere(over)[0]
-        raise ConfigError(f"the arm's own torque along the reference exceeds {fraction:g} of the limit of joint "
-                          f"{robot.joint_names[j]} at t = {t[k]:.3f} s ({own[k, j]:.3g} of {limit[j] / fraction:.3g} N m): "
-                          f"no payload fits; slow the move (move_duration_s) or give payload_kg")
+        raise MoveTooFast(f"the arm's own torque along the reference exceeds {fraction:g} of the limit of joint "
+                          f"{robot.joint_names[j]} at t = {t[k]:.3f} s ({own[k, j]:.3g} of {limit[j] / fraction:.3g} N m)")
     loaded = np.abs(per_kg) > 0.0
     if not loaded.any():
         raise ConfigError("a tip payload exerts no torque on any joint along the reference")
@@ -254,9 +259,14 @@ def sized_payload(robot: Robot, trajectory: Trajectory, fraction: float, load_to
         rule = (f"{held} gravity torque at the goal pose is {fraction:.0%} of the most loaded motor's maximal "
                 f"torque (load_torque = {load_torque!r}{reading})")
     else:
-        mass = payload_along_reference(robot, trajectory, fraction)
-        rule = (f"the largest payload with which every joint's torque along the reference (gravity plus the move, "
-                f"the arm's own included) stays within {fraction:.0%} of its limit (load_torque = 'reference')")
+        try:
+            mass = payload_along_reference(robot, trajectory, fraction)
+            where = "along the reference (gravity plus the move, the arm's own included)"
+        except MoveTooFast as exc:     # a move as fast as the arm goes: the payload is sized at its rest
+            mass = payload_along_reference(robot, trajectory, fraction, rest_only=True)
+            where = f"at rest at the goal ({exc}, so the move is left out)"
+        rule = (f"the largest payload with which every joint's torque {where} stays within {fraction:.0%} of its "
+                f"limit (load_torque = 'reference')")
     rated = robot.rated_payload_kg
     if rated is not None and mass > rated:
         return PayloadSize(rated, f"the arm's rated payload, {rated:g} kg (the rule, {rule}, gives {mass:.3g} kg)")
@@ -312,7 +322,7 @@ def _ptp(robot: Robot, *, start_rad: JointValues | None = None, goal_rad: JointV
         load = (PayloadSize(PTP_PAPER_ARM_PAYLOAD_KG, "5 kg on the paper's arm") if is_paper_arm(robot)
                 else sized_payload(robot, trajectory, 0.8, "reference"))
     else:
-        load = _given_payload(robot, positive_float("payload_kg", payload_kg))
+        load = _given_payload(robot, finite_float("payload_kg", payload_kg, low=0.0))
     return Scenario(
         name="ptp",
         duration_s=duration_s,
