@@ -181,3 +181,116 @@ def test_the_identity_inertia_scales_the_simplified_law(name):
     np.testing.assert_array_equal(scaled.m_hat, 0.3 * np.eye(3))
     x = [a[0] for a in _inputs(9)]
     np.testing.assert_allclose(scaled.step(*x), 0.3 * unit.step(*x), rtol=1e-12)
+
+
+# --- the paper preset's readings, one per controller (issue 25, point 6) -----------------------------
+
+def test_each_controller_of_the_paper_preset_carries_its_own_reading():
+    """SCNNSMC's output scale is its own (chosen by stages 2-3 of the reading search run for it,
+    docs/RESULTS.md), not CNNSMC's; the rest of the reading is common to the four."""
+    module = nnsmc.controllers.nnsmc
+    options = {name: nnsmc.make_controller(name, preset="paper").options for name in NN_CONTROLLERS}
+    for name, o in options.items():
+        assert o.output_scale == module.PAPER_OUTPUT_SCALE[name]
+        assert all(getattr(o, field) == value for field, value in module.PAPER_READING.items())
+    assert options["scnnsmc"].output_scale != options["cnnsmc"].output_scale
+    assert options["scnnsmc"].eta == options["cnnsmc"].eta and options["scnnsmc"].kv == options["cnnsmc"].kv
+
+
+def _phase_rest_mm(result, ends_s, window_s: float = 0.5) -> list[float]:
+    """The mean tip error of the last window_s of each phase ending at ends_s, mm."""
+    return [1e3 * float(result.tip_error[(result.t > end - window_s) & (result.t <= end)].mean()) for end in ends_s]
+
+
+def test_the_paper_preset_scnnsmc_completes_the_paper_scenario_at_rest_where_cnnsmc_scale_does_not():
+    """The published gains with SCNNSMC's own scale complete the move and the first payload change,
+    rest within the 0.1 mm aim and stay off the torque limits (seed 0); with CNNSMC's scale, what the
+    preset gave before, the torque bangs between the limits on every joint most of the run and the
+    arm never comes to rest."""
+    robot = nnsmc.default_robot()
+    scen = nnsmc.scenario("paper", n_changes=1, duration_s=10.0)
+    limits = robot.torque_limits_Nm - 1e-9
+    own = nnsmc.simulate(robot, nnsmc.make_controller("scnnsmc", preset="paper", seed=0), scen, seed=0)
+    assert own.meta["status"] == "completed"
+    assert max(_phase_rest_mm(own, (5.0, 10.0))) < 0.1
+    assert (np.mean(np.abs(own.tau) >= limits, axis=0) < 0.01).all()
+    shared = nnsmc.make_controller("scnnsmc", preset="paper", seed=0,
+                                   output_scale=nnsmc.controllers.nnsmc.PAPER_OUTPUT_SCALE["cnnsmc"])
+    tied = nnsmc.simulate(robot, shared, scen, seed=0)
+    assert tied.meta["status"] != "completed" or min(_phase_rest_mm(tied, (5.0, 10.0))) > 1.0
+    assert (np.mean(np.abs(tied.tau) >= limits, axis=0) > 0.5).all()
+
+
+# --- a computation delay of one sample (compute_delay_samples) ---------------------------------------
+
+@pytest.mark.parametrize("name", NN_CONTROLLERS)
+@pytest.mark.parametrize("path", ["compiled", "reference"])
+def test_a_one_sample_delay_applies_each_torque_one_sample_later(name, path):
+    """compute_delay_samples = 1: the step returns the torque an undelayed twin computed from the
+    previous sample (zeros at the first), and learns the same weights from the same samples."""
+    now = nnsmc.make_controller(name, preset="paper", seed=5)
+    late = nnsmc.make_controller(name, preset="paper", seed=5, compute_delay_samples=1)
+    previous = np.zeros(3)
+    for x in zip(*_inputs(11, n=6)):
+        u_now = (now.step if path == "compiled" else now.reference_step)(*x)
+        u_late = (late.step if path == "compiled" else late.reference_step)(*x)
+        np.testing.assert_array_equal(u_late, previous)
+        previous = u_now
+    np.testing.assert_array_equal(late.w_out, now.w_out)
+    np.testing.assert_array_equal(late.w_hidden, now.w_hidden)
+    late.reset()
+    assert not late._delayed.any()
+
+
+def test_a_delayed_controller_holds_the_applied_torque_on_a_rejected_sample_and_saves_the_pending_one(tmp_path):
+    late = nnsmc.make_controller("cnnsmc", preset="paper", seed=5, compute_delay_samples=1)
+    x = [a[0] for a in _inputs(3)]
+    late.step(*x)
+    applied = late.step(*x)
+    pending = late._delayed.copy()
+    bad = [np.full(3, np.nan), *x[1:]]
+    np.testing.assert_array_equal(late.step(*bad), applied)
+    np.testing.assert_array_equal(late._delayed, pending)
+    path = late.save_state(tmp_path / "late.npz")
+    other = nnsmc.make_controller("cnnsmc", preset="paper", seed=9, compute_delay_samples=1)
+    other.load_state(path)
+    np.testing.assert_array_equal(other.step(*x), late.step(*x))
+    with pytest.raises(nnsmc.ConfigError, match="holds the arrays"):
+        nnsmc.make_controller("cnnsmc", preset="paper", seed=9).load_state(path)
+
+
+@pytest.mark.parametrize("value", [2, -1, 0.5, True, "one"])
+def test_a_delay_other_than_zero_or_one_sample_is_refused(value):
+    with pytest.raises(nnsmc.ConfigError, match="compute_delay_samples must be one of"):
+        nnsmc.make_controller("cnnsmc", compute_delay_samples=value)
+
+
+@pytest.mark.parametrize("name", NN_CONTROLLERS)
+def test_the_delay_in_the_closed_loop_python_and_compiled_alike(name):
+    """Both engines give the same record bit for bit with the delay, each record's command is the
+    undelayed law's of the previous sample's measurement (replayed), and delay 0 is the record of the
+    option left out."""
+    robot = nnsmc.default_robot()
+    scen = nnsmc.scenario("paper", n_changes=1, duration_s=6.0)
+    sensor = nnsmc.SensorConfig(noise_counts=1.5)
+
+    def run(engine, **options):
+        return nnsmc.simulate(robot, nnsmc.make_controller(name, preset="paper", seed=2, **options), scen,
+                              sensor=sensor, seed=3, engine=engine)
+
+    late = {engine: run(engine, compute_delay_samples=1) for engine in ("compiled", "python")}
+    for field in ("q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau", "tip_error"):
+        np.testing.assert_array_equal(getattr(late["compiled"], field), getattr(late["python"], field))
+    r = late["compiled"]
+    twin = nnsmc.make_controller(name, preset="paper", seed=2)
+    computed = np.array([twin.step(r.q_meas[k], r.qd_meas[k], r.q_ref[k], r.qd_ref[k], r.qdd_ref[k])
+                         for k in range(len(r.t))])
+    m = int(np.isfinite(r.tau_cmd).all(axis=1).sum())   # a run that stops has no command at its last sample
+    assert np.isfinite(r.tau_cmd[:m]).all() and m >= len(r.t) - 1
+    np.testing.assert_array_equal(r.tau_cmd[0], np.zeros(3))
+    np.testing.assert_array_equal(r.tau_cmd[1:m], computed[:m - 1])
+    default = run("compiled")
+    for field in ("q", "tau_cmd", "tau"):
+        np.testing.assert_array_equal(getattr(run("compiled", compute_delay_samples=0), field),
+                                      getattr(default, field))
+    assert not np.array_equal(r.tau_cmd, default.tau_cmd)
