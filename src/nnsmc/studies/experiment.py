@@ -12,14 +12,16 @@ import hashlib
 import json
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..analysis import metrics
 from .._atomic import write_file
 from .._jit import CACHE_DIR, mark_compiled, not_compiled
-from .._validation import integer, positive_float, read_toml, reject_unknown
+from .._validation import finite_float, integer, positive_float, read_toml, reject_unknown
 from ..controllers import controller_names, controller_options, make_controller
 from ..errors import ConfigError
 from ..analysis.paper import PAPER_REPORTED, paper_distance
@@ -28,7 +30,9 @@ from ..sim.plant import AnalyticPlant, Plant
 from ..analysis.plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_error, plot_tip_error_multiples
 from ..analysis.report_page import write_report_page
 from ..analysis.result import Result
+from ..model.dynamics import mass_matrix
 from ..model.robot import Robot
+from ..model.random_arms import GENERATORS, MAX_JOINTS, MIN_JOINTS, random_arm
 from ..model.robots import DEFAULT_ROBOT, is_paper_arm, robot_names
 from ..sim.scenarios import scenario, scenario_factory, with_payload_scale
 from ..schema import check_table, option_types, parameter_types
@@ -36,9 +40,10 @@ from ..sim.sensors import SensorConfig
 from ..sim.simulation import require_memory_for, simulate
 
 MISMATCH = ("mass_scale", "friction_scale", "payload_scale")
+ARMATURE = "armature_ratio"     # unmodelled armature, a share of each joint's own inertia (true_robot)
 PLANT_OPTIONS: dict[str, dict[str, Any]] = {
-    "analytic": {"substeps": int, **dict.fromkeys(MISMATCH, float)},
-    "mujoco": {"substeps": int, "coulomb": bool, **dict.fromkeys(MISMATCH, float)},
+    "analytic": {"substeps": int, **dict.fromkeys((*MISMATCH, ARMATURE), float)},
+    "mujoco": {"substeps": int, "coulomb": bool, **dict.fromkeys((*MISMATCH, ARMATURE), float)},
 }
 PLANTS = tuple(PLANT_OPTIONS)
 TOP_KEYS: dict[str, Any] = {"controller": str, "seed": int}
@@ -62,7 +67,8 @@ def plant_options(name: str) -> dict[str, Any]:
 # The tables of an experiment file: each maps the file's data to the {key: type} of that table
 # (schema.py); a new table, or a new key of one, is declared here or where its type lives.
 TABLES: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
-    "robot": lambda data: {"name": str, "file": str, "tip": str, "freeze": dict[str, float]},
+    "robot": lambda data: {"name": str, "file": str, "tip": str, "freeze": dict[str, float],
+                           "generator": str, "seed": int, "n_joints": int},
     "controller_options": lambda data: option_types(controller_options(data["controller"])),
     "scenario": lambda data: {"name": str, **parameter_types(scenario_factory(_named(data, "scenario", "paper")))},
     "plant": lambda data: {"name": str, **plant_options(_named(data, "plant", "analytic"))},
@@ -72,8 +78,8 @@ TABLES: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """One run: controller and its options, seed, robot (a built-in name or a file, robot_table),
-    scenario (name and options), plant, sensor."""
+    """One run: controller and its options, seed, robot (a built-in name, a file or a generated arm,
+    robot_table), scenario (name and options), plant, sensor."""
 
     controller: str
     seed: int = 0
@@ -105,7 +111,8 @@ class ExperimentConfig:
         if "file" not in robot and {"tip", "freeze"} & set(robot):
             raise ConfigError(f"[robot] tip and freeze in {source} choose the tip and the held joints of a robot "
                               f"file: give file = ..., not a built-in name")
-        if "file" not in robot:
+        _check_generated(robot, source)
+        if "file" not in robot and "generator" not in robot:
             robot.setdefault("name", DEFAULT_ROBOT)
         return cls(controller=str(data["controller"]), seed=seed, robot=robot,
                    controller_options=dict(data.get("controller_options", {})),
@@ -118,12 +125,39 @@ class ExperimentConfig:
         return cls.from_dict(robot_file_beside(data, path), source=str(path))
 
 
+GENERATED_KEYS = ("generator", "seed", "n_joints")
+
+
+def _check_generated(robot: dict[str, Any], source: str) -> None:
+    """A [robot] table of a generated arm: generator, seed and optionally n_joints, nothing else."""
+    given = set(GENERATED_KEYS) & set(robot)
+    if not given:
+        return
+    if "generator" not in robot:
+        raise ConfigError(f"[robot] {' and '.join(sorted(given))} in {source}: only a generated arm takes "
+                          f"{' and '.join(sorted(given))}; give generator = one of {list(GENERATORS)}")
+    if robot["generator"] not in GENERATORS:
+        raise ConfigError(f"[robot] generator in {source} must be one of {list(GENERATORS)}, got "
+                          f"{robot['generator']!r}")
+    other = sorted(set(robot) - set(GENERATED_KEYS))
+    if other:
+        raise ConfigError(f"[robot] generator in {source} takes seed and n_joints, not {', '.join(other)}")
+    if "seed" not in robot:
+        raise ConfigError(f"[robot] seed in {source}: a generated arm needs its seed (an integer >= 0)")
+    try:
+        integer("seed", robot["seed"], low=0)
+        if "n_joints" in robot:
+            integer("n_joints", robot["n_joints"], low=MIN_JOINTS, high=MAX_JOINTS)
+    except ConfigError as error:
+        raise ConfigError(f"[robot] {error} in {source}") from None
+
+
 def build_plant(robot: Robot, spec: dict[str, Any], sample_time_s: float) -> Plant:
     """The plant named in spec["name"] on the true robot, with its remaining keys as options."""
     options = dict(spec)
     name = options.pop("name", "analytic")
     reject_unknown("option", options, plant_options(name), f" for plant {name!r}")
-    for key in MISMATCH:
+    for key in (*MISMATCH, ARMATURE):
         options.pop(key, None)
     if name == "mujoco":
         from ..sim.mujoco_plant import MuJoCoPlant
@@ -133,8 +167,17 @@ def build_plant(robot: Robot, spec: dict[str, Any], sample_time_s: float) -> Pla
 
 
 def true_robot(nominal: Robot, spec: dict[str, Any]) -> Robot:
-    """The plant's arm: the nominal one with the mismatch factors of the plant spec applied."""
-    return nominal.scaled(mass=spec.get("mass_scale", 1.0), friction=spec.get("friction_scale", 1.0))
+    """The plant's arm: the nominal one with the mismatch of the plant spec applied, masses and
+    friction scaled and, for armature_ratio r > 0, an armature the nominal model does not know added
+    to each joint: r times the joint's own inertia M_jj at q = 0 of the nominal arm without payload
+    (a geared drive's rotor; docs/SIMULATION.md)."""
+    scaled = nominal.scaled(mass=spec.get("mass_scale", 1.0), friction=spec.get("friction_scale", 1.0))
+    ratio = finite_float(ARMATURE, spec.get(ARMATURE, 0.0), low=0.0)
+    if ratio == 0.0:
+        return scaled
+    added = ratio * np.diag(mass_matrix(nominal.with_payload(0.0), np.zeros(nominal.n_joints)))
+    return replace(scaled, joints=tuple(replace(j, rotor_inertia_kgm2=j.rotor_inertia_kgm2 + float(a))
+                                        for j, a in zip(scaled.joints, added)))
 
 
 def build_sensor(spec: dict[str, Any]) -> SensorConfig:
@@ -166,11 +209,15 @@ def robot_table(source: str | dict[str, Any], tip: str | None = None,
 
 
 def build_robot(spec: dict[str, Any]) -> Robot:
-    """The nominal arm of an experiment's [robot] table: a built-in `name`, or a `file` (MJCF or
+    """The nominal arm of an experiment's [robot] table: a built-in `name`, a `file` (MJCF or
     URDF, checked against MuJoCo and Pinocchio when loaded) with an optional `tip` and `freeze`
-    ({joint: value} held still, e.g. a gripper's fingers; docs/BRING-YOUR-OWN-ARM.md)."""
+    ({joint: value} held still, e.g. a gripper's fingers; docs/BRING-YOUR-OWN-ARM.md), or a
+    generated arm (`generator = "random"`, `seed`, optional `n_joints`; model/random_arms.py)."""
     from ..model.loading import load_robot
 
+    if "generator" in spec:
+        _check_generated(spec, "the [robot] table")
+        return random_arm(spec["seed"], spec.get("n_joints"))
     return load_robot(spec.get("file") or spec.get("name", DEFAULT_ROBOT), tip=spec.get("tip"),
                       freeze=spec.get("freeze"))
 
@@ -204,8 +251,9 @@ def _nominal_arm(robot_key: str) -> Robot:
 
 
 @functools.lru_cache(maxsize=16)
-def _plant_arm(robot_key: str, mass_scale: float, friction_scale: float) -> Robot:
-    return true_robot(_nominal_arm(robot_key), {"mass_scale": mass_scale, "friction_scale": friction_scale})
+def _plant_arm(robot_key: str, mass_scale: float, friction_scale: float, armature_ratio: float) -> Robot:
+    return true_robot(_nominal_arm(robot_key), {"mass_scale": mass_scale, "friction_scale": friction_scale,
+                                                ARMATURE: armature_ratio})
 
 
 @functools.lru_cache(maxsize=64)
@@ -223,6 +271,7 @@ class Prepared:
     def __post_init__(self) -> None:
         config = self.config
         scale = {key: positive_float(key, config.plant.get(key, 1.0)) for key in MISMATCH}
+        scale[ARMATURE] = finite_float(ARMATURE, config.plant.get(ARMATURE, 0.0), low=0.0)
         robot_key, scenario_key = _canonical(config.robot), _canonical(config.scenario)
         if robot_key is None or scenario_key is None:       # Python objects in a table: built for this one
             self.robot = build_robot(config.robot)
@@ -230,7 +279,7 @@ class Prepared:
             self.scenario = _sized_scenario(self.robot, config.scenario, scale["payload_scale"])
         else:
             self.robot = _nominal_arm(robot_key)
-            self.plant_robot = _plant_arm(robot_key, scale["mass_scale"], scale["friction_scale"])
+            self.plant_robot = _plant_arm(robot_key, scale["mass_scale"], scale["friction_scale"], scale[ARMATURE])
             self.scenario = _scenario(robot_key, scenario_key, scale["payload_scale"])
         require_memory_for(self.scenario)
         self.controller = make_controller(config.controller, self.robot, seed=config.seed,

@@ -42,6 +42,7 @@ from ..controllers import make_controller
 from ..errors import ConfigError
 from .experiment import build_robot, write_json
 from ..model.robot import Robot
+from ..model.random_arms import HELD_OUT_SEEDS, TUNING_SEEDS
 from ..model.robots import DEFAULT_ROBOT
 from .sweeps.runner import summarize
 from .sweeps.spec import Run
@@ -247,10 +248,16 @@ class _Evaluator:
 
 
 def base_experiment(controller: str, robot: str | dict[str, Any]) -> dict[str, Any]:
-    """The experiment every scored run varies: the controller on the robot."""
+    """The experiment every scored run varies: the controller on the robot, never a generated arm of
+    the held-out seeds (model/random_arms.py HELD_OUT_SEEDS: they judge what tuning made)."""
     from .experiment import robot_table
 
-    return {"controller": controller, "robot": robot_table(robot)}
+    table = robot_table(robot)
+    if "generator" in table and table.get("seed") in HELD_OUT_SEEDS:
+        raise ConfigError(f"[robot] seed {table['seed']} is a held-out seed of the generated arms "
+                          f"({HELD_OUT_SEEDS.start}-{HELD_OUT_SEEDS.stop - 1}), which no tuning reads: tune on "
+                          f"seeds {TUNING_SEEDS.start}-{TUNING_SEEDS.stop - 1}")
+    return {"controller": controller, "robot": table}
 
 
 def seed_scores(base: dict[str, Any], executor, candidates: Sequence[Gains], seeds: Sequence[int],
