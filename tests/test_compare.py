@@ -39,6 +39,8 @@ def test_compare_writes_tables_plots_and_winners(tmp_path):
     report = (out / "compare.md").read_text()
     assert "## Scenario `paper`" in report and "## Scenario `circle`" in report
     assert "Lowest value per metric" in report and "**dnnsmc**" in report
+    # PD has no integral action: on the paper arm it rests 2.6 mm off while the payload is on
+    assert "| status | missed aim: load1, load3 rest above 1 mm | completed |" in report
     for scen in ("paper", "circle"):
         summary = json.loads((out / scen / "summary.json").read_text())
         assert set(summary["controllers"]) == {"pd", "dnnsmc"}

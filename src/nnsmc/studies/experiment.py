@@ -244,19 +244,20 @@ def _sized_scenario(robot: Robot, table: dict[str, Any], payload_scale: float):
 
 
 # Shared by the experiments of one process that name the same tables (a sweep's runs): arms and
-# scenarios are immutable, and building them is most of preparing a run.
-@functools.lru_cache(maxsize=16)
+# scenarios are immutable, and building them is most of preparing a run. Sized for a sweep over a
+# few hundred arms whose every arm recurs once per controller (examples/study-random-arms.toml).
+@functools.lru_cache(maxsize=512)
 def _nominal_arm(robot_key: str) -> Robot:
     return build_robot(json.loads(robot_key)[0])
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=512)
 def _plant_arm(robot_key: str, mass_scale: float, friction_scale: float, armature_ratio: float) -> Robot:
     return true_robot(_nominal_arm(robot_key), {"mass_scale": mass_scale, "friction_scale": friction_scale,
                                                 ARMATURE: armature_ratio})
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=1024)
 def _scenario(robot_key: str, scenario_key: str, payload_scale: float):
     return _sized_scenario(_nominal_arm(robot_key), json.loads(scenario_key)[0], payload_scale)
 
@@ -546,6 +547,7 @@ def compare_markdown(summaries: dict[str, dict[str, Any]], plant: dict[str, Any]
                       if values[n][key] is not None and not summary["controllers"][n]["diverged"]]
             if ranked:
                 winners.append(f"- {label}: **{min(ranked)[1]}**")
+        lines.append("| status | " + " | ".join(_outcome(summary["controllers"][n]) for n in names) + " |")
         diverged = [n for n in names if summary["controllers"][n]["diverged"]]
         lines += ["", "Lowest value per metric:", "", *winners]
         if diverged:
