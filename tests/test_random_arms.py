@@ -128,3 +128,19 @@ def test_tuning_refuses_a_held_out_arm_before_any_run(tmp_path):
         tuning.check(result, executor, seeds=[5])       # nor scores a tuning's check on one
     tuned_on = {"generator": "random", "seed": TUNING_SEEDS.stop - 1}
     assert tuning.base_experiment("pd", tuned_on)["robot"] == tuned_on
+
+
+def test_the_random_arms_study_runs_every_controller_on_200_held_out_arms_with_shared_draws():
+    from pathlib import Path
+
+    from nnsmc.controllers import controller_names
+
+    runs = Sweep.from_toml(Path(__file__).resolve().parents[1] / "examples" / "study-random-arms.toml").runs()
+    arms = {run.values["robot.seed"] for run in runs}
+    assert len(arms) >= 200 and arms <= set(HELD_OUT_SEEDS)
+    draws = {}
+    for run in runs:        # each draw (arm and mismatch) is run by every controller
+        draws.setdefault(tuple(sorted((k, v) for k, v in run.values.items() if k != "controller")), set()).add(
+            run.values["controller"])
+    assert all(controllers == set(controller_names()) for controllers in draws.values())
+    assert {random_arm(seed).n_joints for seed in arms} == set(range(MIN_JOINTS, MAX_JOINTS + 1))

@@ -2,7 +2,8 @@
 the same (seed, n_joints), named `random-<n>j-<seed>` (docs/ROBOT.md, "Generated arms").
 
 Ranges, drawn uniformly, those of research and industrial arms of 0.4-1.3 m reach (UR3/5/10, Panda,
-iiwa, Kinova Gen3, PUMA 560; about 20 kg per metre of reach, motors included; the arms of seeds 0-299 weigh 6-26 kg):
+iiwa, Kinova Gen3, PUMA 560; about 20 kg per metre of reach, motors included; the 300 arms of the
+tests, seeds 0-299, weigh 6-26 kg):
 - structure: joint 1 yaw (about the base z), joint 2 a shoulder pitch, joint 3 an elbow pitch, each
   further joint roll, pitch or yaw (2 : 2 : 1); every joint but the first tilted by up to 10 deg
   about a random direction, its sign random. At q = 0 every link frame is parallel to the base and
