@@ -132,3 +132,13 @@ def test_the_rehearsals_controller_process_is_given_the_same_arm(gripper_arm):
     args = command[command.index("nnsmc.realtime.controller_process") + 1:]
     params = controller_process.main.make_context("controller_process", args).params
     assert (params["robot"], params["tip"], params["freeze"]) == (str(gripper_arm), "tool", config.freeze)
+
+
+def test_payload_kg_overrides_the_sized_payload_and_is_named_given():
+    from nnsmc.cli import _paper_table
+
+    options = {k: v for k, v in _paper_table(None, None, 2.5).items() if k != "name"}
+    scen = nnsmc.scenario("paper", nnsmc.builtin_robot("pelican"), **options)
+    assert scen.payload_changes[0].payload.mass_kg == 2.5 and scen.payload_rule == "payload_kg given"
+    result = CliRunner().invoke(main, ["reproduce", "--payload-kg", "0", "--out", "never"])
+    assert "--payload-kg" in _one_error_line(result)

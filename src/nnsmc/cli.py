@@ -31,9 +31,11 @@ def _figure_options(command):
                         show_default=True, help="File format of the figures.")(command)
 
 
-def _paper_length_options(command):
-    """--duration and --n-changes: the `paper` scenario shortened (its payload changes past the
-    duration dropped) or with other changes."""
+def _paper_options(command):
+    """--duration, --n-changes and --payload-kg: the `paper` scenario shortened (its payload changes
+    past the duration dropped), with other changes, or with a payload of its own."""
+    command = click.option("--payload-kg", type=click.FloatRange(min=0.0, min_open=True), default=None,
+                           help="The payload of `paper` (default: sized to the arm, docs/ROBOT.md).")(command)
     command = click.option("--n-changes", type=click.IntRange(min=0), default=None,
                            help="Payload changes of `paper` (default: its 4, or those before --duration).")(command)
     return click.option("--duration", type=float, default=None,
@@ -41,8 +43,8 @@ def _paper_length_options(command):
                              "dropped.")(command)
 
 
-def _paper_table(duration: float | None, n_changes: int | None) -> dict[str, object]:
-    """The [scenario] table of `paper` for --duration and --n-changes."""
+def _paper_table(duration: float | None, n_changes: int | None, payload_kg: float | None = None) -> dict[str, object]:
+    """The [scenario] table of `paper` for --duration, --n-changes and --payload-kg."""
     from .sim.scenarios import paper_changes_before
 
     table: dict[str, object] = {"name": "paper"}
@@ -50,6 +52,8 @@ def _paper_table(duration: float | None, n_changes: int | None) -> dict[str, obj
         table["duration_s"] = duration
     if n_changes is not None or duration is not None:
         table["n_changes"] = n_changes if n_changes is not None else paper_changes_before(duration)
+    if payload_kg is not None:
+        table["payload_kg"] = payload_kg
     return table
 
 
@@ -218,7 +222,7 @@ def _run_and_report(configs, out: Path, style, force: bool) -> None:
 @main.command()
 @click.option("--controllers", default="cnnsmc,dnnsmc,scnnsmc,sdnnsmc", show_default=True,
               help="Comma-separated controller names.")
-@_paper_length_options
+@_paper_options
 @click.option("--preset", type=click.Choice(["tuned", "paper", "paper-si"]), default="tuned", show_default=True,
               help="Gain preset of the neural-network controllers (docs/CONTROLLERS.md).")
 @robot_options(DEFAULT_ROBOT)
@@ -232,7 +236,7 @@ def _run_and_report(configs, out: Path, style, force: bool) -> None:
               help="Output folder (default: results/reproduce-TIMESTAMP).")
 @_figure_options
 @click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
-def reproduce(controllers: str, duration: float | None, n_changes: int | None, preset: str, robot: str, tip: str | None,
+def reproduce(controllers: str, duration: float | None, n_changes: int | None, payload_kg: float | None, preset: str, robot: str, tip: str | None,
               freeze: dict[str, float] | None, seed: int, plant: str, mismatch: str, out: Path | None,
               figure_format: str, dpi: int, force: bool) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
@@ -240,7 +244,7 @@ def reproduce(controllers: str, duration: float | None, n_changes: int | None, p
     from .studies.experiment import ExperimentConfig, robot_table
 
     names = _controller_list(controllers)
-    scen = _paper_table(duration, n_changes)
+    scen = _paper_table(duration, n_changes, payload_kg)
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
     arm = robot_table(robot, tip, freeze)
     configs = [ExperimentConfig(n, seed=seed, robot=arm, scenario=scen, plant=plant_spec,
@@ -289,13 +293,14 @@ def _takes_preset(name: str, options_type: type) -> bool:
               help="Scale the plant's masses, friction and payloads against the controllers' nominal model.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of every run.")
 @robot_options(DEFAULT_ROBOT)
-@_paper_length_options
+@_paper_options
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/compare-TIMESTAMP).")
 @_figure_options
 @click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
 def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot: str, tip: str | None,
-            freeze: dict[str, float] | None, duration: float | None, n_changes: int | None, out: Path | None,
+            freeze: dict[str, float] | None, duration: float | None, n_changes: int | None,
+            payload_kg: float | None, out: Path | None,
             figure_format: str, dpi: int, force: bool) -> None:
     """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
     from .controllers import controller_names
@@ -307,7 +312,7 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
     out = out if out is not None else _default_out("compare")
     table = robot_table(robot, tip, freeze)
     arm = build_robot(table)
-    options = {"paper": _paper_table(duration, n_changes)}
+    options = {"paper": _paper_table(duration, n_changes, payload_kg)}
     tables = [options.get(name, {"name": name}) for name in COMPARE_SCENARIOS]
     total = len(names) * sum(scenario(t["name"], arm, **{k: v for k, v in t.items() if k != "name"}).n_samples
                              for t in tables)
