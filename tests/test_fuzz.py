@@ -250,10 +250,11 @@ BAD_NAMES = st.text("abcxyz,", min_size=1, max_size=10).filter(
 
 
 def _valid_mismatch(text: str) -> bool:
-    """`--mismatch` as documented: comma-separated mass=F, friction=F, payload=F with F > 0 (empty
-    items allowed)."""
+    """`--mismatch` as documented: comma-separated mass=F, friction=F, payload=F with F > 0 and
+    armature=R with R >= 0 (empty items allowed)."""
     items = [item for item in text.split(",") if item]
-    return all(re.fullmatch(r"(mass|friction|payload)=(\d+\.?\d*|\.\d+)", item) and float(item.split("=")[1]) > 0
+    return all(re.fullmatch(r"(mass|friction|payload|armature)=(\d+\.?\d*|\.\d+)", item)
+               and (float(item.split("=")[1]) > 0 or item.startswith("armature="))
                for item in items)
 
 

@@ -39,8 +39,15 @@ def test_the_controller_keeps_the_nominal_model_while_the_plant_changes():
     assert result.completed
 
 
+def test_an_armature_the_model_does_not_know_is_a_mismatch_of_the_command_line():
+    from nnsmc.cli import _parse_mismatch
+
+    assert _parse_mismatch("mass=1.2,armature=0.3") == {"mass_scale": 1.2, "armature_ratio": 0.3}
+    assert _parse_mismatch("armature=0") == {"armature_ratio": 0.0}     # a ratio: none is allowed
+
+
 @pytest.mark.parametrize("value", ["mass=0", "mass=-1", "friction=nan", "payload=inf", "mass", "speed=2",
-                                   "mass=abc"])
+                                   "mass=abc", "armature=-0.1", "armature=inf"])
 def test_bad_mismatch_exits_2(value, tmp_path):
     result = CliRunner().invoke(main, ["reproduce", "--mismatch", value, "--out", str(tmp_path)])
     assert result.exit_code == 2

@@ -230,8 +230,9 @@ def _run_and_report(configs, out: Path, style, force: bool) -> None:
               help="Seed of the initial weights (and sensor noise).")
 @click.option("--plant", type=click.Choice(["analytic", "mujoco"]), default="analytic", show_default=True,
               help="The simulated arm: this package's dynamics or MuJoCo.")
-@click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F",
-              help="Scale the plant's masses, friction and payloads against the controllers' nominal model.")
+@click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F,armature=R",
+              help="Scale the plant's masses, friction and payloads against the controllers' nominal model, "
+                   "and add an armature it does not know (a share of each joint's own inertia).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/reproduce-TIMESTAMP).")
 @_figure_options
@@ -261,21 +262,28 @@ def _robot_given(robot: str | None, tip: str | None, freeze: dict[str, float] | 
     return robot is not None
 
 
+_MISMATCH_KEYS = {"mass": "mass_scale", "friction": "friction_scale", "payload": "payload_scale",
+                  "armature": "armature_ratio"}     # --mismatch KEY=F: the plant options they set
+
+
 def _parse_mismatch(text: str) -> dict[str, float]:
-    """"mass=1.3,friction=0.7" -> {"mass_scale": 1.3, "friction_scale": 0.7}; factors > 0."""
+    """"mass=1.3,friction=0.7,armature=0.2" -> {"mass_scale": 1.3, "friction_scale": 0.7,
+    "armature_ratio": 0.2}; scale factors > 0, the armature ratio >= 0 (docs/SIMULATION.md)."""
     out: dict[str, float] = {}
     for item in filter(None, (part.strip() for part in text.split(","))):
         key, sep, value = item.partition("=")
-        if not sep or key.strip() not in ("mass", "friction", "payload"):
-            raise click.BadParameter(f"{item!r}: expected mass=F, friction=F or payload=F", param_hint="--mismatch")
+        if not sep or key.strip() not in _MISMATCH_KEYS:
+            raise click.BadParameter(f"{item!r}: expected mass=F, friction=F, payload=F or armature=R",
+                                     param_hint="--mismatch")
         try:
             factor = float(value)
         except ValueError:
             raise click.BadParameter(f"{item!r}: {value!r} is not a number", param_hint="--mismatch") from None
-        if not factor > 0 or factor == float("inf"):
-            raise click.BadParameter(f"{item!r}: the factor must be a finite number > 0",
-                                     param_hint="--mismatch")
-        out[f"{key.strip()}_scale"] = factor
+        ratio = key.strip() == "armature"
+        if not (factor >= 0 if ratio else factor > 0) or factor == float("inf"):
+            raise click.BadParameter(f"{item!r}: the {'ratio' if ratio else 'factor'} must be a finite number "
+                                     f"{'>= 0' if ratio else '> 0'}", param_hint="--mismatch")
+        out[_MISMATCH_KEYS[key.strip()]] = factor
     return out
 
 
@@ -289,8 +297,9 @@ def _takes_preset(name: str, options_type: type) -> bool:
 @click.option("--controllers", default=None, help="Comma-separated controller names (default: all registered).")
 @click.option("--plant", type=click.Choice(["analytic", "mujoco"]), default="analytic", show_default=True,
               help="The simulated arm.")
-@click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F",
-              help="Scale the plant's masses, friction and payloads against the controllers' nominal model.")
+@click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F,armature=R",
+              help="Scale the plant's masses, friction and payloads against the controllers' nominal model, "
+                   "and add an armature it does not know (a share of each joint's own inertia).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of every run.")
 @robot_options(DEFAULT_ROBOT)
 @_paper_options
