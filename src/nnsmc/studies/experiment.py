@@ -108,9 +108,7 @@ class ExperimentConfig:
         robot = dict(data.get("robot", {}))
         if "name" in robot and "file" in robot:
             raise ConfigError(f"[robot] in {source} takes a built-in name or a file, not both")
-        if "file" not in robot and {"tip", "freeze"} & set(robot):
-            raise ConfigError(f"[robot] tip and freeze in {source} choose the tip and the held joints of a robot "
-                              f"file: give file = ..., not a built-in name")
+        _check_file_keys(robot, f" in [robot] of {source}")
         _check_generated(robot, source)
         if "file" not in robot and "generator" not in robot:
             robot.setdefault("name", DEFAULT_ROBOT)
@@ -126,6 +124,15 @@ class ExperimentConfig:
 
 
 GENERATED_KEYS = ("generator", "seed", "n_joints")
+FILE_KEYS = ("tip", "freeze")       # what only a robot file takes
+
+
+def _check_file_keys(robot: dict[str, Any], where: str) -> None:
+    """ConfigError for a tip or freeze in a [robot] table that names no file."""
+    if "file" not in robot and set(FILE_KEYS) & set(robot):
+        name = robot.get("name", DEFAULT_ROBOT)
+        raise ConfigError(f"tip and freeze{where} choose the tip and the held joints of a robot file; {name!r} is "
+                          f"a built-in arm (docs/BRING-YOUR-OWN-ARM.md)")
 
 
 def _check_generated(robot: dict[str, Any], source: str) -> None:
@@ -200,12 +207,10 @@ def robot_table(source: str | dict[str, Any], tip: str | None = None,
     a file's `tip` and `freeze` (a table given is returned as it is)."""
     if isinstance(source, dict):
         return source
-    if source in robot_names():
-        if tip is not None or freeze:
-            raise ConfigError(f"tip and freeze choose the tip and the held joints of a robot file; {source!r} is "
-                              f"a built-in arm (docs/BRING-YOUR-OWN-ARM.md)")
-        return {"name": source}
-    return {"file": source, **({"tip": tip} if tip is not None else {}), **({"freeze": dict(freeze)} if freeze else {})}
+    table = {"name" if source in robot_names() else "file": source,
+             **({"tip": tip} if tip is not None else {}), **({"freeze": dict(freeze)} if freeze else {})}
+    _check_file_keys(table, "")
+    return table
 
 
 def build_robot(spec: dict[str, Any]) -> Robot:
