@@ -83,7 +83,8 @@ class Controller(ABC):
         given = [name for name in self.gain_options if getattr(options, name, None) is not None]
         if len(given) == len(self.gain_options):
             return "given"
-        return f"{self.gains_from(options)} ({', '.join(given)} given)" if given else self.gains_from(options)
+        source = self.gains_from(options)
+        return f"{source} ({', '.join(given)} given)" if given else source
 
     def gains_from(self, options: Any) -> str:
         """The source of the gains not given, on this arm: the tuned preset on the arms it was tuned
