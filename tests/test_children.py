@@ -172,8 +172,10 @@ def test_figure_workers_end_at_sigterm_even_under_the_commands_signal_handling(t
                 workers = _until(lambda: list(figures._pool._processes.values()), 60, "the workers")
                 for worker in workers:
                     worker.terminate()
+                # Polled, not joined once: the pool's own thread reaps its workers too, and the thread
+                # that waits second reads no exit code until the first has stored it.
                 for worker in workers:
-                    worker.join(GONE_WITHIN_S)
+                    _until(lambda: worker.exitcode is not None, GONE_WITHIN_S, f"worker {worker.pid} to end")
                     assert worker.exitcode == -signal.SIGTERM
     assert not list(tmp_path.iterdir())
 
