@@ -1,7 +1,7 @@
 """The robot files shipped in nnsmc/data/robots, checked with MuJoCo alone against their published
 models: the Pelican against Kelly, Santibanez and Loria's closed-form model, the Panda against an
 independent Lagrangian from Franka's modified DH table and Gaz et al.'s parameter tables, and
-against Gaz et al.'s own generated code. Sources and choices: the comments in the files, docs/ROBOT.md."""
+against Gaz et al.'s own generated code, the UR5's kinematics against Universal Robots' DH table. Sources and choices: the comments in the files, docs/ROBOT.md."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pytest
 
 from _helpers import close_rel
 
-FILES = ("pelican", "panda")
+FILES = ("pelican", "panda", "ur5")
 G = 9.81
 
 
@@ -210,3 +210,36 @@ def test_panda_agrees_with_gaz_generated_model(q, m_upper, g_code):
     m_code = m_code + np.triu(m_code, 1).T
     assert close_rel(m, m_code, 0.03), np.linalg.norm(m - m_code) / np.linalg.norm(m_code)
     assert close_rel(g, g_code, 0.01), np.linalg.norm(g - g_code) / np.linalg.norm(g_code)
+
+
+# --- UR5: Universal Robots' DH table (standard DH), the flange at d6 ---------------------------------
+
+UR5_DH = ((0.089159, 0.0, np.pi / 2), (0.0, -0.425, 0.0), (0.0, -0.39225, 0.0), (0.10915, 0.0, np.pi / 2),
+          (0.09465, 0.0, -np.pi / 2), (0.0823, 0.0, 0.0))          # (d, a, alpha) per joint
+
+
+def _ur5_flange(q) -> np.ndarray:
+    """The flange by Universal Robots' DH rows, in ur_description's base_link frame (its DH base turned
+    by pi about z)."""
+    frame = np.diag([-1.0, -1.0, 1.0, 1.0])
+    for theta, (d, a, alpha) in zip(q, UR5_DH):
+        ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+        frame = frame @ np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
+                                  [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]])
+    return frame[:3, 3]
+
+
+def test_ur5_tip_is_the_flange_of_the_makers_dh_table():
+    model = _model("ur5")
+    data = mujoco.MjData(model)
+    for q in np.random.default_rng(5).uniform(-3.0, 3.0, (20, 6)):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        np.testing.assert_allclose(data.site("tip").xpos, _ur5_flange(q), atol=1e-12)
+
+
+def test_ur5_limits_and_masses_are_the_descriptions():
+    model = _model("ur5")
+    np.testing.assert_array_equal(model.actuator_ctrlrange[:, 1], [150, 150, 150, 28, 28, 28])
+    np.testing.assert_array_equal(model.numeric("speed_limit_rad_s").data, [3.15, 3.15, 3.15, 3.2, 3.2, 3.2])
+    np.testing.assert_allclose(model.body_mass[1:], [3.7, 8.393, 2.275, 1.219, 1.219, 0.1879])
