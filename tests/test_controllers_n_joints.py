@@ -22,7 +22,7 @@ LOOP_ROBOTS = {1: random_chain(1), **ROBOTS, 4: random_chain(4)}   # the joint c
 BUILT_IN = ("pd", "cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc", "ctc", "smc", "adaptive")
 NN = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 # the controllers whose rule gains hold the arm in the run below (the others: docs/CONTROLLERS.md)
-HOLDS = {2: BUILT_IN, 7: tuple(name for name in BUILT_IN if name != "adaptive")}
+HOLDS = {2: BUILT_IN, 7: tuple(name for name in BUILT_IN if name not in ("adaptive", "dnnsmc"))}
 PER_JOINT = {"pd": "kp", "ctc": "kd", "smc": "lam", "adaptive": "kv", "cnnsmc": "eta", "dnnsmc": "d",
              "scnnsmc": "kp", "sdnnsmc": "kv"}
 
@@ -136,8 +136,11 @@ def test_the_rule_takes_the_input_matrix_from_the_model_and_slows_learning_by_th
             if not centralized:
                 assert kappa > 1.5             # the diagonal misses the coupling of this chain
         tuned = nnsmc.make_controller(name).options
-        assert gain_rule.learning_signal(options.kp, options.kv, options.d, options.eta) == pytest.approx(
-            gain_rule.ETA_FRACTION / kappa**2 * gain_rule.learning_signal(tuned.kp, tuned.kv, tuned.d, tuned.eta))
+        signal = gain_rule.learning_signal(tuned.kp, tuned.kv, tuned.d, tuned.eta)
+        per_inertia = m / m.min() if name in gain_rule.RATE_PER_INERTIA else 1.0
+        np.testing.assert_allclose(options.eta, gain_rule.ETA_FRACTION[name] * signal * per_inertia / (
+            kappa ** gain_rule.KAPPA_POWER[name] * np.hypot(options.kp, options.kv) * np.array(options.kp)
+            * np.array(options.d)), rtol=1e-12)
 
 
 def test_the_rule_reproduces_the_3_joint_bandwidths_and_places_critical_poles():

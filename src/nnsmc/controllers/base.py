@@ -47,7 +47,7 @@ class Controller(ABC):
     name: ClassVar[str]
     Options: ClassVar[type]
     tuned_options: ClassVar[tuple[str, ...]] = ()   # options `nnsmc tune` searches (plug-ins declare theirs)
-    gain_options: ClassVar[tuple[str, ...]] = ()    # the per-joint gains a preset or the gain rule fills when not given
+    gain_options: ClassVar[tuple[str, ...]] = ()    # the gains a preset or the gain rule fills when not given
     screens_inputs: ClassVar[bool] = False   # True: _step applies _screen.py itself, in its kernel
     learned: ClassVar[tuple[str, ...]] = ()  # the state arrays a warm start keeps (reset() after load_state)
     state_options: ClassVar[tuple[str, ...]] = ()   # options a state file must share to be loaded

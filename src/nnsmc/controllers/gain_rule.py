@@ -17,10 +17,11 @@ design (kp = 2500, 2500, 900). Each law then places its poles at w_j (critical d
     CTC        kp = w^2,        kd = 2 w                       (1/s^2, 1/s)
     SMC        lam = w,  kd = M_jj w,  k = K_FRACTION tau_max   (s decays at w on the surface)
     adaptive   lam = w / 2,  kv = 2 M_jj w (Kv r a PD of stiffness M_jj w^2, damping 2 M_jj w);
-               f, g, hidden as on the 3-joint arm
+               f = F_FRACTION f_3 (the 3-joint arm's tuned f), g and hidden as on the 3-joint arm
     NNSMC      kv = 1,  kp = w / 2 (the surface e_dot + (w/2) e),  d = 2 w  (d = 2 (M_jj / mu) w for
                the simplified laws, whose input matrix is mu I),
-               eta_j = ETA_FRACTION L / (kappa^2 |(kp_j, kv_j)| kp_j d_j);
+               eta_j = ETA_FRACTION L r_j / (kappa^KAPPA_POWER |(kp_j, kv_j)| kp_j d_j), per law,
+               r_j = M_jj / mu for SDNNSMC (RATE_PER_INERTIA), 1 for the others;
                the full laws keep the paper's constant Mhat = M(q_mid) (or its diagonal) where its
                kappa <= KAPPA_CONSTANT, and take M(q) (its diagonal) at the measured q elsewhere
                (nominal_inertia = "configuration"); the simplified ones mu = min_j M_jj
@@ -30,9 +31,16 @@ so that, with the network's estimate exact, the law is a PD of stiffness M_jj w^
 2 M_jj w (critical) about the reference. L is the learning-signal magnitude of the controller's tuned
 3-joint preset per radian of error at rest: the output signals of joint j, eta_j (kp_j, kv_j)
 (d_j sigma_j + sigma_dot_j), have for a unit error at rest the norm eta_j |(kp_j, kv_j)| d_j kp_j, and
-L is its mean over the preset's joints. ETA_FRACTION = 0.1: at the full magnitude the networks
-diverge on the test arms of 2 and 7 joints (the rule's surface, w / 2 = 12..25 1/s, is far steeper
-than the presets' 1.7..9 1/s); a tenth holds them (tests/test_controllers_n_joints.py).
+L is its mean over the preset's joints. At the full magnitude the networks diverge on the test arms
+of 2 and 7 joints (the rule's surface, w / 2 = 12..25 1/s, is far steeper than the presets'
+1.7..9 1/s). ETA_FRACTION, KAPPA_POWER and RATE_PER_INERTIA were chosen per law on generated arms of
+the tuning seeds, mismatched (examples/gain_rule_search.py; docs/TUNING.md, "The default-gain rule"),
+among the candidates that complete `paper` on every built-in arm: CNNSMC keeps 0.1 and kappa^2;
+DNNSMC, whose best learning rate on those arms grew about as kappa while the rule divided by kappa^2,
+takes 0.3 and kappa^1.5 (kappa^1 and kappa^0.5 rested better still there, and left the Panda);
+SDNNSMC learns M_jj / mu times faster on its heavier joints, whose outputs must be M_jj / mu times
+larger (the input matrix is mu I), at 0.03; SCNNSMC keeps 0.1 and the division by d_j (the same
+change left the Panda at every fraction down to 0.01).
 
 kappa, the coupling factor, is the median over N_POSES poses drawn uniformly in the position limits
 (seeded) of the largest eigenvalue of M(q)^-1 Mhat(q), Mhat the law's input matrix at q: 1 for the
@@ -55,7 +63,12 @@ from ..model.robot import Robot
 E_SAT_RAD = 0.1        # position error at which the stiffness M_jj w^2 reaches the torque limit
 W_TS = 0.1             # the cap on w Ts
 K_FRACTION = 0.01      # SMC switching gain, a fraction of the torque limit
-ETA_FRACTION = 0.1     # NNSMC learning rate, a fraction of the 3-joint presets' learning-signal magnitude
+F_FRACTION = 0.1       # adaptive output-layer learning rate, a fraction of the 3-joint arm's tuned f
+# NNSMC learning rate: a fraction of the 3-joint presets' learning-signal magnitude, and the power of
+# the coupling factor it is divided by, per law (docs/TUNING.md, "The default-gain rule")
+ETA_FRACTION = {"cnnsmc": 0.1, "dnnsmc": 0.3, "scnnsmc": 0.1, "sdnnsmc": 0.03}
+KAPPA_POWER = {"cnnsmc": 2.0, "dnnsmc": 1.5, "scnnsmc": 2.0, "sdnnsmc": 2.0}
+RATE_PER_INERTIA = ("sdnnsmc",)   # laws whose eta_j keeps d_j's M_jj / mu: heavier joints learn faster
 N_POSES = 64           # poses of the coupling factor's median
 KAPPA_CONSTANT = 2.0   # the largest coupling factor at which the rule keeps the paper's constant Mhat
 
@@ -89,6 +102,13 @@ def smc_gains(robot: Robot, sample_time_s: float) -> dict[str, tuple[float, ...]
 def adaptive_gains(robot: Robot, sample_time_s: float) -> dict[str, tuple[float, ...]]:
     m, w = nominal_inertia(robot), bandwidth(robot, sample_time_s)
     return {"lam": _t(w / 2.0), "kv": _t(2.0 * m * w)}
+
+
+def adaptive_rate(tuned_f: float) -> float:
+    """f = F_FRACTION f_3: on the generated arms of the tuning seeds, mismatched, the 3-joint arm's
+    tuned f completed 88 % of the runs (the output layer's torque estimate overshooting on the 6- and
+    7-joint arms), a tenth of it every one, a hundredth 88 % (docs/TUNING.md, "The default-gain rule")."""
+    return F_FRACTION * tuned_f
 
 
 def learning_signal(kp, kv, d, eta) -> float:
@@ -126,10 +146,16 @@ def coupling(robot: Robot, *, centralized: bool, simplified: bool, nominal_inert
     return float(np.median(largest))
 
 
+def law_name(*, centralized: bool, simplified: bool) -> str:
+    """The NNSMC law of the two choices: "cnnsmc", "dnnsmc", "scnnsmc" or "sdnnsmc"."""
+    return f"{'s' if simplified else ''}{'c' if centralized else 'd'}nnsmc"
+
+
 def nnsmc_gains(robot: Robot, sample_time_s: float, signal: float, *, centralized: bool,
                 simplified: bool) -> dict[str, object]:
     """kp, kv, d, eta and the input matrix's reading of the rule, eta from the preset's
     learning-signal magnitude `signal` (L)."""
+    law = law_name(centralized=centralized, simplified=simplified)
     w = bandwidth(robot, sample_time_s)
     kv = np.ones_like(w)
     kp = w / 2.0
@@ -145,7 +171,8 @@ def nnsmc_gains(robot: Robot, sample_time_s: float, signal: float, *, centralize
         reading = {"nominal_inertia": "constant" if kappa <= KAPPA_CONSTANT else "configuration"}
         if reading["nominal_inertia"] == "configuration":
             kappa = coupling(robot, centralized=centralized, simplified=False, inertias=inertias)
-    eta = ETA_FRACTION * signal / (kappa * kappa * np.hypot(kp, kv) * kp * d)
+    per_inertia = nominal_inertia(robot) / mu if law in RATE_PER_INERTIA else 1.0
+    eta = ETA_FRACTION[law] * signal * per_inertia / (kappa ** KAPPA_POWER[law] * np.hypot(kp, kv) * kp * d)
     return {"kp": _t(kp), "kv": _t(kv), "d": _t(d), "eta": _t(eta), **reading}
 
 

@@ -25,7 +25,7 @@ held torque and count (n + 1), _screen.py).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -33,7 +33,7 @@ from .._jit import kernel
 from .._validation import finite_float, integer, positive_float
 from . import gain_rule
 from ._screen import finite, hold, keep
-from .base import Controller, fill_per_joint, register_controller
+from .base import Controller, fill_per_joint, has_presets, register_controller
 
 CONTROLLER_ADAPTIVE = 4  # the kind in the compiled loop (controllers/compiled.py)
 P_F, P_G, P_KAPPA, P_TS, P_HIDDEN = range(5)
@@ -137,26 +137,28 @@ def _screened_adaptive_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau) -> Non
 class NeuralAdaptiveOptions:
     """lam (1/s) and kv (N m s/rad) per joint, > 0; hidden neurons; learning rates f (output layer)
     and g (hidden layer), > 0; kappa >= 0 (e-modification); init_range of the hidden weights (the
-    output weights start at zero, as in the paper). kv, f, g: `nnsmc tune` (docs/TUNING.md). lam, kv
-    unset: on a preset arm (base.has_presets) ADAPTIVE_TUNED_3, on any other the rule (gain_rule.py)."""
+    output weights start at zero, as in the paper). kv, f, g: `nnsmc tune` (docs/TUNING.md). lam, kv,
+    f unset: on a preset arm (base.has_presets) ADAPTIVE_TUNED_3, on any other the rule (gain_rule.py)."""
 
     lam: tuple[float, ...] | None = None
     kv: tuple[float, ...] | None = None
     hidden: int = 10
-    f: float = 3536.2090289033827
+    f: float | None = None
     g: float = 0.045000282084089516
     kappa: float = 0.01
     init_range: float = 0.5
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden", integer("hidden", self.hidden, low=1))
-        object.__setattr__(self, "f", positive_float("f", self.f))
+        if self.f is not None:
+            object.__setattr__(self, "f", positive_float("f", self.f))
         object.__setattr__(self, "g", positive_float("g", self.g))
         object.__setattr__(self, "kappa", finite_float("kappa", self.kappa, low=0.0))
         object.__setattr__(self, "init_range", finite_float("init_range", self.init_range, low=0.0))
 
 
-ADAPTIVE_TUNED_3 = {"lam": (20.0, 20.0, 20.0), "kv": (134.43642028750978, 430.1965449200313, 95.0609044237429)}
+ADAPTIVE_TUNED_3 = {"lam": (20.0, 20.0, 20.0), "kv": (134.43642028750978, 430.1965449200313, 95.0609044237429),
+                    "f": 3536.2090289033827}
 
 
 @register_controller
@@ -165,12 +167,15 @@ class NeuralAdaptive(Controller):
 
     name = "adaptive"
     Options = NeuralAdaptiveOptions
-    gain_options = ("lam", "kv")
+    gain_options = ("lam", "kv", "f")
     screens_inputs = True
     learned = ("v", "w")           # V (1 + 5 n, hidden), W (hidden + 1, n)
     state_options = ("hidden",)
 
     def resolve(self, options: NeuralAdaptiveOptions) -> NeuralAdaptiveOptions:
+        if options.f is None:
+            tuned_f = ADAPTIVE_TUNED_3["f"]
+            options = replace(options, f=tuned_f if has_presets(self.robot) else gain_rule.adaptive_rate(tuned_f))
         return fill_per_joint(options, self.robot, ("lam", "kv"), ADAPTIVE_TUNED_3,
                               lambda: gain_rule.adaptive_gains(self.robot, self.sample_time_s))
 
