@@ -8,6 +8,7 @@ import shlex
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from nnsmc.cli import main
@@ -147,3 +148,30 @@ def test_the_first_quick_start_command_needs_no_optional_extra(tmp_path):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "out" / "summary.md").is_file()
+
+
+def test_the_elbow_inertia_ratios_results_quotes_are_those_of_the_payloads_paper_runs():
+    import nnsmc
+
+    text = " ".join((ROOT / "docs" / "RESULTS.md").read_text().split())
+    for name in ("direct-drive", "puma560"):
+        robot = nnsmc.builtin_robot(name)
+        payload = max(c.payload.mass_kg for c in nnsmc.scenario("paper", robot=robot).payload_changes)
+        q = np.ones(3)
+        ratio = nnsmc.mass_matrix(robot.with_payload(payload), q)[2, 2] / nnsmc.mass_matrix(robot, q)[2, 2]
+        assert f"{ratio:.1f}× " in text and f"{payload:.3g} kg `paper`" in text, (name, ratio, payload)
+
+
+def test_every_paper_si_run_diverges_when_results_says_it_does():
+    import nnsmc
+
+    text = " ".join((ROOT / "docs" / "RESULTS.md").read_text().split())
+    for name in ("direct-drive", "puma560"):
+        robot = nnsmc.builtin_robot(name)
+        times = []
+        for controller in ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc"):
+            result = nnsmc.simulate(robot, nnsmc.make_controller(controller, robot, 0, preset="paper-si"),
+                                    nnsmc.scenario("paper", robot=robot))
+            assert result.meta["status"] == "aborted", (name, controller)
+            times.append(f"{controller.upper()} at {result.t[-1]:.1f} s")
+        assert ", ".join(times[:3]) + ", " + times[3] in text, (name, times)
