@@ -38,7 +38,8 @@ from .model.robots import default_robot
 from .sim.scenarios import Scenario, scenario as make_scenario
 from .sim.sensors import SensorConfig
 from .sim._loop import STATUS_COMPLETED
-from .sim.simulation import _Q_MEAS, _QD_MEAS, MAX_TIP_ERROR_M, SampleLoop, _act_analytic, _prepare, _record
+from .sim._sample import _Q_MEAS, _QD_MEAS
+from .sim.simulation import MAX_TIP_ERROR_M, SampleLoop, _act_analytic, _prepare, _record
 
 try:
     import gymnasium as gym
@@ -53,7 +54,7 @@ AGENT = {"name": "gymnasium agent"}     # the controller named in an episode's R
 
 @kernel
 def _observe(k, record, references, out) -> None:
-    """out (5, n) = the measurement in `record` (simulation.empty_record) and the references (N, 3, n)
+    """out (5, n) = the measurement in `record` (_sample.empty_record) and the references (N, 3, n)
     at sample k, in OBSERVED's order."""
     out[0] = record[_Q_MEAS, k]
     out[1] = record[_QD_MEAS, k]

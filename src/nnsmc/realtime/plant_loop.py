@@ -20,7 +20,8 @@ from ..sim.plant import Plant
 from ..model.robot import Robot
 from ..sim.scenarios import Scenario
 from ..sim.sensors import Sensor, SensorConfig
-from ..sim.simulation import StopRules, _prepare, _Run
+from ..sim._sample import _Run
+from ..sim.simulation import StopRules, _prepare
 from . import protocol
 from .clock import now_ns, sleep_until, spin_until
 from .faults import Faults
@@ -56,7 +57,7 @@ class ClockOptions:
 
 @dataclass
 class PlantRun:
-    """What the loop produced: the record to fill a Result with (simulation._Run), the index of the
+    """What the loop produced: the record to fill a Result with (sim/_sample.py's _Run), the index of the
     last sample, the status (completed, aborted, watchdog, interrupted) and its message, timing."""
 
     run: _Run

@@ -23,11 +23,11 @@ from llvmlite import binding
 from numba import types
 
 from . import _loop
+from ._sample import _Run, command_sample, sense_sample
 from .._jit import kernel
 from ..controllers.compiled import controller_step
 from .mujoco_plant import MuJoCoPlant
 from .sensors import Sensor
-from .simulation import _Run, command_sample, sense_sample
 
 
 def _libmujoco() -> str:

@@ -17,31 +17,28 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
 from . import _loop
-from ..model import _vec3 as v3
 from .._jit import entry, kernel
 from .._validation import integer, positive_float, require_memory, typed
 from ..controllers.base import Controller
 from ..controllers.compiled import compiled_step
 from ..errors import ConfigError
 from ..sampling import lowpass_gain
-from ..model.kinematics import _tip_point, _tip_position, tip_positions
+from ..model.kinematics import _tip_position, tip_positions
 from .plant import AnalyticPlant, Plant, advance_state
 from ..analysis.result import Result
-from ..model.robot import Robot, unpacked
+from ..model.robot import Robot
 from .scenarios import Scenario
-from .sensors import Sensor, SensorConfig, measure_into
+from ._sample import (_Q, _QD, _Q_MEAS, _QD_MEAS, _TAU, _TAU_CMD, _Run, _state_status, command_sample, empty_record,
+                      sense_sample)
+from .sensors import Sensor, SensorConfig
 
 ProgressCallback = Callable[[int, int], None]
 MAX_TIP_ERROR_M = 0.25
 ENGINES = ("auto", "python", "compiled", "mujoco")
-RECORDED = ("q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau")
-_Q, _QD, _Q_MEAS, _QD_MEAS, _TAU_CMD, _TAU = range(len(RECORDED))     # their rows in a record
 # twice the measured peak of a run and its saving (about 400 bytes a sample, every controller and
 # plant): the metrics and figures made afterwards copy some of the series
 BYTES_PER_SAMPLE = 800
@@ -51,32 +48,6 @@ def require_memory_for(scenario: Scenario) -> None:
     """Refuse, before anything is allocated, a scenario whose record would not fit in memory."""
     require_memory(f"a run of {scenario.n_samples} samples ({scenario.duration_s} s at {scenario.sample_time_s} s)",
                    scenario.n_samples * BYTES_PER_SAMPLE)
-
-
-@dataclass
-class _Run:
-    """What both engines need: references, events resolved per sample, and the record to fill."""
-
-    t: np.ndarray
-    q_ref: np.ndarray
-    qd_ref: np.ndarray
-    qdd_ref: np.ndarray
-    tip_ref: np.ndarray         # (N, 3) the tip at the reference, m
-    plant_index: np.ndarray     # (N,) which payload state is in force at each sample
-    payloads: list              # the payload states, initial first
-    external: np.ndarray        # (N, n) disturbance torque at each sample
-    record: np.ndarray          # (len(RECORDED), N, n) the recorded series, NaN until written
-
-    @cached_property
-    def rec(self) -> dict[str, np.ndarray]:
-        """The record's series by name, (N, n) views of `record`."""
-        return dict(zip(RECORDED, self.record))
-
-
-def empty_record(n_samples: int, n_joints: int) -> np.ndarray:
-    """RECORDED's series in one array (len(RECORDED), n_samples, n_joints), NaN: the kernel a step of
-    the Python loop calls takes it as one argument."""
-    return np.full((len(RECORDED), n_samples, n_joints), np.nan)
 
 
 def _prepare(scenario: Scenario, robot: Robot) -> _Run:
@@ -116,49 +87,6 @@ def _reason(robot: Robot, status: int, joint: int, q: np.ndarray, tip_error_m: f
     if status == _loop.STATUS_NON_FINITE_TORQUE:
         return "the controller returned a non-finite torque"
     return None
-
-
-@kernel
-def _state_status(q, qd, lower, upper, arm, tip_ref, max_tip_error: float):
-    """The stop rules of one sample, in the compiled loop's order: (status, joint or -1, tip error m);
-    status is one of _loop's STATUS_* codes (STATUS_COMPLETED: go on)."""
-    for j in range(q.shape[0]):
-        if not (np.isfinite(q[j]) and np.isfinite(qd[j])):
-            return _loop.STATUS_NON_FINITE_STATE, -1, np.nan
-    for j in range(q.shape[0]):
-        if q[j] < lower[j] or q[j] > upper[j]:
-            return _loop.STATUS_JOINT_LIMIT, j, np.nan
-    d = v3.sub(_tip_point(arm, q), v3.of(tip_ref))
-    error = np.sqrt(v3.dot(d, d))
-    return (_loop.STATUS_TIP_ERROR if error > max_tip_error else _loop.STATUS_COMPLETED), -1, error
-
-
-@kernel
-def sense_sample(k, q_true, qd_true, rec_q, rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper, geometry,
-                 max_tip_error, ideal, noise, noisy, resolution, gain, ts, sensor_state):
-    """SampleLoop.sense at sample k for the plant's true state (n,) each: record it, apply the stop
-    rules, measure into the record (noise (N, n): the encoder noise of every sample, counts; geometry:
-    RobotArrays.packed()); returns (status, joint or -1, tip error m), status a _loop.STATUS_* code."""
-    q, qd = rec_q[k], rec_qd[k]
-    q[:] = q_true
-    qd[:] = qd_true
-    status, joint, error = _state_status(q, qd, lower, upper, unpacked(geometry), tip_ref[k], max_tip_error)
-    if status == _loop.STATUS_COMPLETED:
-        measure_into(q, qd, ideal, noise[k], noisy, resolution, gain, ts, sensor_state, rec_q_meas[k],
-                     rec_qd_meas[k])
-    return status, joint, error
-
-
-@kernel
-def command_sample(k, rec_tau_cmd, rec_tau, torque_limits) -> int:
-    """SampleLoop.act's motors at sample k for the command recorded in rec_tau_cmd[k]: record the
-    clipped torque; returns STATUS_NON_FINITE_TORQUE for a non-finite command, else STATUS_COMPLETED."""
-    for j in range(rec_tau.shape[1]):
-        rec_tau[k, j] = _loop._clip(rec_tau_cmd[k, j], torque_limits[j])
-    for j in range(rec_tau.shape[1]):
-        if not np.isfinite(rec_tau_cmd[k, j]):
-            return _loop.STATUS_NON_FINITE_TORQUE
-    return _loop.STATUS_COMPLETED
 
 
 # _constants' scalars, after its three (n,) blocks (torque limits, lower and upper position limits)
