@@ -287,8 +287,8 @@ def test_a_file_the_loader_cannot_represent_is_refused_naming_the_element(tmp_pa
 def test_a_missing_file_or_an_unknown_name_is_refused(tmp_path):
     with pytest.raises(ConfigError, match=r"robot file '.*nowhere.urdf' does not exist"):
         load_robot(tmp_path / "nowhere.urdf")
-    with pytest.raises(ConfigError, match=r"unknown robot 'ur5'.*built-in arm \['direct-drive', 'puma560', 'pelican', 'panda'\]"):
-        load_robot("ur5")
+    with pytest.raises(ConfigError, match=r"unknown robot 'ur10'.*built-in arm \['direct-drive', 'puma560', 'pelican', 'panda', 'ur5'\]"):
+        load_robot("ur10")
 
 
 def test_a_speed_numeric_of_the_wrong_length_is_refused(tmp_path):
