@@ -14,7 +14,8 @@ import pytest
 
 import nnsmc
 from nnsmc.errors import ConfigError, NnsmcWarning
-from nnsmc.model.loading import _mujoco_engine, _pinocchio_engine, load_robot, verify_against_engines
+from nnsmc.model.robots import load_robot
+from nnsmc.model.verification import _mujoco_engine, _pinocchio_engine, verify_against_engines
 
 from _helpers import ARM2_XML, ARM3_URDF, ARM4_URDF, ARM4_XML
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from nnsmc.errors import ConfigError, NnsmcWarning
-from nnsmc.model.loading import load_robot
+from nnsmc.model.robots import load_robot
 
 N = 3
 INERTIA = {"ixx": "0.01", "iyy": "0.02", "izz": "0.02", "ixy": "0", "ixz": "0", "iyz": "0"}

@@ -9,7 +9,8 @@ from .model.mjcf import to_mjcf
 from .sim.plant import AnalyticPlant, Plant
 from .analysis.result import Result
 from .model.robot import Geometry, Joint, Payload, RigidBody, Robot
-from .model.robots import builtin_robot, default_robot, robot_names
+from .model.robots import builtin_robot, default_robot, load_robot, robot_names
+from .model.verification import verify_against_engines
 from .sim.scenarios import Disturbance, PayloadChange, Scenario, register_scenario, scenario, scenario_names
 from .sim.sensors import SensorConfig
 from .sim.simulation import simulate
@@ -19,16 +20,12 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str):
-    """`nnsmc.MuJoCoPlant`, `nnsmc.load_robot`, `nnsmc.verify_against_engines` and `nnsmc.sweep`,
-    imported on first use (MuJoCo and Pinocchio, and pandas for sweeps, take a while to load)."""
+    """`nnsmc.MuJoCoPlant` and `nnsmc.sweep`, imported on first use (MuJoCo, and pandas for sweeps,
+    take a while to load)."""
     if name == "MuJoCoPlant":
         from .sim.mujoco_plant import MuJoCoPlant
 
         return MuJoCoPlant
-    if name in ("load_robot", "verify_against_engines"):
-        from .model import loading
-
-        return getattr(loading, name)
     if name == "sweep":
         from .studies.sweeps.run import sweep
 

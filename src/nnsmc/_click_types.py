@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from .model.robots import ROBOT_FILE_SUFFIXES, robot_names
+from .model.loading import ROBOT_FILE_SUFFIXES
+from .model.robots import robot_names
 
 
 class RobotSource(click.ParamType):

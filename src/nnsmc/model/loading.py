@@ -1,5 +1,6 @@
 """Loading a robot from a description file: an MJCF (.xml) or URDF (.urdf) file, read by MuJoCo's
-compiler, turned into a Robot (robot.py) and checked against MuJoCo and Pinocchio before it is returned.
+compiler and turned into a Robot (robot.py). load_robot (robots.py) checks it against MuJoCo and
+Pinocchio (verification.py) before returning it.
 
 The file's bodies form a tree. A body on one hinge or slide joint that is not frozen starts a link;
 every other body (no joint, or only frozen ones, held at their values) is merged into the link it
@@ -30,14 +31,13 @@ Conventions (docs/ROBOT.md):
 - URDF: MuJoCo's fusing of static bodies is turned off (compiler fusestatic), so links behind fixed
   joints keep their names and can be the tip; all geometry (visual and collision meshes) is dropped
   before compiling: the dynamics need only the <inertial> elements, and missing meshes do not matter.
-- the check: verify_against_engines; Pinocchio is skipped (with an NnsmcWarning saying why) where its
-  model lacks one of the joints (e.g. a body on several joints).
+- the check: verification.verify_against_engines; Pinocchio is skipped (with an NnsmcWarning saying
+  why) where its model lacks one of the joints (e.g. a body on several joints).
 """
 
 from __future__ import annotations
 
 import hashlib
-import os
 import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -46,20 +46,16 @@ from typing import Any, NamedTuple
 import mujoco
 import numpy as np
 
-from .dynamics import bias_torque, gravity_torque, mass_matrix
 from .._engine_output import captured
-from .._validation import finite_float, str_mapping, typed
+from .._validation import finite_float
 from ..errors import ConfigError, NnsmcWarning
 from .robot import MAX_JOINTS, PRISMATIC, REVOLUTE, Joint, RigidBody, Robot
-from .robots import ROBOT_FILE_SUFFIXES, builtin_robot, robot_names
 
+ROBOT_FILE_SUFFIXES = (".xml", ".urdf")     # MJCF, URDF: the files load_file reads
 DEFAULT_TORQUE_LIMIT_NM = 100.0
 DEFAULT_SPEED_LIMIT = {REVOLUTE: 2.0 * np.pi, PRISMATIC: 1.0}
 DEFAULT_POSITION_LIMITS = {REVOLUTE: (-np.pi, np.pi), PRISMATIC: (-1.0, 1.0)}
 SPEED_LIMIT_NUMERIC = "speed_limit_rad_s"
-CHECK_RTOL = 1e-8          # relative to the norm of the quantity compared
-CHECK_ATOL = 1e-12         # N m (kg m^2 for M): floor for quantities that vanish (no gravity)
-CHECK_STATES = 4
 
 _J = mujoco.mjtJoint
 _KINDS = {int(_J.mjJNT_HINGE): REVOLUTE, int(_J.mjJNT_SLIDE): PRISMATIC}
@@ -107,8 +103,7 @@ def _shift(x: np.ndarray) -> _Pose:
 def _source_path(source: str | Path) -> Path:
     path = Path(source)
     if path.suffix.lower() not in ROBOT_FILE_SUFFIXES:
-        raise ConfigError(f"unknown robot {str(source)!r}: neither a built-in arm {robot_names()} nor a "
-                          f"path to an MJCF (.xml) or URDF (.urdf) file")
+        raise ConfigError(f"robot file {str(source)!r} is neither an MJCF (.xml) nor a URDF (.urdf) file")
     if not path.is_file():
         raise ConfigError(f"robot file {str(path)!r} does not exist")
     try:
@@ -361,7 +356,7 @@ def _joints(model: mujoco.MjModel, path: Path, chain: _Chain) -> tuple[Joint, ..
     for what, names in defaults.items():
         if names:
             warnings.warn(NnsmcWarning(f"{path.name}: no {what} limit for joints {names}: the documented "
-                                       f"default is used (nnsmc.model.loading)"), stacklevel=3)
+                                       f"default is used (nnsmc.model.loading)"), stacklevel=4)
     return tuple(joints)
 
 
@@ -407,23 +402,15 @@ def _freeze_values(model: mujoco.MjModel, path: Path, freeze: Mapping[str, float
     return {name: finite_float(f"{path.name}: freeze[{name!r}]", v) for name, v in freeze.items()}
 
 
-def load_robot(source: str | Path, *, tip: str | None = None, freeze: Mapping[str, float] | None = None,
-               check: bool = True) -> Robot:
-    """The Robot of a built-in name (robot_names()) or of an MJCF (.xml) or URDF (.urdf) file.
+def load_file(source: str | Path, *, tip: str | None = None, freeze: Mapping[str, float] | None = None) -> Robot:
+    """The Robot of an MJCF (.xml) or URDF (.urdf) file, unchecked (robots.load_robot resolves a
+    built-in name or a file, checks its arguments' types and runs verification.py on it).
 
     tip: a body, site or URDF link (also one behind a fixed joint) on the last link whose origin is
     the tip; default the site "tip", else the origin of the last body of the last link.
     freeze: {joint name: value (rad or m)} of joints held still; their bodies join the parent link.
-    check: verify_against_engines before returning (raises ConfigError on a disagreement).
     The result's name is the file's stem, its source the file's SHA-256.
     """
-    typed("source", source, (str, os.PathLike), "a built-in arm's name or a path to an MJCF or URDF file")
-    freeze = str_mapping("freeze", freeze)
-    if tip is not None:
-        typed("tip", tip, str, "the name of a body, link or site")
-    typed("check", check, bool, "True or False")
-    if isinstance(source, str) and source in robot_names():
-        return builtin_robot(source)
     path = _source_path(source)
     model = compile_file(path)
     frozen = _freeze_values(model, path, freeze)
@@ -432,120 +419,7 @@ def load_robot(source: str | Path, *, tip: str | None = None, freeze: Mapping[st
     tip_m = tuple(_tip(model, path, chain, tip))
     links, joints, gravity = _links(model, path, chain), _joints(model, path, chain), _gravity(model, path)
     try:
-        robot = Robot(links=links, joints=joints, tip_m=tip_m, gravity_m_s2=gravity,
-                      name=path.stem, source=hashlib.sha256(path.read_bytes()).hexdigest())
+        return Robot(links=links, joints=joints, tip_m=tip_m, gravity_m_s2=gravity,
+                     name=path.stem, source=hashlib.sha256(path.read_bytes()).hexdigest())
     except ConfigError as error:
         raise ConfigError(f"{path.name}: {error}") from None
-    if check:
-        verify_against_engines(robot, path, freeze=frozen)
-    return robot
-
-
-# --- checking the result against two engines --------------------------------------------------------
-
-_Engine = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
-
-
-def _mujoco_engine(model: mujoco.MjModel, names: tuple[str, ...], freeze: Mapping[str, float]) -> _Engine:
-    """(q, qd) -> M, bias (h + g), gravity torque over the robot's joints, by MuJoCo."""
-    data = mujoco.MjData(model)
-    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
-    qadr, dadr = model.jnt_qposadr[ids], model.jnt_dofadr[ids]
-    for n, v in freeze.items():
-        data.qpos[model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]] = v
-    full = np.zeros((model.nv, model.nv))
-
-    def evaluate(q: np.ndarray, qd: np.ndarray):
-        data.qpos[qadr], data.qvel[:] = q, 0.0
-        mujoco.mj_forward(model, data)
-        gravity = data.qfrc_bias[dadr].copy()
-        data.qvel[dadr] = qd
-        mujoco.mj_forward(model, data)
-        mujoco.mj_fullM(model, data, full)
-        return full[np.ix_(dadr, dadr)].copy(), data.qfrc_bias[dadr].copy(), gravity
-
-    return evaluate
-
-
-def _pinocchio_engine(path: Path, robot: Robot, freeze: Mapping[str, float],
-                      gravity: np.ndarray) -> _Engine | str:
-    """The same by Pinocchio built from the file itself, or the reason it cannot check the robot (its
-    model lacks one of the joints, e.g. a body on several frozen joints). The armature is set from the robot (Pinocchio's parsers differ on it): this engine checks the
-    rigid-body model, MuJoCo's checks the armature."""
-    import pinocchio as pin
-
-    model = pinocchio_model(path)
-    ids = {n: model.getJointId(n) for n in (*robot.joint_names, *freeze)}
-    missing = [n for n, i in ids.items() if i >= model.njoints or model.joints[i].nv != 1]
-    if missing:
-        return f"Pinocchio's model of {path.name} has no 1-dof joints named {missing}"
-    model.gravity.linear = gravity
-    armature = np.zeros(model.nv)
-    vidx = [model.joints[ids[n]].idx_v for n in robot.joint_names]
-    armature[vidx] = [j.rotor_inertia_kgm2 for j in robot.joints]
-    model.armature = armature
-    data = model.createData()
-
-    def configuration(values: Mapping[str, float]) -> np.ndarray:
-        q = pin.neutral(model)
-        for n, v in values.items():
-            joint = model.joints[ids[n]]
-            q[joint.idx_q:joint.idx_q + joint.nq] = (np.cos(v), np.sin(v)) if joint.nq == 2 else v
-        return q
-
-    def evaluate(q: np.ndarray, qd: np.ndarray):
-        x = configuration({**freeze, **dict(zip(robot.joint_names, q))})
-        v = np.zeros(model.nv)
-        v[vidx] = qd
-        mass = pin.crba(model, data, x)
-        mass = np.triu(mass) + np.triu(mass, 1).T
-        bias = pin.rnea(model, data, x, v, np.zeros(model.nv))[vidx]
-        return mass[np.ix_(vidx, vidx)], bias.copy(), pin.computeGeneralizedGravity(model, data, x)[vidx].copy()
-
-    return evaluate
-
-
-def verify_against_engines(robot: Robot, path: str | Path, *, freeze: Mapping[str, float] | None = None,
-                           n_states: int = CHECK_STATES, seed: int = 0, rtol: float = CHECK_RTOL) -> dict[str, float]:
-    """Compare robot's M(q), bias h + g and gravity torque with MuJoCo's (mj_fullM, qfrc_bias) and
-    Pinocchio's (crba, rnea, computeGeneralizedGravity), both built from the file, at n_states seeded
-    random states inside the joint limits (|qd| up to the speed limits; frozen joints at `freeze`).
-
-    A row i fails when |ours_i - theirs_i| > rtol |theirs| + CHECK_ATOL (norms over the whole
-    quantity): ConfigError naming the quantity, the joint, the engine and the state. An engine that
-    refuses the file is a ConfigError naming it; Pinocchio is skipped, with an NnsmcWarning giving
-    the reason, where its model lacks one of the robot's joints. Returns the largest
-    relative difference by "engine quantity" (e.g. "Pinocchio M(q)").
-    """
-    path = _source_path(path)
-    model = compile_file(path)
-    frozen = _freeze_values(model, path, freeze)
-    engines: dict[str, _Engine | str] = {
-        "MuJoCo": _mujoco_engine(model, robot.joint_names, frozen),
-        "Pinocchio": _pinocchio_engine(path, robot, frozen, model.opt.gravity.copy()),
-    }
-    rng = np.random.default_rng(seed)
-    limits = robot.position_limits_rad
-    worst: dict[str, float] = {}
-    for engine, evaluate in engines.items():
-        if isinstance(evaluate, str):
-            warnings.warn(NnsmcWarning(f"{evaluate}: the loaded robot is checked against MuJoCo alone"),
-                          stacklevel=2)
-            continue
-        for _ in range(n_states):
-            q = rng.uniform(limits[:, 0], limits[:, 1])
-            qd = rng.uniform(-1.0, 1.0, robot.n_joints) * robot.speed_limits_rad_s
-            ours = (mass_matrix(robot, q), bias_torque(robot, q, qd), gravity_torque(robot, q))
-            for quantity, a, b in zip(("M(q)", "bias h+g", "gravity torque"), ours, evaluate(q, qd)):
-                scale = float(np.linalg.norm(b))
-                rows = np.linalg.norm((a - b).reshape(robot.n_joints, -1), axis=1)
-                key = f"{engine} {quantity}"
-                worst[key] = max(worst.get(key, 0.0), float(rows.max()) / max(scale, CHECK_ATOL))
-                bad = np.flatnonzero(rows > rtol * scale + CHECK_ATOL)
-                if bad.size:
-                    i = int(bad[np.argmax(rows[bad])])
-                    raise ConfigError(
-                        f"{path.name}: {quantity} row {robot.joint_names[i]!r} differs from {engine}'s by "
-                        f"{rows[i] / max(scale, CHECK_ATOL):.1e} relative at q = {np.round(q, 4).tolist()}, "
-                        f"qd = {np.round(qd, 4).tolist()}: the loaded model is not the file's")
-    return worst

@@ -1,7 +1,8 @@
 """The built-in arms, by name: the direct-drive arm of the paper's class (the default), the arm
 derived from the Puma560's first three links, the 2-joint direct-drive Pelican and the 7-joint
 Franka Emika Panda (docs/ROBOT.md gives every number's source). The last two are MJCF files written
-by the project from published tables (data/robots/), read by the loader (loading.py).
+by the project from published tables (data/robots/), read by the loader (loading.py). load_robot
+resolves a source, a built-in name or a robot file, into a Robot.
 
 The direct-drive arm is assembled from solids (aluminium tubes, a tool flange, the motors' stators
 and rotors), each placed in its link's frame and merged with the parallel-axis theorem. In a direct
@@ -12,13 +13,19 @@ term is needed.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from importlib.resources import as_file, files
+from pathlib import Path
 
 import numpy as np
 
+from .._validation import str_mapping, typed
 from ..errors import ConfigError
+from .loading import ROBOT_FILE_SUFFIXES, load_file
 from .robot import Geometry, Joint, RigidBody, Robot, puma_like
+from .verification import verify_against_engines
 
 ALUMINIUM_KG_M3 = 2700.0
 REV = 2.0 * np.pi
@@ -188,12 +195,8 @@ def _robot_file(name: str, rated_payload_kg: float | None = None) -> Callable[[]
     """The built-in arm of the package's file data/robots/<name>.xml (checked against MuJoCo and
     Pinocchio by the test suite, not at every load), with its maker's payload rating if it has one."""
     def load() -> Robot:
-        from importlib.resources import as_file, files
-
-        from .loading import load_robot
-
         with as_file(files("nnsmc") / "data" / "robots" / f"{name}.xml") as path:
-            return replace(load_robot(path, check=False), rated_payload_kg=rated_payload_kg)
+            return replace(load_file(path), rated_payload_kg=rated_payload_kg)
     return load
 
 
@@ -208,7 +211,6 @@ PAPER_ARM = "direct-drive"      # the arm of the paper's experiment: its scenari
 def is_paper_arm(robot: Robot) -> bool:
     """True for the built-in arm of the paper's experiment (not a file of the same name)."""
     return robot.name == PAPER_ARM and not robot.source
-ROBOT_FILE_SUFFIXES = (".xml", ".urdf")     # MJCF, URDF: the files loading.load_robot reads
 
 
 def robot_names() -> list[str]:
@@ -226,3 +228,27 @@ def builtin_robot(name: str) -> Robot:
 def default_robot() -> Robot:
     """The documented default arm (docs/ROBOT.md): the direct-drive arm."""
     return builtin_robot(DEFAULT_ROBOT)
+
+
+def load_robot(source: str | os.PathLike, *, tip: str | None = None, freeze: Mapping[str, float] | None = None,
+               check: bool = True) -> Robot:
+    """The Robot of a built-in name (robot_names()) or of an MJCF (.xml) or URDF (.urdf) file
+    (loading.load_file, which documents tip and freeze; a built-in arm ignores them).
+
+    check: verify_against_engines (verification.py) on a file's robot before returning it (raises
+    ConfigError on a disagreement).
+    """
+    typed("source", source, (str, os.PathLike), "a built-in arm's name or a path to an MJCF or URDF file")
+    freeze = str_mapping("freeze", freeze)
+    if tip is not None:
+        typed("tip", tip, str, "the name of a body, link or site")
+    typed("check", check, bool, "True or False")
+    if isinstance(source, str) and source in robot_names():
+        return builtin_robot(source)
+    if Path(source).suffix.lower() not in ROBOT_FILE_SUFFIXES:
+        raise ConfigError(f"unknown robot {str(source)!r}: neither a built-in arm {robot_names()} nor a "
+                          f"path to an MJCF (.xml) or URDF (.urdf) file")
+    robot = load_file(source, tip=tip, freeze=freeze)
+    if check:
+        verify_against_engines(robot, source, freeze=freeze)
+    return robot

@@ -33,7 +33,7 @@ from ..analysis.result import Result
 from ..model.dynamics import mass_matrix
 from ..model.robot import Robot
 from ..model.random_arms import GENERATORS, MAX_JOINTS, MIN_JOINTS, random_arm
-from ..model.robots import DEFAULT_ROBOT, is_paper_arm, robot_names
+from ..model.robots import DEFAULT_ROBOT, is_paper_arm, load_robot, robot_names
 from ..sim.scenarios import scenario, scenario_factory, with_payload_scale
 from ..schema import check_table, option_types, parameter_types
 from ..sim.sensors import SensorConfig
@@ -218,8 +218,6 @@ def build_robot(spec: dict[str, Any]) -> Robot:
     URDF, checked against MuJoCo and Pinocchio when loaded) with an optional `tip` and `freeze`
     ({joint: value} held still, e.g. a gripper's fingers; docs/BRING-YOUR-OWN-ARM.md), or a
     generated arm (`generator = "random"`, `seed`, optional `n_joints`; model/random_arms.py)."""
-    from ..model.loading import load_robot
-
     if "generator" in spec:
         _check_generated(spec, "the [robot] table")
         return random_arm(spec["seed"], spec.get("n_joints"))
