@@ -82,6 +82,8 @@ class Result:
     def plot(self, kind: str = "tip_error", *, ax=None, **options):
         """Draw the run with nnsmc.analysis.plotting ("tip_error": plot_tip_error; "joints": plot_joints, 3 x 3
         axes) into `ax` or a new figure; returns the matplotlib Figure."""
+        # plotting imports this module: a cycle kept on purpose (tests/test_layout.py), imported here
+        # so that matplotlib loads only when a figure is drawn, never with the core (as python-control)
         from . import plotting
 
         kinds = {"tip_error": plotting.plot_tip_error, "joints": plotting.plot_joints}
