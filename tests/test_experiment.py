@@ -29,7 +29,7 @@ def _invoke(args):
     ({"controller": "cnnsmc", "scenario": {"name": "paper", "duration_s": 10}}, "must be longer than"),
     ({"controller": "cnnsmc", "plant": {"name": "bullet"}}, "unknown plant 'bullet'"),
     ({"controller": "cnnsmc", "sensor": {"mode": "perfect"}}, "sensor mode must be one of"),
-    ({"controller": "cnnsmc", "robot": {"name": "ur5"}}, "unknown robot 'ur5'"),
+    ({"controller": "cnnsmc", "robot": {"name": "ur10"}}, "unknown robot 'ur10'"),
     ({"controller": "cnnsmc", "robot": {"colour": "red"}}, r"unknown option\(s\) \['colour'\] in \[robot\]"),
     ({"controller": "cnnsmc", "robot": {"name": "panda", "file": "arm.urdf"}}, r"a built-in name or a file, not both"),
     ({"controller": "cnnsmc", "robot": "puma560"}, r"\[robot\] in configuration must be a table"),
