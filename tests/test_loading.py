@@ -14,7 +14,8 @@ import pytest
 
 import nnsmc
 from nnsmc.errors import ConfigError, NnsmcWarning
-from nnsmc.model.loading import _mujoco_engine, _pinocchio_engine, load_robot, verify_against_engines
+from nnsmc.model.robots import load_robot
+from nnsmc.model.verification import _mujoco_engine, _pinocchio_engine, verify_against_engines
 
 from _helpers import ARM2_XML, ARM3_URDF, ARM4_URDF, ARM4_XML
 
@@ -287,8 +288,8 @@ def test_a_file_the_loader_cannot_represent_is_refused_naming_the_element(tmp_pa
 def test_a_missing_file_or_an_unknown_name_is_refused(tmp_path):
     with pytest.raises(ConfigError, match=r"robot file '.*nowhere.urdf' does not exist"):
         load_robot(tmp_path / "nowhere.urdf")
-    with pytest.raises(ConfigError, match=r"unknown robot 'ur5'.*built-in arm \['direct-drive', 'puma560', 'pelican', 'panda'\]"):
-        load_robot("ur5")
+    with pytest.raises(ConfigError, match=r"unknown robot 'ur10'.*built-in arm \['direct-drive', 'puma560', 'pelican', 'panda', 'ur5'\]"):
+        load_robot("ur10")
 
 
 def test_a_speed_numeric_of_the_wrong_length_is_refused(tmp_path):
