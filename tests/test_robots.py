@@ -227,3 +227,17 @@ def test_scenarios_are_sized_from_the_robot_they_are_built_for():
         nnsmc.scenario("ptp", robot=puma, move_duration_s=None).trajectory.end_s
     with pytest.raises(nnsmc.ConfigError, match="load_torque must be one of"):
         nnsmc.scenario("paper", robot=dd, load_torque="arm")
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_a_robots_repr_is_one_short_line_naming_the_arm_and_its_joints(name):
+    robot = nnsmc.builtin_robot(name)
+    text = repr(robot)
+    assert len(text) < 300 and "\n" not in text
+    assert name in text and f"{robot.n_joints} joints" in text
+    assert ("file sha256 " + robot.source[:8] in text) == bool(robot.source)
+    held = repr(robot.with_payload(2.5))
+    assert "payload 2.5 kg" in held and "payload" not in text
+    prismatic = replace(robot.joints[-1], kind="prismatic", position_limits_rad=(-0.1, 0.1))
+    assert f"{robot.n_joints} joints {'R' * (robot.n_joints - 1)}P," in repr(
+        replace(robot, joints=(*robot.joints[:-1], prismatic)))

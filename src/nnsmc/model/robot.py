@@ -261,6 +261,21 @@ class Robot:
         if self.rated_payload_kg is not None:
             object.__setattr__(self, "rated_payload_kg", positive_float("rated_payload_kg", self.rated_payload_kg))
 
+    def __repr__(self) -> str:
+        """One line: name, joints (their kinds, R or P, unless all revolute), tip, torque limits, and the
+        payload and the source file's hash where there is one."""
+        def g(values) -> str:
+            return ", ".join(f"{v:.3g}" for v in values)
+
+        kinds = "".join(j.kind[0].upper() for j in self.joints)
+        parts = [f"{self.n_joints} joints" + ("" if set(kinds) == {"R"} else f" {kinds}"),
+                 f"tip ({g(self.tip_m)}) m", f"torque limits ({g(self.torque_limits_Nm)}) N m"]
+        if self.payload.mass_kg > 0.0:
+            parts.append(f"payload {self.payload.mass_kg:.3g} kg")
+        if self.source:
+            parts.append(f"file sha256 {self.source[:8]}")
+        return f"<Robot {self.name}: {', '.join(parts)}>"
+
     @property
     def n_joints(self) -> int:
         return len(self.joints)
