@@ -1,4 +1,5 @@
-"""nnsmc: neural-network sliding-mode control of a simulated direct-drive 3-DOF PUMA-like arm."""
+"""nnsmc: neural-network sliding-mode control of any fixed-base serial robot arm, simulated (built-in
+arms, URDF or MJCF files, generated arms; the paper's direct-drive 3-DOF arm by default)."""
 
 from .controllers import Controller, controller_names, make_controller, register_controller
 from .model.dynamics import (bias_torque, forward_dynamics, friction_torque, gravity_torque, inverse_dynamics,

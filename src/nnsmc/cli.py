@@ -106,7 +106,8 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 @click.group(cls=_Group)
 @click.version_option(package_name="nnsmc")
 def main() -> None:
-    """Neural-network sliding-mode control of robot manipulators, simulated: the paper's arm or any serial arm."""
+    """Neural-network sliding-mode control of any fixed-base serial robot arm, simulated: built-in arms,
+    URDF or MJCF files, generated arms; the paper's direct-drive 3-DOF arm by default."""
 
 
 @main.command()
