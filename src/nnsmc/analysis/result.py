@@ -21,7 +21,7 @@ from ..errors import ConfigError
 
 COMPONENTS = {"q_ref": "joint", "qd_ref": "joint", "qdd_ref": "joint", "q": "joint", "qd": "joint",
               "q_meas": "joint", "qd_meas": "joint", "tau_cmd": "joint", "tau": "joint", "tip_ref": "axis",
-              "tip": "axis"}       # the (N, 3) series and what their columns are
+              "tip": "axis"}       # the (N, n) joint and (N, 3) tip series and what their columns are
 COMPONENT_LABELS = {"joint": ("1", "2", "3"), "axis": ("x", "y", "z")}
 SERIES = ("t", "q_ref", "qd_ref", "qdd_ref", "q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau",
           "payload_kg", "tip_ref", "tip", "tip_error")
@@ -36,10 +36,10 @@ UNITS = {"q_ref": "rad", "qd_ref": "rad/s", "qdd_ref": "rad/s^2", "q": "rad", "q
 class Result:
     """Time series of a run, k = 0 .. N-1 at t[k] = k Ts.
 
-    t (N,) s; q_ref, qd_ref, qdd_ref (N, 3) reference; q, qd (N, 3) true state; q_meas, qd_meas (N, 3)
-    what the controller saw; tau_cmd (N, 3) controller output and tau (N, 3) torque applied over
-    [t_k, t_k+1) after clipping (without disturbance); payload_kg (N,); tip_ref, tip (N, 3) desired and
-    true tip position, m, base frame; tip_error (N,) m, Eq. (40).
+    t (N,) s; for an arm of n joints, q_ref, qd_ref, qdd_ref (N, n) reference; q, qd (N, n) true state;
+    q_meas, qd_meas (N, n) what the controller saw; tau_cmd (N, n) controller output and tau (N, n)
+    torque applied over [t_k, t_k+1) after clipping (without disturbance); payload_kg (N,); tip_ref,
+    tip (N, 3) desired and true tip position, m, base frame; tip_error (N,) m, Eq. (40).
     """
 
     t: np.ndarray
