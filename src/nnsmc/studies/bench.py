@@ -181,7 +181,7 @@ def _simulated_s(result, scen) -> float:
 def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper", controllers: list[str] | None = None,
                    runs: int = 5, mujoco: bool = True, memory: bool = True, startup: bool = True,
                    robot: Robot | None = None, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Every figure of docs/PERFORMANCE.md, as plain data; progress(stage) is called as each of
+    """Every figure `nnsmc bench` measures (docs/PERFORMANCE.md), as plain data; progress(stage) is called as each of
     stages(...) begins. `robot` (default: the default arm) is the arm of the controller stages; memory,
     the Gymnasium environment and start-up are measured on the default arm."""
     robot = robot if robot is not None else default_robot()
