@@ -180,6 +180,29 @@ def test_save_load_round_trip_is_exact(ptp_run, tmp_path):
     assert loaded.completed and loaded.sample_time_s == TS
 
 
+@pytest.mark.parametrize("arm", ["pelican", "panda"])
+def test_a_record_of_any_joint_count_loads_and_exports(arm, tmp_path):
+    robot = nnsmc.builtin_robot(arm)
+    res = nnsmc.simulate(robot, nnsmc.make_controller("pd", robot), nnsmc.scenario("ptp", robot=robot, duration_s=3.2))
+    loaded = nnsmc.Result.load(res.save(tmp_path / arm))       # before: refused as "expected (N, 3)"
+    for name in SERIES:
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(res, name), err_msg=name)
+    table = loaded.to_pandas()
+    n = robot.n_joints
+    assert sorted(table[table.signal == "q"].component.unique()) == sorted(str(j + 1) for j in range(n))
+    q = table[(table.signal == "q") & (table.component == str(n))].value.to_numpy()
+    np.testing.assert_array_equal(q, res.q[:, n - 1])
+    pytest.importorskip("xarray")
+    np.testing.assert_array_equal(loaded.to_xarray()["q"].sel(joint=str(n)).values, res.q[:, n - 1])
+    bad = tmp_path / "bad.npz"                 # one joint series of another width is refused
+    np.savez(bad, **{name: getattr(res, name) for name in SERIES}, meta=np.array(json.dumps({"format_version": 1})))
+    arrays = dict(np.load(bad))
+    arrays["tau"] = arrays["tau"][:, :1]
+    np.savez(bad, **arrays)
+    with pytest.raises(nnsmc.ConfigError, match="series tau has shape"):
+        nnsmc.Result.load(bad)
+
+
 def test_load_rejects_missing_and_foreign_files(tmp_path):
     with pytest.raises(nnsmc.ConfigError, match="no result file"):
         nnsmc.Result.load(tmp_path / "nothing.npz")

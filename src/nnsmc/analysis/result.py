@@ -22,7 +22,7 @@ from ..errors import ConfigError
 COMPONENTS = {"q_ref": "joint", "qd_ref": "joint", "qdd_ref": "joint", "q": "joint", "qd": "joint",
               "q_meas": "joint", "qd_meas": "joint", "tau_cmd": "joint", "tau": "joint", "tip_ref": "axis",
               "tip": "axis"}       # the (N, n) joint and (N, 3) tip series and what their columns are
-COMPONENT_LABELS = {"joint": ("1", "2", "3"), "axis": ("x", "y", "z")}
+AXES = ("x", "y", "z")     # the tip series' columns; a joint series' are the joints "1".."n"
 SERIES = ("t", "q_ref", "qd_ref", "qdd_ref", "q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau",
           "payload_kg", "tip_ref", "tip", "tip_error")
 SCALAR_SERIES = ("t", "payload_kg", "tip_error")
@@ -93,15 +93,16 @@ class Result:
 
     def to_pandas(self):
         """A tidy long table: one row per sample, signal and component (`t`, `signal`, `component`
-        — joint "1".."3", axis "x".."z", or "" for a scalar series — and `value`); the metadata is
+        — joint "1".."n", axis "x".."z", or "" for a scalar series — and `value`); the metadata is
         in `.attrs["meta"]`."""
         import pandas as pd
 
         n = len(self.t)
+        labels_of = {"joint": self._joint_labels(), "axis": AXES}
         parts = []
         for name in SERIES[1:]:
             values = getattr(self, name)
-            labels = COMPONENT_LABELS[COMPONENTS[name]] if name in COMPONENTS else ("",)
+            labels = labels_of[COMPONENTS[name]] if name in COMPONENTS else ("",)
             columns = values.reshape(n, len(labels))
             for i, label in enumerate(labels):
                 parts.append(pd.DataFrame({"t": self.t, "signal": name, "component": label,
@@ -121,12 +122,14 @@ class Result:
             raise ConfigError("to_xarray needs xarray: pip install xarray") from None
         data = {name: ((("time", COMPONENTS[name]) if name in COMPONENTS else ("time",)), getattr(self, name))
                 for name in SERIES[1:]}
-        coords = {"time": ("time", self.t, {"units": "s"}), "joint": list(COMPONENT_LABELS["joint"]),
-                  "axis": list(COMPONENT_LABELS["axis"])}
+        coords = {"time": ("time", self.t, {"units": "s"}), "joint": list(self._joint_labels()), "axis": list(AXES)}
         dataset = xr.Dataset(data, coords=coords, attrs={"meta": json.dumps(self.meta)})
         for name, unit in UNITS.items():
             dataset[name].attrs["units"] = unit
         return dataset
+
+    def _joint_labels(self) -> tuple[str, ...]:
+        return tuple(str(j + 1) for j in range(self.q.shape[1]))
 
     def save(self, path: str | Path) -> Path:
         """Write the result to `path` (.npz appended if missing); returns the path written."""
@@ -158,7 +161,8 @@ class Result:
 
 def _check_loaded(path: Path, arrays: dict[str, Member], meta: Any) -> None:
     """The format version, and every series as its header declares it (before it is read): real
-    numbers, N samples along axis 0, 3 columns where the joints or the tip's coordinates are."""
+    numbers, N samples along axis 0, as many columns in every joint series as q has (one or more),
+    3 in the tip's."""
     if not isinstance(meta, dict):
         raise ConfigError(f"{path}: its metadata is not a JSON object")
     version = meta.get("format_version")
@@ -166,8 +170,10 @@ def _check_loaded(path: Path, arrays: dict[str, Member], meta: Any) -> None:
         raise ConfigError(f"{path} has format_version {version!r}; this nnsmc reads versions 1 to {FORMAT_VERSION}"
                           f" (a newer file needs a newer nnsmc)")
     n = arrays["t"].shape[0] if len(arrays["t"].shape) == 1 else -1
+    q = arrays["q"].shape
+    joints = q[1] if len(q) == 2 and q[1] >= 1 else 1
     for name, values in arrays.items():
-        expected = (n,) if name in SCALAR_SERIES else (n, 3)
+        expected = (n,) if name in SCALAR_SERIES else (n, 3) if COMPONENTS[name] == "axis" else (n, joints)
         if values.shape != expected or values.dtype.kind not in "iuf":
             raise ConfigError(f"{path}: series {name} has shape {values.shape} and type {values.dtype}, expected "
                               f"real numbers of shape {expected} (t has {n} samples)")
