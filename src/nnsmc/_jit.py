@@ -32,7 +32,7 @@ def _cache_dir() -> Path:
 
 CACHE_DIR = _cache_dir()
 numba.config.CACHE_DIR = str(CACHE_DIR)
-# The kernels loop over the joints with a trip count fixed by the joint tuples' length (model/_vecn.py):
+# The kernels loop over the joints with a trip count fixed by the joint tuples' length (model/vecn.py):
 # unrolled, the tuples live in registers; LLVM's default threshold (150) leaves the larger loop
 # bodies rolled, and each tuple_setitem then copies the whole tuple through memory (measured: a 7-
 # joint plant sample 6x, a 3-joint one 4x slower). Unrolling changes no floating-point result.

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import _vecn as vn
+from ..model import vecn as vn
 from .._jit import inline_kernel, kernel
 from ..model.dynamics import _frames, _mass_frames, _model
 from ..model.robot import unpacked

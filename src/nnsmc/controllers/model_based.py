@@ -14,7 +14,7 @@ import numpy as np
 
 from .._jit import kernel
 from .._validation import positive_float
-from ..model import _vecn as vn
+from ..model import vecn as vn
 from ..model.dynamics import _inverse_dynamics, _model
 from . import gain_rule
 from ._screen import screened

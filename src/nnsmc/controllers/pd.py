@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import kernel
-from ..model import _vecn as vn
+from ..model import vecn as vn
 from ..model.dynamics import _rnea
 from . import gain_rule
 from ._screen import screened

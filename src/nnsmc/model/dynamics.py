@@ -3,9 +3,9 @@
 One code path for every n. Torques by the recursive Newton-Euler algorithm in the base frame, the
 mass matrix by the composite-rigid-body algorithm, both on one shared computation of the link
 frames; the rotor inertia enters as an armature term (J_rotor qdd on its own joint). The payload is
-part of link n (robot.py). Inside a kernel the joint-space values are tuples of length n (_vecn:
+part of link n (robot.py). Inside a kernel the joint-space values are tuples of length n (vecn:
 compiled once per n, loops unrolled, no allocation) and each link's 3-vectors and 3x3 matrices are
-tuples too (_vec3); the constant model is the RobotArrays. Kernels (leading underscore) are plain
+tuples too (vec3); the constant model is the RobotArrays. Kernels (leading underscore) are plain
 functions; the public functions take a Robot, validate shapes, and return float64 arrays: torques
 in N m (N for a prismatic joint), angles in rad.
 """
@@ -17,8 +17,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import inline_kernel, kernel
-from . import _vec3 as v3
-from . import _vecn as vn
+from . import vec3 as v3
+from . import vecn as vn
 from .._validation import state_vector
 from .kinematics import _link_step
 from .robot import Robot, RobotArrays

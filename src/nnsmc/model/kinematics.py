@@ -12,7 +12,7 @@ import numpy as np
 
 from .._validation import state_vector, vector
 from ..errors import ConfigError
-from . import _vec3 as v3
+from . import vec3 as v3
 from .._jit import inline_kernel, kernel
 from .robot import Robot, RobotArrays
 

@@ -13,8 +13,8 @@ import numpy as np
 
 from .._jit import kernel
 from ..controllers.compiled import controller_step
-from ..model import _vec3 as v3
-from ..model import _vecn as vn
+from ..model import vec3 as v3
+from ..model import vecn as vn
 from ..model.dynamics import _model
 from .integrators import _integrate
 from ..model.kinematics import _tip_point

@@ -10,7 +10,7 @@ from functools import cached_property
 import numpy as np
 
 from . import _loop
-from ..model import _vec3 as v3
+from ..model import vec3 as v3
 from .._jit import kernel
 from ..model.kinematics import _tip_point
 from ..model.robot import unpacked

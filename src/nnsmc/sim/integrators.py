@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import inline_kernel, kernel
-from ..model import _vecn as vn
+from ..model import vecn as vn
 from ..model.dynamics import ArmModel, _accelerations, _forward_dynamics, _model
 from ..model.robot import RobotArrays
 

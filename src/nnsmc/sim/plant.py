@@ -10,7 +10,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ..model import _vecn as vn
+from ..model import vecn as vn
 from .._jit import kernel
 from .._validation import integer, state_vector
 from ..model.dynamics import _model
