@@ -28,7 +28,7 @@ MAX_JOINTS = 12
 IDENTITY_ROTATION = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 
-def _inertia_matrix(name: str, values: object) -> np.ndarray:
+def inertia_tensor(name: str, values: object) -> np.ndarray:
     """(ixx, iyy, izz, ixy, ixz, iyz) -> symmetric (3, 3), checked to be a physical inertia tensor."""
     v = vector(name, values, 6)
     inertia = np.array([[v[0], v[3], v[4]], [v[3], v[1], v[5]], [v[4], v[5], v[2]]])
@@ -58,7 +58,7 @@ class RigidBody:
     def __post_init__(self) -> None:
         object.__setattr__(self, "mass_kg", positive_float("mass_kg", self.mass_kg))
         object.__setattr__(self, "com_m", as_tuple(vector("com_m", self.com_m, 3)))
-        inertia = _inertia_matrix("inertia_kgm2", self.inertia_kgm2)
+        inertia = inertia_tensor("inertia_kgm2", self.inertia_kgm2)
         if np.any(np.linalg.eigvalsh(inertia) <= 0):
             raise ConfigError("inertia_kgm2 of a link must be positive definite")
         object.__setattr__(self, "inertia_kgm2", as_tuple(vector("inertia_kgm2", self.inertia_kgm2, 6)))
@@ -66,7 +66,7 @@ class RigidBody:
     @property
     def inertia_matrix(self) -> np.ndarray:
         """(3, 3) inertia tensor about the centre of mass, kg m^2."""
-        return _inertia_matrix("inertia_kgm2", self.inertia_kgm2)
+        return inertia_tensor("inertia_kgm2", self.inertia_kgm2)
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ class Payload:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "mass_kg", finite_float("payload mass_kg", self.mass_kg, low=0.0))
-        inertia = _inertia_matrix("payload inertia_kgm2", self.inertia_kgm2)
+        inertia = inertia_tensor("payload inertia_kgm2", self.inertia_kgm2)
         if self.mass_kg == 0.0 and np.any(inertia != 0.0):
             raise ConfigError("payload inertia_kgm2 must be zero when mass_kg is 0 (a massless body has "
                               "no inertia)")
@@ -336,7 +336,7 @@ class Robot:
             total = m_n + m_p
             c_new = (m_n * c_n + m_p * tip) / total
             inertia[-1] = (_shifted(inertia[-1], m_n, c_n - c_new)
-                           + _shifted(_inertia_matrix("payload", self.payload.inertia_kgm2), m_p, tip - c_new))
+                           + _shifted(inertia_tensor("payload", self.payload.inertia_kgm2), m_p, tip - c_new))
             mass[-1] = total
             com[-1] = c_new
         return RobotArrays(

@@ -17,7 +17,7 @@ from .._validation import integer, state_vector
 from ..errors import ConfigError
 from ..model.mjcf import to_mjcf
 from .plant import Plant
-from ..model.robot import Payload, Robot, _inertia_matrix
+from ..model.robot import Payload, Robot, inertia_tensor
 
 
 class MuJoCoPlant(Plant):
@@ -54,7 +54,7 @@ class MuJoCoPlant(Plant):
         """Edit the payload body (mass, principal inertia and its orientation), then recompute the
         model's derived constants so that MuJoCo's dynamics change from this instant on."""
         self._robot = self._robot.with_payload(payload)
-        inertia = _inertia_matrix("payload inertia_kgm2", payload.inertia_kgm2)
+        inertia = inertia_tensor("payload inertia_kgm2", payload.inertia_kgm2)
         moments, axes = np.linalg.eigh(inertia)
         if np.linalg.det(axes) < 0:
             axes[:, 0] = -axes[:, 0]
