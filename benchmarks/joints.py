@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 import nnsmc
-from nnsmc.model.dynamics import _model
+from nnsmc.model.dynamics import arm_model
 from nnsmc.sim.integrators import _integrate
 from nnsmc.model.robots import random_chain
 from nnsmc.sim.scenarios import reference_poses
@@ -39,7 +39,7 @@ def _samples(arm, q, qd, tau, count):
 
 def plant_sample_us(robot: nnsmc.Robot, repeats: int) -> float:
     start, goal = reference_poses(robot)
-    arm = _model(robot.arrays, tuple(start.tolist()))
+    arm = arm_model(robot.arrays, tuple(start.tolist()))
     q, qd = tuple(start.tolist()), tuple((0.1 * (goal - start)).tolist())
     tau = tuple(nnsmc.gravity_torque(robot, start).tolist())
     _samples(arm, q, qd, tau, 10)

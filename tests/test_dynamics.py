@@ -279,9 +279,9 @@ def test_zero_mass_payload_inertia_is_either_rejected_or_modelled():
 
 @given(q=joint_angles())
 def test_mass_matrix_equals_the_newton_euler_unit_acceleration_columns(q):
-    from nnsmc.model.dynamics import _rnea
+    from nnsmc.model.dynamics import rnea
 
     robot = ROBOT.with_payload(nnsmc.Payload(4.0, (0.02, 0.025, 0.03, 0.001, 0.0, 0.002)))
     a = robot.arrays
-    columns = np.column_stack([_rnea(a, tuple(q), (0.0,) * 3, tuple(e), np.zeros(3)) for e in np.eye(3)])   # kernels take joint tuples
+    columns = np.column_stack([rnea(a, tuple(q), (0.0,) * 3, tuple(e), np.zeros(3)) for e in np.eye(3)])   # kernels take joint tuples
     np.testing.assert_allclose(nnsmc.mass_matrix(robot, q), columns, rtol=0, atol=1e-12)

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..model import vecn as vn
 from .._jit import inline_kernel, kernel
-from ..model.dynamics import _frames, _mass_frames, _model
+from ..model.dynamics import arm_model, link_frames, mass_frames
 from ..model.robot import unpacked
 from ._screen import finite, hold, keep
 
@@ -80,8 +80,8 @@ def configuration_inertia(mem, nominal, like, q) -> None:
     n = len(like)
     p_mhat = mem_layout(int(par[P_BLOCKS]), int(par[P_HIDDEN]), int(par[P_PER_BLOCK]))[4]
     qt = vn.of(like, q)
-    arm = _model(nominal, like)
-    m = _mass_frames(arm, _frames(arm, qt), qt)
+    arm = arm_model(nominal, like)
+    m = mass_frames(arm, link_frames(arm, qt), qt)
     centralized = int(par[P_PER_BLOCK]) == n
     for r in range(n):
         for c in range(n):

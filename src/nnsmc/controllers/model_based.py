@@ -15,7 +15,7 @@ import numpy as np
 from .._jit import kernel
 from .._validation import positive_float
 from ..model import vecn as vn
-from ..model.dynamics import _inverse_dynamics, _model
+from ..model.dynamics import arm_model, inverse_dynamics_kernel
 from . import gain_rule
 from ._screen import screened
 from .base import fill_per_joint, register_controller
@@ -33,7 +33,7 @@ def ctc_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
     qdd_cmd = like
     for j in range(n):
         qdd_cmd = vn.put(qdd_cmd, j, qdd_ref[j] + par[n + j] * (qd_ref[j] - qd[j]) + par[j] * (q_ref[j] - q[j]))
-    return vn.to_array(_inverse_dynamics(_model(nominal, like), vn.of(like, q), vn.of(like, qd), qdd_cmd))
+    return vn.to_array(inverse_dynamics_kernel(arm_model(nominal, like), vn.of(like, q), vn.of(like, qd), qdd_cmd))
 
 
 @kernel
@@ -47,7 +47,7 @@ def smc_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         e_dot = qd[j] - qd_ref[j]
         s = vn.put(s, j, e_dot + par[j] * (q[j] - q_ref[j]))
         qdd_r = vn.put(qdd_r, j, qdd_ref[j] - par[j] * e_dot)
-    tau = _inverse_dynamics(_model(nominal, like), vn.of(like, q), vn.of(like, qd), qdd_r)
+    tau = inverse_dynamics_kernel(arm_model(nominal, like), vn.of(like, q), vn.of(like, qd), qdd_r)
     phi = par[3 * n]
     out = np.empty(n)
     for j in range(n):

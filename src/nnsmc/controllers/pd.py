@@ -8,7 +8,7 @@ import numpy as np
 
 from .._jit import kernel
 from ..model import vecn as vn
-from ..model.dynamics import _rnea
+from ..model.dynamics import rnea
 from . import gain_rule
 from ._screen import screened
 from .base import fill_per_joint, register_controller
@@ -41,7 +41,7 @@ def pd_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
     tau = par[0:n] * (q_ref - q) + par[n:2 * n] * (qd_ref - qd)
     if par[2 * n] > 0.0:
         zero = vn.zeros_like(like)
-        tau = tau + _rnea(nominal, vn.of(like, q), zero, zero, nominal.gravity)
+        tau = tau + rnea(nominal, vn.of(like, q), zero, zero, nominal.gravity)
     return tau
 
 

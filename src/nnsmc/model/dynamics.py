@@ -5,9 +5,11 @@ mass matrix by the composite-rigid-body algorithm, both on one shared computatio
 frames; the rotor inertia enters as an armature term (J_rotor qdd on its own joint). The payload is
 part of link n (robot.py). Inside a kernel the joint-space values are tuples of length n (vecn:
 compiled once per n, loops unrolled, no allocation) and each link's 3-vectors and 3x3 matrices are
-tuples too (vec3); the constant model is the RobotArrays. Kernels (leading underscore) are plain
-functions; the public functions take a Robot, validate shapes, and return float64 arrays: torques
-in N m (N for a prismatic joint), angles in rad.
+tuples too (vec3); the constant model is the RobotArrays. Kernels (compiled by kernel or
+inline_kernel) are plain functions; those the controllers' and sim's kernels call have public names
+(arm_model, link_frames, mass_frames, inverse_dynamics_kernel, accelerations, rnea,
+forward_dynamics_kernel), the rest a leading underscore. The functions that take a Robot validate
+shapes and return float64 arrays: torques in N m (N for a prismatic joint), angles in rad.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from .robot import Robot, RobotArrays
 
 
 class ArmModel(NamedTuple):
-    """The RobotArrays as tuples, the form the dynamics kernels take (_model): each per-joint field a
+    """The RobotArrays as tuples, the form the dynamics kernels take (arm_model): each per-joint field a
     tuple over the n joints (of 3-tuples, or of 3x3 tuples), passed by value, read without memory
     indirection."""
 
@@ -45,7 +47,7 @@ class ArmModel(NamedTuple):
 
 
 @kernel
-def _model(a: ArmModel, like) -> ArmModel:
+def arm_model(a: ArmModel, like) -> ArmModel:
     """The ArmModel of the RobotArrays `a`; `like` is a joint tuple (it gives the number of joints)."""
     return ArmModel(vn.rows(like, a.joint_pos), vn.matrices(like, a.joint_rot), vn.of(like, a.rotated),
                     vn.rows(like, a.joint_axis), vn.of(like, a.prismatic), vn.of(like, a.mass),
@@ -54,7 +56,7 @@ def _model(a: ArmModel, like) -> ArmModel:
 
 
 @inline_kernel
-def _frames(a: ArmModel, q):
+def link_frames(a: ArmModel, q):
     """(axes, origins, centres of mass, inertias about them) of the n links at q: each a tuple over
     the links of 3-vectors (3x3 matrices for the inertias), base frame."""
     vectors = vn.filled(q, v3.ZERO)
@@ -115,7 +117,7 @@ def _rnea_frames(a: ArmModel, frames, qd, qdd, gravity):
 
 
 @inline_kernel
-def _mass_frames(a: ArmModel, frames, q):
+def mass_frames(a: ArmModel, frames, q):
     """M(q) (a flat tuple of n x n entries, row-major) by the composite-rigid-body algorithm: the
     subtree of links j..n-1 (mass m, centre c, inertia I about c) driven by a unit acceleration of
     joint j at rest exerts the force F = m z_j x (c - o_j) and the moment I z_j about c (F = m z_j,
@@ -201,49 +203,50 @@ def _solve_spd(m, b):
 
 
 @inline_kernel
-def _inverse_dynamics(a: ArmModel, q, qd, qdd):
+def inverse_dynamics_kernel(a: ArmModel, q, qd, qdd):
     """T (tuple (n,)) of Eq. (1) without disturbance, M qdd + h + G_f + F, at (q, qd, qdd) (tuples)."""
-    return vn.add(_rnea_frames(a, _frames(a, q), qd, qdd, a.gravity), _friction_tuple(a, qd))
+    return vn.add(_rnea_frames(a, link_frames(a, q), qd, qdd, a.gravity), _friction_tuple(a, qd))
 
 
 @kernel
-def _accelerations(a: ArmModel, q, qd, tau):
+def accelerations(a: ArmModel, q, qd, tau):
     """Forward dynamics: qdd (tuple (n,)) = M^-1 (tau - h - G_f - F) at (q, qd) under tau (tuples)."""
-    frames = _frames(a, q)
+    frames = link_frames(a, q)
     bias = _rnea_frames(a, frames, qd, vn.zeros_like(qd), a.gravity)
     rhs = vn.sub(vn.sub(tau, bias), _friction_tuple(a, qd))
-    return _solve_spd(_mass_frames(a, frames, q), rhs)
+    return _solve_spd(mass_frames(a, frames, q), rhs)
 
 
 @kernel
-def _rnea(a: RobotArrays, q, qd, qdd, gravity) -> np.ndarray:
+def rnea(a: RobotArrays, q, qd, qdd, gravity) -> np.ndarray:
     """Joint torques (n,) of the rigid arm (no friction) for (q, qd, qdd) (tuples) under `gravity` (3,)."""
-    arm = _model(a, q)
-    return vn.to_array(_rnea_frames(arm, _frames(arm, q), qd, qdd, v3.of(gravity)))
+    arm = arm_model(a, q)
+    return vn.to_array(_rnea_frames(arm, link_frames(arm, q), qd, qdd, v3.of(gravity)))
 
 
 @kernel
 def _mass_matrix(a: RobotArrays, q) -> np.ndarray:
     """M(q) (n, n), rotors included, at q (tuple)."""
-    arm = _model(a, q)
-    return vn.to_array(_mass_frames(arm, _frames(arm, q), q)).reshape((len(q), len(q)))
+    arm = arm_model(a, q)
+    return vn.to_array(mass_frames(arm, link_frames(arm, q), q)).reshape((len(q), len(q)))
 
 
 @kernel
 def _friction(a: RobotArrays, qd) -> np.ndarray:
     """Viscous plus smoothed Coulomb friction (n,), N m, at qd (tuple)."""
-    return vn.to_array(_friction_tuple(_model(a, qd), qd))
+    return vn.to_array(_friction_tuple(arm_model(a, qd), qd))
 
 
 @kernel
-def _forward_dynamics(a: RobotArrays, q, qd, tau) -> np.ndarray:
-    return vn.to_array(_accelerations(_model(a, q), q, qd, tau))
+def forward_dynamics_kernel(a: RobotArrays, q, qd, tau) -> np.ndarray:
+    """forward_dynamics compiled: qdd (n,) at (q, qd) (tuples) under tau."""
+    return vn.to_array(accelerations(arm_model(a, q), q, qd, tau))
 
 
 @kernel
 def _potential_energy(a: RobotArrays, q) -> float:
-    arm = _model(a, q)
-    _, _, com, _ = _frames(arm, q)
+    arm = arm_model(a, q)
+    _, _, com, _ = link_frames(arm, q)
     total = 0.0
     for i in range(len(q)):
         total -= arm.mass[i] * v3.dot(com[i], arm.gravity)
@@ -264,14 +267,14 @@ def bias_torque(robot: Robot, q: object, qd: object) -> np.ndarray:
     """h(q, qd) + G_f(q) (n,) N m: Coriolis, centrifugal and gravity torque, no friction."""
     a = robot.arrays
     zero = (0.0,) * robot.n_joints
-    return _rnea(a, _joint(robot, "q", q), _joint(robot, "qd", qd), zero, a.gravity)
+    return rnea(a, _joint(robot, "q", q), _joint(robot, "qd", qd), zero, a.gravity)
 
 
 def gravity_torque(robot: Robot, q: object) -> np.ndarray:
     """G_f(q) (n,) N m: the torque that holds the arm still against gravity at q."""
     a = robot.arrays
     zero = (0.0,) * robot.n_joints
-    return _rnea(a, _joint(robot, "q", q), zero, zero, a.gravity)
+    return rnea(a, _joint(robot, "q", q), zero, zero, a.gravity)
 
 
 def friction_torque(robot: Robot, qd: object) -> np.ndarray:
@@ -283,12 +286,12 @@ def inverse_dynamics(robot: Robot, q: object, qd: object, qdd: object) -> np.nda
     """T (n,) N m of Eq. (1) without disturbance: M qdd + h + G_f + F."""
     a = robot.arrays
     qd = _joint(robot, "qd", qd)
-    return _rnea(a, _joint(robot, "q", q), qd, _joint(robot, "qdd", qdd), a.gravity) + _friction(a, qd)
+    return rnea(a, _joint(robot, "q", q), qd, _joint(robot, "qdd", qdd), a.gravity) + _friction(a, qd)
 
 
 def forward_dynamics(robot: Robot, q: object, qd: object, tau: object) -> np.ndarray:
     """Joint accelerations qdd (n,) rad/s^2 produced by the torque tau (n,) N m (inverse of the above)."""
-    return _forward_dynamics(robot.arrays, _joint(robot, "q", q), _joint(robot, "qd", qd),
+    return forward_dynamics_kernel(robot.arrays, _joint(robot, "q", q), _joint(robot, "qd", qd),
                              _joint(robot, "tau", tau))
 
 

@@ -1,8 +1,9 @@
 """Forward kinematics, the tip Jacobian and inverse kinematics of a serial arm of n joints.
 
-Kernels (leading underscore) are plain functions over the RobotArrays; the public functions take a
-Robot, validate their input and return NumPy float64 arrays. Frames and zero pose: see robot.py.
-Inverse kinematics is closed-form for the PUMA-like arms (those with a Geometry) and numerical
+Kernels (compiled by kernel or inline_kernel) are plain functions over the RobotArrays; those sim's
+kernels call have public names (tip_point, tip_position_kernel), the rest a leading underscore. The
+functions that take a Robot validate their input and return NumPy float64 arrays. Frames and zero
+pose: see robot.py. Inverse kinematics is closed-form for the PUMA-like arms (those with a Geometry) and numerical
 (damped least squares) for any other.
 """
 
@@ -38,7 +39,7 @@ def _array_link_step(rot, origin, a: RobotArrays, i: int, q_i):
 
 
 @kernel
-def _tip_point(a: RobotArrays, q):
+def tip_point(a: RobotArrays, q):
     """Tip position as a tuple."""
     rot = v3.IDENTITY
     origin = v3.ZERO
@@ -48,8 +49,9 @@ def _tip_point(a: RobotArrays, q):
 
 
 @kernel
-def _tip_position(a: RobotArrays, q) -> np.ndarray:
-    p = _tip_point(a, q)
+def tip_position_kernel(a: RobotArrays, q) -> np.ndarray:
+    """tip_position compiled: the tip (3,) at q (tuple)."""
+    p = tip_point(a, q)
     return np.array([p[0], p[1], p[2]])
 
 
@@ -59,7 +61,7 @@ def _tip_batch(a: RobotArrays, q) -> np.ndarray:
     out = np.full((q.shape[0], 3), np.nan)
     for k in range(q.shape[0]):
         if np.all(np.isfinite(q[k])):
-            v3.store(out[k], _tip_point(a, q[k]))
+            v3.store(out[k], tip_point(a, q[k]))
     return out
 
 
@@ -87,7 +89,7 @@ def _tip_jacobian(a: RobotArrays, q) -> np.ndarray:
 
 def tip_position(robot: Robot, q: object) -> np.ndarray:
     """Tip position (3,) in metres in the base frame at joint values q (n,)."""
-    return _tip_position(robot.arrays, state_vector("q", q, robot.n_joints))
+    return tip_position_kernel(robot.arrays, state_vector("q", q, robot.n_joints))
 
 
 def tip_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -124,14 +126,14 @@ def inverse_kinematics(robot: Robot, p: object, *, q_start: object = None) -> np
     q = limits.mean(axis=1) if q_start is None else state_vector("q_start", q_start, robot.n_joints).copy()
     a = robot.arrays
     for _ in range(IK_MAX_ITERATIONS):
-        error = p - _tip_position(a, q)
+        error = p - tip_position_kernel(a, q)
         if np.linalg.norm(error) < IK_TOLERANCE_M:
             return q
         jac = _tip_jacobian(a, q)
         step = jac.T @ np.linalg.solve(jac @ jac.T + IK_DAMPING_M ** 2 * np.eye(3), error)
         q = np.clip(q + step, low, high)
     raise ConfigError(f"IK target {p.tolist()} is unreachable within the joint limits: the closest tip found "
-                      f"is {np.linalg.norm(p - _tip_position(a, q)) * 1e3:.3g} mm away")
+                      f"is {np.linalg.norm(p - tip_position_kernel(a, q)) * 1e3:.3g} mm away")
 
 
 def puma_inverse_kinematics(robot: Robot, p: np.ndarray) -> np.ndarray:

@@ -15,9 +15,9 @@ from .._jit import kernel
 from ..controllers.compiled import controller_step
 from ..model import vec3 as v3
 from ..model import vecn as vn
-from ..model.dynamics import _model
+from ..model.dynamics import arm_model
 from .integrators import _integrate
-from ..model.kinematics import _tip_point
+from ..model.kinematics import tip_point
 from ..model.robot import RobotArrays
 
 STATUS_COMPLETED = 0
@@ -51,7 +51,7 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
     q_prev_meas = qd
     qd_est = qd
     model_index = -1
-    arm = _model(plant, q0)
+    arm = arm_model(plant, q0)
     for k in range(n):
         for j in range(len(q)):
             rec_q[k, j] = q[j]
@@ -62,7 +62,7 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
         for j in range(len(q)):
             if q[j] < position_limits[j, 0] or q[j] > position_limits[j, 1]:
                 return k, STATUS_JOINT_LIMIT, j
-        tip_error = v3.sub(_tip_point(geometry, q), _tip_point(geometry, q_ref[k]))
+        tip_error = v3.sub(tip_point(geometry, q), tip_point(geometry, q_ref[k]))
         if np.sqrt(v3.dot(tip_error, tip_error)) > max_tip_error:
             return k, STATUS_TIP_ERROR, -1
         q_meas = rec_q_meas[k]
@@ -93,7 +93,7 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
             break
         i = plant_index[k]
         if i != model_index:
-            arm = _model(RobotArrays(plant.joint_pos, plant.joint_rot, plant.rotated, plant.joint_axis, plant.prismatic,
+            arm = arm_model(RobotArrays(plant.joint_pos, plant.joint_rot, plant.rotated, plant.joint_axis, plant.prismatic,
                                      masses[i], coms[i], inertias[i], plant.rotor, plant.viscous, plant.coulomb,
                                      plant.coulomb_eps, plant.gravity, plant.tip), q)
             model_index = i

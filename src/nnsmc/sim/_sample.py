@@ -12,7 +12,7 @@ import numpy as np
 from . import _loop
 from ..model import vec3 as v3
 from .._jit import kernel
-from ..model.kinematics import _tip_point
+from ..model.kinematics import tip_point
 from ..model.robot import unpacked
 from .sensors import measure_into
 
@@ -56,7 +56,7 @@ def _state_status(q, qd, lower, upper, arm, tip_ref, max_tip_error: float):
     for j in range(q.shape[0]):
         if q[j] < lower[j] or q[j] > upper[j]:
             return _loop.STATUS_JOINT_LIMIT, j, np.nan
-    d = v3.sub(_tip_point(arm, q), v3.of(tip_ref))
+    d = v3.sub(tip_point(arm, q), v3.of(tip_ref))
     error = np.sqrt(v3.dot(d, d))
     return (_loop.STATUS_TIP_ERROR if error > max_tip_error else _loop.STATUS_COMPLETED), -1, error
 

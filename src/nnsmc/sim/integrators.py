@@ -6,7 +6,7 @@ import numpy as np
 
 from .._jit import inline_kernel, kernel
 from ..model import vecn as vn
-from ..model.dynamics import ArmModel, _accelerations, _forward_dynamics, _model
+from ..model.dynamics import ArmModel, accelerations, arm_model, forward_dynamics_kernel
 from ..model.robot import RobotArrays
 
 
@@ -15,13 +15,13 @@ def _rk4(a: ArmModel, q, qd, tau, h: float):
     """One classical Runge-Kutta step of size h for x = (q, qd), xdot = (qd, FD(q, qd, tau)), on
     joint tuples (no allocation)."""
     k1q = qd
-    k1v = _accelerations(a, q, qd, tau)
+    k1v = accelerations(a, q, qd, tau)
     k2q = vn.axpy(qd, 0.5 * h, k1v)
-    k2v = _accelerations(a, vn.axpy(q, 0.5 * h, k1q), k2q, tau)
+    k2v = accelerations(a, vn.axpy(q, 0.5 * h, k1q), k2q, tau)
     k3q = vn.axpy(qd, 0.5 * h, k2v)
-    k3v = _accelerations(a, vn.axpy(q, 0.5 * h, k2q), k3q, tau)
+    k3v = accelerations(a, vn.axpy(q, 0.5 * h, k2q), k3q, tau)
     k4q = vn.axpy(qd, h, k3v)
-    k4v = _accelerations(a, vn.axpy(q, h, k3q), k4q, tau)
+    k4v = accelerations(a, vn.axpy(q, h, k3q), k4q, tau)
     q_next = vn.axpy(q, h / 6.0, vn.add(vn.axpy(k1q, 2.0, k2q), vn.axpy(k4q, 2.0, k3q)))
     qd_next = vn.axpy(qd, h / 6.0, vn.add(vn.axpy(k1v, 2.0, k2v), vn.axpy(k4v, 2.0, k3v)))
     return q_next, qd_next
@@ -39,7 +39,7 @@ def _integrate(a: ArmModel, q, qd, tau, duration: float, substeps: int):
 def _integrate_held(a: RobotArrays, q, qd, tau, duration: float, substeps: int) -> tuple[np.ndarray, np.ndarray]:
     """(q, qd) (arrays (n,)) after `duration` s under constant torque tau (n,) with `substeps` RK4 steps."""
     q = vn.joint_tuple(q)
-    q_next, qd_next = _integrate(_model(a, q), q, vn.joint_tuple(qd), vn.joint_tuple(tau), duration, substeps)
+    q_next, qd_next = _integrate(arm_model(a, q), q, vn.joint_tuple(qd), vn.joint_tuple(tau), duration, substeps)
     return np.array(q_next), np.array(qd_next)
 
 
@@ -49,5 +49,5 @@ def state_derivative(a: RobotArrays, tau: np.ndarray):
     tau = vn.joint_tuple(tau)
 
     def rhs(_t: float, x: np.ndarray) -> np.ndarray:
-        return np.concatenate((x[n:], _forward_dynamics(a, vn.joint_tuple(x[:n]), vn.joint_tuple(x[n:]), tau)))
+        return np.concatenate((x[n:], forward_dynamics_kernel(a, vn.joint_tuple(x[:n]), vn.joint_tuple(x[n:]), tau)))
     return rhs

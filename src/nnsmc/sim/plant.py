@@ -13,7 +13,7 @@ import numpy as np
 from ..model import vecn as vn
 from .._jit import kernel
 from .._validation import integer, state_vector
-from ..model.dynamics import _model
+from ..model.dynamics import arm_model
 from .integrators import _integrate
 from ..model.robot import Payload, Robot, unpacked
 
@@ -54,7 +54,7 @@ def advance_state(model, x, like, tau, external, duration: float, substeps: int)
     torque = like
     for j in range(n):
         torque = vn.put(torque, j, tau[j] + external[j])
-    q, qd = _integrate(_model(unpacked(model), like), vn.of(like, x[:n]), vn.of(like, x[n:]), torque, duration,
+    q, qd = _integrate(arm_model(unpacked(model), like), vn.of(like, x[:n]), vn.of(like, x[n:]), torque, duration,
                        substeps)
     for j in range(n):
         x[j] = q[j]

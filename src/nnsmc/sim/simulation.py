@@ -27,7 +27,7 @@ from ..controllers.base import Controller
 from ..controllers.compiled import compiled_step
 from ..errors import ConfigError
 from ..sampling import lowpass_gain
-from ..model.kinematics import _tip_position, tip_positions
+from ..model.kinematics import tip_position_kernel, tip_positions
 from .plant import AnalyticPlant, Plant, advance_state
 from ..analysis.result import Result
 from ..model.robot import Robot
@@ -67,7 +67,7 @@ def _prepare(scenario: Scenario, robot: Robot) -> _Run:
 
 def _tip_error(robot: Robot, q: np.ndarray, q_ref: np.ndarray) -> float:
     """Distance (m) between the tip at q and at q_ref (Eq. 40)."""
-    return float(np.linalg.norm(_tip_position(robot.arrays, q) - _tip_position(robot.arrays, q_ref)))
+    return float(np.linalg.norm(tip_position_kernel(robot.arrays, q) - tip_position_kernel(robot.arrays, q_ref)))
 
 
 def _limit_message(robot: Robot, j: int, q: np.ndarray) -> str:
