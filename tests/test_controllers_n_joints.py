@@ -168,7 +168,7 @@ def test_memory_estimate_is_the_allocation(name, n):
 @pytest.mark.parametrize("n", LOOP_ROBOTS)
 @pytest.mark.parametrize("name", BUILT_IN)
 def test_compiled_loop_equals_the_python_loop(name, n):
-    """The compiled closed loop passes the controller rows of n joints (_loop.py) and calls the kernel
+    """The compiled closed loop passes the controller rows of n joints (compiled_loop.py) and calls the kernel
     the controller's Python step calls: the Python loop's record, bit for bit, where it stops too."""
     robot = LOOP_ROBOTS[n]
     runs = {engine: nnsmc.simulate(robot, nnsmc.make_controller(name, robot), _move(robot), engine=engine)

@@ -5,7 +5,7 @@
     env = gym.make("nnsmc.envs:nnsmc/ArmPayload-v0")      # imports this module, then makes the env
 
 One step is one control sample of the closed loop of sim/simulation.py (the same code: SampleLoop,
-whose kernel for a sample, _act_analytic, the step calls with the observation in one compiled call;
+whose kernel for a sample, act_analytic, the step calls with the observation in one compiled call;
 the plant and record are kept across episodes).
 Action: joint torque (n,) N m, a Box with the motor limits (clipped as the motors clip). Observation:
 what the controllers see, a Box (5, n) whose rows are OBSERVED: `q` (measured angles), `qd` (velocity
@@ -37,9 +37,9 @@ from .model.robot import Robot
 from .model.robots import default_robot
 from .sim.scenarios import Scenario, scenario as make_scenario
 from .sim.sensors import SensorConfig
-from .sim._loop import STATUS_COMPLETED
-from .sim._sample import _Q_MEAS, _QD_MEAS
-from .sim.simulation import MAX_TIP_ERROR_M, SampleLoop, _act_analytic, _prepare, _record
+from .sim.compiled_loop import STATUS_COMPLETED
+from .sim.sample import Q_MEAS, QD_MEAS
+from .sim.simulation import MAX_TIP_ERROR_M, SampleLoop, act_analytic, prepare, run_result
 
 try:
     import gymnasium as gym
@@ -54,10 +54,10 @@ AGENT = {"name": "gymnasium agent"}     # the controller named in an episode's R
 
 @kernel
 def _observe(k, record, references, out) -> None:
-    """out (5, n) = the measurement in `record` (_sample.empty_record) and the references (N, 3, n)
+    """out (5, n) = the measurement in `record` (sample.empty_record) and the references (N, 3, n)
     at sample k, in OBSERVED's order."""
-    out[0] = record[_Q_MEAS, k]
-    out[1] = record[_QD_MEAS, k]
+    out[0] = record[Q_MEAS, k]
+    out[1] = record[QD_MEAS, k]
     out[2:] = references[k]
 
 
@@ -66,8 +66,8 @@ def _act_observe(k, tau_cmd, out, references, model, x, like, substeps, external
                  sensor_state, constants):
     """One step in one call: simulation._act_analytic at sample k (its arguments after `out` and
     `references`: SampleLoop.acting), then the observation into out (_observe): at k + 1 when the run
-    goes on, else at k, the last measurement. Returns _act_analytic's (status, joint, tip error)."""
-    status, joint, error = _act_analytic(k, tau_cmd, model, x, like, substeps, external, record, tip_ref, geometry,
+    goes on, else at k, the last measurement. Returns act_analytic's (status, joint, tip error)."""
+    status, joint, error = act_analytic(k, tau_cmd, model, x, like, substeps, external, record, tip_ref, geometry,
                                          noise, sensor_state, constants)
     _observe(k + 1 if status == STATUS_COMPLETED else k, record, references, out)
     return status, joint, error
@@ -94,7 +94,7 @@ class ArmPayloadEnv(gym.Env):
         self.action_space = spaces.Box(-limits, limits, dtype=np.float64)
         self._observed = (len(OBSERVED), self.robot.n_joints)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=self._observed, dtype=np.float64)
-        self._prepared = prepared = _prepare(self.scenario, self.robot)    # references, events and record, once
+        self._prepared = prepared = prepare(self.scenario, self.robot)    # references, events and record, once
         self._references = np.stack((prepared.q_ref, prepared.qd_ref, prepared.qdd_ref), axis=1)
         # each sample's info["t"] and info["payload_kg"] as Python floats, read once a step
         self._t = prepared.t.tolist()
@@ -153,8 +153,8 @@ class ArmPayloadEnv(gym.Env):
             raise RuntimeError("call reset() first")
         loop = self._loop
         run = replace(loop.run, record=loop.run.record.copy())
-        return _record(self.robot, AGENT, self.scenario, loop.plant, self.sensor, self._seed, run, loop.k,
-                       loop.message, None, "python", self.max_tip_error_m)
+        return run_result(self.robot, AGENT, self.scenario, loop.plant, self.sensor, self._seed, run, loop.k,
+                          loop.message, None, "python", self.max_tip_error_m)
 
 
 gym.register(id=ENV_ID, entry_point="nnsmc.envs:ArmPayloadEnv")

@@ -209,7 +209,7 @@ class Controller(ABC):
         return 0.0
 
     def compiled(self) -> tuple[int, np.ndarray, np.ndarray, Any] | None:
-        """(kind, state array, parameter array, nominal robot arrays) for the compiled loop (sim/_loop.py),
+        """(kind, state array, parameter array, nominal robot arrays) for the compiled loop (sim/compiled_loop.py),
         or None if this controller only runs in the Python loop."""
         return None
 

@@ -1,4 +1,4 @@
-"""The compiled step of every built-in controller, one dispatcher for the compiled loops (sim/_loop.py,
+"""The compiled step of every built-in controller, one dispatcher for the compiled loops (sim/compiled_loop.py,
 sim/_mujoco_loop.py): `controller_step` runs the kernel of the controller's kind, the first item of
 `Controller.compiled()`, on its state `mem`, parameters `par` and nominal model, the very kernel the
 controller's Python `step` calls. `compiled_step` checks a controller's kind before a loop starts.

@@ -46,7 +46,7 @@ COMPUTE_DELAYS = (0, 1)
 LEARNING_ORDERS = ("control_first", "learn_first")
 NOMINAL_INERTIAS = ("constant", "configuration")
 ACCELERATION_ESTIMATES = ("filtered", "raw")
-CONTROLLER_NNSMC = 1  # the kind in the compiled loop (sim/_loop.py)
+CONTROLLER_NNSMC = 1  # the kind in the compiled loop (sim/compiled_loop.py)
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from ._screen import screened
 from .base import fill_per_joint, register_controller
 from .kernel_law import KernelLaw
 
-CONTROLLER_PD = 0  # the kind in the compiled loop (sim/_loop.py)
+CONTROLLER_PD = 0  # the kind in the compiled loop (sim/compiled_loop.py)
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,8 @@ from ..sim.plant import Plant
 from ..model.robot import Robot
 from ..sim.scenarios import Scenario
 from ..sim.sensors import Sensor, SensorConfig
-from ..sim._sample import _Run
-from ..sim.simulation import StopRules, _prepare
+from ..sim.sample import Run
+from ..sim.simulation import StopRules, prepare
 from . import protocol
 from .clock import now_ns, sleep_until, spin_until
 from .faults import Faults
@@ -57,10 +57,10 @@ class ClockOptions:
 
 @dataclass
 class PlantRun:
-    """What the loop produced: the record to fill a Result with (sim/_sample.py's _Run), the index of the
+    """What the loop produced: the record to fill a Result with (sim/sample.py's Run), the index of the
     last sample, the status (completed, aborted, watchdog, interrupted) and its message, timing."""
 
-    run: _Run
+    run: Run
     last: int
     status: str
     message: str
@@ -134,7 +134,7 @@ def run_plant(link: Link, robot: Robot, plant: Plant, scenario: Scenario, clock:
     """
     ts = scenario.sample_time_s
     n = scenario.n_samples
-    run = _prepare(scenario, robot)
+    run = prepare(scenario, robot)
     rules = StopRules(robot, max_tip_error_m)
     rec = run.rec
     meter = Sensor(sensor, ts, seed=seed)

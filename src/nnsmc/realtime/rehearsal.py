@@ -26,7 +26,7 @@ from ..studies.experiment import ExperimentConfig, Prepared, build_plant, robot_
 from ..studies.outputs import make_folder
 from ..analysis.result import Result
 from ..model.robots import DEFAULT_ROBOT
-from ..sim.simulation import MAX_TIP_ERROR_M, _record
+from ..sim.simulation import MAX_TIP_ERROR_M, run_result
 from . import protocol, settings
 from .clock import period_ns
 from .controller_process import PERIODS
@@ -273,9 +273,9 @@ def _cpus(config: RehearsalConfig) -> tuple[int | None, int | None, list[int]]:
 
 
 def _rehearsed_result(prepared: Prepared, plant, outcome: PlantRun, config: RehearsalConfig) -> Result:
-    result = _record(prepared.plant_robot, prepared.controller.describe(), prepared.scenario, plant,
-                     prepared.sensor, config.seed, outcome.run, outcome.last, outcome.message, None, "rehearsal",
-                     MAX_TIP_ERROR_M)
+    result = run_result(prepared.plant_robot, prepared.controller.describe(), prepared.scenario, plant,
+                        prepared.sensor, config.seed, outcome.run, outcome.last, outcome.message, None, "rehearsal",
+                        MAX_TIP_ERROR_M)
     result.meta["status"] = outcome.status
     result.meta["plant"] = dict(prepared.config.plant)
     return result

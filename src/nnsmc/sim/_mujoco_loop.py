@@ -22,8 +22,8 @@ import numpy as np
 from llvmlite import binding
 from numba import types
 
-from . import _loop
-from ._sample import _Run, command_sample, sense_sample
+from . import compiled_loop
+from .sample import Run, command_sample, sense_sample
 from .._jit import kernel
 from ..controllers.compiled import controller_step
 from .mujoco_plant import MuJoCoPlant
@@ -46,15 +46,15 @@ _mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
 def _act(k, last, rec_tau_cmd, rec_tau, torque_limits, external, ctrl, qfrc_applied, model, data, steps):
     """SampleLoop.act at sample k for the command recorded in rec_tau_cmd[k]: record the clipped
     torque and, unless k is the last sample, hold it (plus the disturbance) over `steps` MuJoCo
-    steps; returns a _loop.STATUS_* code."""
-    if command_sample(k, rec_tau_cmd, rec_tau, torque_limits) != _loop.STATUS_COMPLETED:
-        return _loop.STATUS_NON_FINITE_TORQUE
+    steps; returns a compiled_loop.STATUS_* code."""
+    if command_sample(k, rec_tau_cmd, rec_tau, torque_limits) != compiled_loop.STATUS_COMPLETED:
+        return compiled_loop.STATUS_NON_FINITE_TORQUE
     if k != last:
         ctrl[:] = rec_tau[k]
         qfrc_applied[:] = external[k]
         for _ in range(steps):
             _mj_step(model, data)
-    return _loop.STATUS_COMPLETED
+    return compiled_loop.STATUS_COMPLETED
 
 
 @kernel
@@ -62,25 +62,25 @@ def _stretch(start, stop, last, qpos, qvel, ctrl, qfrc_applied, model, data, ste
              rec_qd_meas, rec_tau_cmd, rec_tau, q_ref, qd_ref, qdd_ref, external, tip_ref, lower, upper, geometry,
              max_tip_error, ideal, noise, noisy, resolution, gain, ts, sensor_state, torque_limits,
              controller_kind, ctrl_mem, ctrl_par, nominal, like):
-    """Samples start .. stop - 1 with the controller's compiled step (as _loop.py calls it); returns
+    """Samples start .. stop - 1 with the controller's compiled step (as compiled_loop.py calls it); returns
     (last sample run, status, joint or -1)."""
     for k in range(start, stop):
         status, joint, _ = sense_sample(k, qpos, qvel, rec_q, rec_qd, rec_q_meas, rec_qd_meas, tip_ref, lower, upper,
                                         geometry, max_tip_error, ideal, noise, noisy, resolution, gain, ts,
                                         sensor_state)
-        if status != _loop.STATUS_COMPLETED:
+        if status != compiled_loop.STATUS_COMPLETED:
             return k, status, joint
         controller_step(controller_kind, ctrl_mem, ctrl_par, nominal, like, rec_q_meas[k], rec_qd_meas[k], q_ref[k],
                         qd_ref[k], qdd_ref[k], rec_tau_cmd[k])
         status = _act(k, last, rec_tau_cmd, rec_tau, torque_limits, external, ctrl, qfrc_applied, model, data,
                       steps)
-        if status != _loop.STATUS_COMPLETED:
+        if status != compiled_loop.STATUS_COMPLETED:
             return k, status, -1
-    return stop - 1, _loop.STATUS_COMPLETED, -1
+    return stop - 1, compiled_loop.STATUS_COMPLETED, -1
 
 
 def closed_loop(robot, controller, plant: MuJoCoPlant, sensor_config, seed: int, max_tip_error_m: float,
-                prepared: _Run, sample_time_s: float, q0: np.ndarray,
+                prepared: Run, sample_time_s: float, q0: np.ndarray,
                 progress) -> tuple[int, int, int, np.ndarray | None]:
     """The loop from q0 at rest; fills prepared.rec and returns (last sample, status, joint or -1, the
     wall time in ns of each controller step called from Python, or None for a compiled step)."""
@@ -109,9 +109,9 @@ def closed_loop(robot, controller, plant: MuJoCoPlant, sensor_config, seed: int,
                                         robot.torque_limits_Nm, *compiled, (0.0,) * robot.n_joints)
             if progress is not None:
                 progress(k, n)
-            if status != _loop.STATUS_COMPLETED:
+            if status != compiled_loop.STATUS_COMPLETED:
                 return k, status, joint, None
-        return last, _loop.STATUS_COMPLETED, -1, None
+        return last, compiled_loop.STATUS_COMPLETED, -1, None
     sensing = (*mujoco_state[:2], rec["q"], rec["qd"], rec["q_meas"], rec["qd_meas"], *stop_rules, *sensor_model)
     acting = (rec["tau_cmd"], rec["tau"], robot.torque_limits_Nm, prepared.external, *mujoco_state[2:])
     step_ns = np.zeros(n, dtype=np.int64)
@@ -120,7 +120,7 @@ def closed_loop(robot, controller, plant: MuJoCoPlant, sensor_config, seed: int,
         if k == 0 or k in changed:
             plant.set_payload(prepared.payloads[index[k]])
         status, joint, _ = sense_sample(k, *sensing)
-        if status != _loop.STATUS_COMPLETED:
+        if status != compiled_loop.STATUS_COMPLETED:
             return k, status, joint, step_ns[:k + 1]
         started = time.perf_counter_ns()
         tau_cmd = np.asarray(controller.step(rec["q_meas"][k].copy(), rec["qd_meas"][k].copy(), prepared.q_ref[k],
@@ -128,8 +128,8 @@ def closed_loop(robot, controller, plant: MuJoCoPlant, sensor_config, seed: int,
         step_ns[k] = time.perf_counter_ns() - started
         rec["tau_cmd"][k] = tau_cmd
         status = _act(k, last, *acting)
-        if status != _loop.STATUS_COMPLETED:
+        if status != compiled_loop.STATUS_COMPLETED:
             return k, status, -1, step_ns[:k + 1]
         if progress is not None and k < last:
             progress(k + 1, n)
-    return last, _loop.STATUS_COMPLETED, -1, step_ns
+    return last, compiled_loop.STATUS_COMPLETED, -1, step_ns

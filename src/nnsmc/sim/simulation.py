@@ -5,7 +5,7 @@ true state into (q_meas, qd_est), the controller returns tau_cmd, the motors app
 clip(tau_cmd, +-limit) plus any disturbance, held constant while the plant integrates to t_k+1.
 
 Three engines run this loop: "python" (this module, any plant and controller), "compiled"
-(_loop.py: the analytic plant with a controller that has a compiled step) and "mujoco"
+(compiled_loop.py: the analytic plant with a controller that has a compiled step) and "mujoco"
 (_mujoco_loop.py: the MuJoCo plant stepped from kernels, any controller); "auto" picks "compiled"
 or "mujoco" when it can. All give the same record; the Python and MuJoCo engines time each step a
 controller takes in Python.
@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import _loop
+from . import compiled_loop
 from .._jit import entry, kernel
 from .._validation import integer, positive_float, require_memory, typed
 from ..controllers.base import Controller
@@ -32,7 +32,7 @@ from .plant import AnalyticPlant, Plant, advance_state
 from ..analysis.result import Result
 from ..model.robot import Robot
 from .scenarios import Scenario
-from ._sample import (_Q, _QD, _Q_MEAS, _QD_MEAS, _TAU, _TAU_CMD, _Run, _state_status, command_sample, empty_record,
+from .sample import (Q, QD, Q_MEAS, QD_MEAS, TAU, TAU_CMD, Run, _state_status, command_sample, empty_record,
                       sense_sample)
 from .sensors import Sensor, SensorConfig
 
@@ -50,7 +50,7 @@ def require_memory_for(scenario: Scenario) -> None:
                    scenario.n_samples * BYTES_PER_SAMPLE)
 
 
-def _prepare(scenario: Scenario, robot: Robot) -> _Run:
+def prepare(scenario: Scenario, robot: Robot) -> Run:
     require_memory_for(scenario)
     n = scenario.n_samples
     t = np.arange(n) * scenario.sample_time_s
@@ -61,7 +61,7 @@ def _prepare(scenario: Scenario, robot: Robot) -> _Run:
     external = np.zeros((n, robot.n_joints))
     for d in scenario.disturbances:
         external[(d.start_s <= t) & (t < d.end_s)] += d.torque_Nm
-    return _Run(t, q_ref, qd_ref, qdd_ref, tip_positions(robot, q_ref), plant_index, payloads, external,
+    return Run(t, q_ref, qd_ref, qdd_ref, tip_positions(robot, q_ref), plant_index, payloads, external,
                 empty_record(n, robot.n_joints))
 
 
@@ -77,14 +77,14 @@ def _limit_message(robot: Robot, j: int, q: np.ndarray) -> str:
 
 def _reason(robot: Robot, status: int, joint: int, q: np.ndarray, tip_error_m: float,
             max_tip_error_m: float) -> str | None:
-    """Why a run stops at state q with _loop's `status` (None: STATUS_COMPLETED, it goes on)."""
-    if status == _loop.STATUS_NON_FINITE_STATE:
+    """Why a run stops at state q with compiled_loop's `status` (None: STATUS_COMPLETED, it goes on)."""
+    if status == compiled_loop.STATUS_NON_FINITE_STATE:
         return "the state became non-finite"
-    if status == _loop.STATUS_JOINT_LIMIT:
+    if status == compiled_loop.STATUS_JOINT_LIMIT:
         return _limit_message(robot, joint, q)
-    if status == _loop.STATUS_TIP_ERROR:
+    if status == compiled_loop.STATUS_TIP_ERROR:
         return f"the tip error {tip_error_m * 1e3:.1f} mm exceeds {max_tip_error_m * 1e3:.1f} mm (diverged)"
-    if status == _loop.STATUS_NON_FINITE_TORQUE:
+    if status == compiled_loop.STATUS_NON_FINITE_TORQUE:
         return "the controller returned a non-finite torque"
     return None
 
@@ -94,7 +94,7 @@ _TS, _MAX_TIP_ERROR, _IDEAL, _NOISY, _RESOLUTION, _GAIN = range(6)
 
 
 def _constants(robot: Robot, sensor: Sensor, sample_time_s: float, max_tip_error_m: float) -> np.ndarray:
-    """The loop's constants for _command, _sense and _act_analytic in one array (an argument costs
+    """The loop's constants for _command, _sense and act_analytic in one array (an argument costs
     about 0.3 us to pass from Python here, a scalar as much as an array): the torque limits, the lower
     and the upper position limits (n each), then the scalars at 3 n + _TS, ...: Ts, the largest tip
     error, the sensor's ideal and noisy flags (1 or 0), its resolution and velocity gain."""
@@ -108,8 +108,8 @@ def _constants(robot: Robot, sensor: Sensor, sample_time_s: float, max_tip_error
 def _command(k, tau_cmd, record, constants) -> int:
     """command_sample for the command tau_cmd (n,) at sample k, recorded in `record` (empty_record)
     with the torque limits of `constants` (_constants)."""
-    record[_TAU_CMD, k] = tau_cmd
-    return command_sample(k, record[_TAU_CMD], record[_TAU], constants[:tau_cmd.shape[0]])
+    record[TAU_CMD, k] = tau_cmd
+    return command_sample(k, record[TAU_CMD], record[TAU], constants[:tau_cmd.shape[0]])
 
 
 @kernel
@@ -117,23 +117,23 @@ def _sense(k, q_true, qd_true, record, tip_ref, geometry, noise, sensor_state, c
     """sense_sample at sample k with the loop's record (empty_record) and constants (_constants)."""
     n = q_true.shape[0]
     s = constants[3 * n:]                       # the scalars
-    return sense_sample(k, q_true, qd_true, record[_Q], record[_QD], record[_Q_MEAS], record[_QD_MEAS], tip_ref,
+    return sense_sample(k, q_true, qd_true, record[Q], record[QD], record[Q_MEAS], record[QD_MEAS], tip_ref,
                         constants[n:2 * n], constants[2 * n:3 * n], geometry, s[_MAX_TIP_ERROR], s[_IDEAL] != 0.0,
                         noise, s[_NOISY] != 0.0, s[_RESOLUTION], s[_GAIN], s[_TS], sensor_state)
 
 
 @kernel
-def _act_analytic(k, tau_cmd, model, x, like, substeps, external, record, tip_ref, geometry, noise, sensor_state,
-                  constants):
+def act_analytic(k, tau_cmd, model, x, like, substeps, external, record, tip_ref, geometry, noise, sensor_state,
+                 constants):
     """SampleLoop.act at sample k (not the last) on the analytic plant, in one call: record tau_cmd
     and the clipped torque (_command), advance the plant's state x over Ts, then _sense at k + 1;
     returns sense_sample's (status, joint, tip error), or (STATUS_NON_FINITE_TORQUE, -1, NaN) at k.
     The loop's series and constants come packed (empty_record, _constants): Numba types every
     argument on each call from Python, about 0.3 us each on this project's machine."""
-    if _command(k, tau_cmd, record, constants) != _loop.STATUS_COMPLETED:
-        return _loop.STATUS_NON_FINITE_TORQUE, -1, np.nan
+    if _command(k, tau_cmd, record, constants) != compiled_loop.STATUS_COMPLETED:
+        return compiled_loop.STATUS_NON_FINITE_TORQUE, -1, np.nan
     n = len(like)
-    advance_state(model, x, like, record[_TAU, k], external[k], constants[3 * n + _TS], substeps)
+    advance_state(model, x, like, record[TAU, k], external[k], constants[3 * n + _TS], substeps)
     return _sense(k + 1, x[:n], x[n:], record, tip_ref, geometry, noise, sensor_state, constants)
 
 
@@ -159,16 +159,16 @@ class SampleLoop:
     At sample k, `sense()` puts the scheduled payload in force, records the true state, applies the
     stop rules and measures (`measurement()`); `act(tau_cmd)` records the command and the clipped
     torque and, unless k is the last sample, advances the plant to k + 1 and senses there (on the
-    analytic plant, all in one compiled call, _act_analytic(k, tau_cmd, *acting), then `acted`). Both
+    analytic plant, all in one compiled call, act_analytic(k, tau_cmd, *acting), then `acted`). Both
     say whether the run goes on; `message` says why it stopped; `restart(seed)` begins again.
     """
 
     def __init__(self, robot: Robot, scenario: Scenario, plant: Plant, sensor_config: SensorConfig, seed: int,
-                 max_tip_error_m: float, run: _Run | None = None) -> None:
-        """`run`: the scenario already prepared (_prepare) with an empty record, to skip preparing it."""
+                 max_tip_error_m: float, run: Run | None = None) -> None:
+        """`run`: the scenario already prepared (prepare) with an empty record, to skip preparing it."""
         self.robot, self.plant, self.max_tip_error_m = robot, plant, max_tip_error_m
         self.sample_time_s = scenario.sample_time_s
-        self.run = run if run is not None else _prepare(scenario, robot)
+        self.run = run if run is not None else prepare(scenario, robot)
         self.n_samples = len(self.run.t)
         self._last = self.n_samples - 1
         self._q0 = scenario.q0_rad
@@ -179,7 +179,7 @@ class SampleLoop:
         self._payload_changes = {0, *(np.flatnonzero(index[1:] != index[:-1]) + 1).tolist()}
         self._constants = _constants(robot, self.meter, self.sample_time_s, max_tip_error_m)
         self._geometry = robot.arrays.packed()
-        self._act = None        # _act_analytic's machine code for this loop's arguments (_bind_plant)
+        self._act = None        # act_analytic's machine code for this loop's arguments (_bind_plant)
         self._begin(seed)
 
     def _begin(self, seed: int) -> None:
@@ -194,14 +194,14 @@ class SampleLoop:
         self._bind_plant()
 
     def _bind_plant(self) -> None:
-        """_act_analytic's arguments after k and tau_cmd, again whenever the plant's model changes (a
+        """act_analytic's arguments after k and tau_cmd, again whenever the plant's model changes (a
         payload change), and its machine code for their types, once."""
         if not self._analytic:
             return
         plant = self.plant
         self.acting = (plant.model, plant.x, plant.like, plant.substeps, self.run.external, *self._sensing)
         if self._act is None:
-            self._act = entry(_act_analytic, 0, np.zeros(self._shape), *self.acting)
+            self._act = entry(act_analytic, 0, np.zeros(self._shape), *self.acting)
 
     def restart(self, seed: int) -> None:
         """Back to sample 0 (the next sense() is its) with the record's rows written so far NaN again,
@@ -230,10 +230,10 @@ class SampleLoop:
             self._bind_plant()
 
     def acted(self, status: int, joint: int, tip_error_m: float) -> bool:
-        """act's bookkeeping after _act_analytic(k, tau_cmd, *acting) returned (status, joint, tip
+        """act's bookkeeping after act_analytic(k, tau_cmd, *acting) returned (status, joint, tip
         error): k + 1 and its payload, unless the torque was non-finite; act's return value. For act,
-        and for a caller whose kernel calls _act_analytic (the Gymnasium step, which observes too)."""
-        if status != _loop.STATUS_NON_FINITE_TORQUE:
+        and for a caller whose kernel calls act_analytic (the Gymnasium step, which observes too)."""
+        if status != compiled_loop.STATUS_NON_FINITE_TORQUE:
             self.k += 1
             self._set_payload()
         return self._sensed(status, joint, tip_error_m)
@@ -241,7 +241,7 @@ class SampleLoop:
     def _sensed(self, status: int, joint: int, tip_error_m: float) -> bool:
         """True when `status` lets the run go on past sample k; else False, with `message` set."""
         self.tip_error_m = tip_error_m
-        if status == _loop.STATUS_COMPLETED:
+        if status == compiled_loop.STATUS_COMPLETED:
             return True
         reason = _reason(self.robot, status, joint, self.run.rec["q"][self.k], tip_error_m, self.max_tip_error_m)
         self.message = f"stopped at t = {self.run.t[self.k]:.3f} s: {reason}"
@@ -257,14 +257,14 @@ class SampleLoop:
         """Apply tau_cmd (n,) clipped to the motor limits over [t_k, t_k+1) and sense at k + 1; False
         when the run ends instead: a non-finite command at k (k stays), a stop rule at k + 1, or k the
         last sample (its command is only recorded)."""
-        tau_cmd = np.ascontiguousarray(tau_cmd, dtype=np.float64)     # as _act_analytic's machine code needs
+        tau_cmd = np.ascontiguousarray(tau_cmd, dtype=np.float64)     # as act_analytic's machine code needs
         if tau_cmd.shape != self._shape:
             raise ConfigError(f"the torque command must have shape {self._shape}, got {tau_cmd.shape}")
         k = self.k
         if self._analytic and k != self._last:
             return self.acted(*self._act(k, tau_cmd, *self.acting))
         status = _command(k, tau_cmd, self.run.record, self._constants)
-        if status != _loop.STATUS_COMPLETED:
+        if status != compiled_loop.STATUS_COMPLETED:
             return self._sensed(status, -1, math.nan)
         if k == self._last:
             return False
@@ -290,13 +290,13 @@ def _run_python(controller: Controller, loop: SampleLoop, progress) -> tuple[int
 
 
 def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_config, seed, max_tip_error_m,
-                  run: _Run, progress) -> tuple[int, str, None]:
+                  run: Run, progress) -> tuple[int, str, None]:
     n = len(run.t)
     kind, mem, par, nominal = controller.compiled()
     models = [plant.robot.with_payload(p).arrays for p in run.payloads]   # only link 3 differs
     noise = Sensor(sensor_config, scenario.sample_time_s, seed=seed).noise_sequence(n, robot.n_joints)
     rec = run.rec
-    last, status, joint = _loop.closed_loop(
+    last, status, joint = compiled_loop.closed_loop(
         models[0], np.array([m.mass for m in models]), np.array([m.com for m in models]),
         np.array([m.inertia for m in models]), run.plant_index, robot.arrays, tuple(scenario.q0_rad), plant.substeps,
         scenario.sample_time_s, run.q_ref, run.qd_ref, run.qdd_ref, run.external,
@@ -309,15 +309,15 @@ def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_conf
     return last, _stop_message(robot, run, last, status, joint, max_tip_error_m), None
 
 
-def _stop_message(robot: Robot, run: _Run, last: int, status: int, joint: int, max_tip_error_m: float) -> str:
-    """Why a compiled run ended at sample `last` with _loop's `status` ("" when it completed)."""
+def _stop_message(robot: Robot, run: Run, last: int, status: int, joint: int, max_tip_error_m: float) -> str:
+    """Why a compiled run ended at sample `last` with compiled_loop's `status` ("" when it completed)."""
     q = run.rec["q"][last]
-    error = _tip_error(robot, q, run.q_ref[last]) if status == _loop.STATUS_TIP_ERROR else math.nan
+    error = _tip_error(robot, q, run.q_ref[last]) if status == compiled_loop.STATUS_TIP_ERROR else math.nan
     reason = _reason(robot, status, joint, q, error, max_tip_error_m)
     return "" if reason is None else f"stopped at t = {run.t[last]:.3f} s: {reason}"
 
 
-def _run_mujoco(robot, controller, scenario, plant, sensor_config, seed, max_tip_error_m, run: _Run,
+def _run_mujoco(robot, controller, scenario, plant, sensor_config, seed, max_tip_error_m, run: Run,
                 progress) -> tuple[int, str, np.ndarray | None]:
     from . import _mujoco_loop
 
@@ -361,12 +361,12 @@ def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant:
         run = loop.run
         last, message, step_ns = _run_python(controller, loop, progress)
     else:
-        run = _prepare(scenario, robot)
+        run = prepare(scenario, robot)
         engine_run = _run_compiled if engine == "compiled" else _run_mujoco
         last, message, step_ns = engine_run(robot, controller, scenario, plant, sensor_config, seed, max_tip_error_m,
                                             run, progress)
-    return _record(robot, controller.describe(), scenario, plant, sensor_config, seed, run, last, message, step_ns,
-                   engine, max_tip_error_m, rejected_samples=controller.rejected_samples)
+    return run_result(robot, controller.describe(), scenario, plant, sensor_config, seed, run, last, message, step_ns,
+                      engine, max_tip_error_m, rejected_samples=controller.rejected_samples)
 
 
 def _choose_engine(engine: str, plant: Plant, controller: Controller) -> str:
@@ -385,8 +385,8 @@ def _choose_engine(engine: str, plant: Plant, controller: Controller) -> str:
     return engine
 
 
-def _record(robot, controller: dict, scenario, plant, sensor_config, seed, run: _Run, last: int, message: str,
-            step_ns, engine: str, max_tip_error_m: float, *, rejected_samples: int | None = None) -> Result:
+def run_result(robot, controller: dict, scenario, plant, sensor_config, seed, run: Run, last: int, message: str,
+               step_ns, engine: str, max_tip_error_m: float, *, rejected_samples: int | None = None) -> Result:
     """The Result of a run that ended at sample `last`; `controller`: its describe(); rejected_samples:
     the samples its input screen rejected (controllers/_screen.py), where this process ran it."""
     keep = slice(0, last + 1)
