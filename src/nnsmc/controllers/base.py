@@ -300,10 +300,10 @@ def learned_controllers() -> list[str]:
 
 def controller_options(name: str) -> type:
     """The Options dataclass of a registered controller."""
-    return _controller_class(name).Options
+    return controller_class(name).Options
 
 
-def _controller_class(name: str) -> type[Controller]:
+def controller_class(name: str) -> type[Controller]:
     _load_plugins()
     if name not in _REGISTRY:
         raise ConfigError(f"unknown controller {name!r}; known: {controller_names()}")
@@ -319,7 +319,7 @@ def build_options(options_type: type, given: dict[str, Any], *, what: str) -> An
 def make_controller(name: str, robot: Robot | None = None, seed: int = 0, *,
                     sample_time_s: float = DEFAULT_SAMPLE_TIME_S, **options: Any) -> Controller:
     """Build the registered controller `name` on the nominal model `robot` (default_robot())."""
-    cls = _controller_class(name)
+    cls = controller_class(name)
     opts = build_options(cls.Options, options, what=f"controller {name!r}")
     robot = default_robot() if robot is None else typed("robot", robot, Robot, "an nnsmc.Robot")
     require_memory(f"controller {name!r} with these options", cls.memory_bytes(opts, robot.n_joints))

@@ -149,9 +149,9 @@ class TuningResult:
 def tuned_options(controller: str) -> tuple[str, ...]:
     """The options the procedure searches: TUNED_OPTIONS for the built-in controllers, the class's
     `tuned_options` for a plug-in."""
-    from ..controllers.base import _controller_class
+    from ..controllers.base import controller_class
 
-    names = TUNED_OPTIONS.get(controller) or _controller_class(controller).tuned_options
+    names = TUNED_OPTIONS.get(controller) or controller_class(controller).tuned_options
     if not names:
         raise ConfigError(f"no tuned options for controller {controller!r} (a plug-in declares `tuned_options`)")
     return names
