@@ -25,7 +25,7 @@ def lowpass_gain(cutoff_hz: float | None, sample_time_s: float) -> float:
     return sample_time_s / (sample_time_s + tau)
 
 
-def _filtered_difference(x, x_prev, y_prev, gain: float, sample_time_s: float):
+def filtered_difference(x, x_prev, y_prev, gain: float, sample_time_s: float):
     """One step of the filtered backward difference: returns the new derivative estimate."""
     raw = (x - x_prev) / sample_time_s
     return y_prev + gain * (raw - y_prev)
@@ -55,6 +55,6 @@ class FilteredDifferentiator:
         if self._y is None:
             self._y = np.zeros(np.shape(x))
         if self._x_prev is not None:
-            self._y = _filtered_difference(x, self._x_prev, self._y, self.gain, self.sample_time_s)
+            self._y = filtered_difference(x, self._x_prev, self._y, self.gain, self.sample_time_s)
         self._x_prev = np.array(x, dtype=np.float64)
         return self._y.copy()

@@ -32,7 +32,7 @@ import numpy as np
 from .._validation import as_tuple, finite_float, integer, per_joint, positive_float, vector
 from ..model.dynamics import mass_matrix
 from ..errors import ConfigError
-from ..sampling import _filtered_difference, lowpass_gain
+from ..sampling import filtered_difference, lowpass_gain
 from .nn import OUTPUT_ACTIVATIONS, forward, init_weights, learn
 from ..model.robot import Robot
 from . import _nnsmc_kernel as k
@@ -441,7 +441,7 @@ class NNSMCController(Controller):
         n = self.robot.n_joints
         qd_prev, accel, started, signal = f[0:n], f[n:2 * n], 2 * n, f[2 * n + 1:3 * n + 1]
         if f[started] > 0.0:
-            accel[:] = _filtered_difference(qd, qd_prev, accel, self.par[k.P_ACCEL_GAIN], self.par[k.P_TS])
+            accel[:] = filtered_difference(qd, qd_prev, accel, self.par[k.P_ACCEL_GAIN], self.par[k.P_TS])
         qd_prev[:] = qd
         f[started] = 1.0
         qdd_hat = accel
