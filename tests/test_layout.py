@@ -33,25 +33,34 @@ def _module_path(module: str) -> Path | None:
     return next((p for p in (path.with_suffix(".py"), path / "__init__.py") if p.is_file()), None)
 
 
+def _module_name(path: Path) -> str:
+    """src/nnsmc/sim/plant.py -> 'nnsmc.sim.plant' (a package's __init__.py keeps its '__init__')."""
+    return ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+
+
+def _import_statements(path: Path):
+    """(node, module) of each of a file's import statements from nnsmc: `module` the absolute name
+    of what a `from` statement imports from, None for an `import` statement."""
+    package = _module_name(path).split(".")[:-1]
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = package[: len(package) - node.level + 1]
+            yield node, ".".join(base + ([node.module] if node.module else []))
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("nnsmc"):
+            yield node, node.module
+        elif isinstance(node, ast.Import) and any(a.name.startswith("nnsmc") for a in node.names):
+            yield node, None
+
+
 def _imports(path: Path) -> set[str]:
     """Every nnsmc module or package a file imports, as dotted names (`from package import module`
     names the module too)."""
-    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
-    package = parts[:-1]
     found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom) and node.level:
-            base = list(package[: len(package) - node.level + 1])
-            target = ".".join(base + ([node.module] if node.module else []))
-            found |= {f"{target}.{a.name}" for a in node.names} if node.module is None else {target}
-        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("nnsmc"):
-            target = node.module
-            found.add(target)
-        elif isinstance(node, ast.Import):
+    for node, target in _import_statements(path):
+        if target is None:
             found |= {a.name for a in node.names if a.name.startswith("nnsmc")}
             continue
-        else:
-            continue
+        found |= {f"{target}.{a.name}" for a in node.names} if node.level and node.module is None else {target}
         found |= {f"{target}.{a.name}" for a in node.names if _module_path(f"{target}.{a.name}")}
     return found
 
@@ -74,6 +83,55 @@ def test_imports_run_downwards(path):
         allowed = {"foundations"}
     against = sorted(m for m in _imports(path) if _wing(m) not in allowed and m != "nnsmc")
     assert not against, f"{path.relative_to(PACKAGE)} ({own}) imports {against}"
+
+
+def _private_to(name: str) -> str | None:
+    """The wing that keeps the dotted nnsmc `name` to itself, or None if it is public. Its first part
+    with a single leading underscore makes it private: a module (sim/_mujoco_loop.py) to the wing whose
+    folder holds it, any other name (sim.simulation._command) to the wing of its module. The
+    package's top-level modules (_jit, _validation, _click_types) are held by the package's folder:
+    private to the package (not its users' interface) and shared by its wings, as diffrax's are."""
+    parts = name.split(".")
+    for i, part in enumerate(parts[1:], start=2):
+        if part.startswith("_") and not part.startswith("__"):
+            head = ".".join(parts[:i])
+            if _module_path(head) is None:
+                return _wing(".".join(parts[:i - 1]))
+            if i > 2:
+                return _wing(head)
+    return None
+
+
+def _used_names(path: Path) -> set[str]:
+    """Every nnsmc name a file imports (`from module import name`: module.name) and every attribute
+    it reads of a module it imports (`module.name`, `package.module.name`), as dotted names."""
+    found, bound = set(), {}
+    for node, target in _import_statements(path):
+        for a in node.names:
+            if target is None and a.name.startswith("nnsmc"):       # `import nnsmc.x [as y]`
+                found.add(a.name)
+                bound[a.asname or "nnsmc"] = a.name if a.asname else "nnsmc"
+            elif target is not None:
+                found.add(f"{target}.{a.name}")
+                if _module_path(f"{target}.{a.name}"):
+                    bound[a.asname or a.name] = f"{target}.{a.name}"
+    for node in ast.walk(ast.parse(path.read_text())):
+        attributes = []
+        while isinstance(node, ast.Attribute):
+            attributes.insert(0, node.attr)
+            node = node.value
+        if attributes and isinstance(node, ast.Name) and node.id in bound:
+            found.add(".".join([bound[node.id], *attributes]))
+    return found
+
+
+@pytest.mark.parametrize("path", sorted(PACKAGE.rglob("*.py")), ids=lambda p: p.relative_to(PACKAGE).as_posix())
+def test_no_module_uses_another_wings_private_names(path):
+    """The leading underscore means one thing: private to its wing. Not "a compiled kernel": a
+    kernel that another wing calls is public, and says in its docstring that it is compiled."""
+    own = _wing(_module_name(path))
+    against = sorted(name for name in _used_names(path) if _private_to(name) not in (None, own))
+    assert not against, f"{path.relative_to(PACKAGE)} ({own}) uses {against}"
 
 
 # The one import cycle kept on purpose: Result.plot imports plotting inside the method, so that
