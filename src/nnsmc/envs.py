@@ -64,7 +64,7 @@ def _observe(k, record, references, out) -> None:
 @kernel
 def _act_observe(k, tau_cmd, out, references, model, x, like, substeps, external, record, tip_ref, geometry, noise,
                  sensor_state, constants):
-    """One step in one call: simulation._act_analytic at sample k (its arguments after `out` and
+    """One step in one call: simulation.act_analytic at sample k (its arguments after `out` and
     `references`: SampleLoop.acting), then the observation into out (_observe): at k + 1 when the run
     goes on, else at k, the last measurement. Returns act_analytic's (status, joint, tip error)."""
     status, joint, error = act_analytic(k, tau_cmd, model, x, like, substeps, external, record, tip_ref, geometry,
