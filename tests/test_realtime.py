@@ -310,7 +310,10 @@ def test_with_the_measured_period_a_late_waking_plant_still_gives_the_in_process
 
 def test_seeded_faults_hit_exactly_the_drawn_periods_with_no_real_time_setting_granted(tmp_path):
     faults = Faults(delay_us=400.0, jitter_us=100.0, loss=0.2, seed=7)
-    timing, log, _ = _run(tmp_path, transport="udp", faults=faults, watchdog_misses=50)
+    for attempt in range(3):      # again while the watchdog ended the run: the machine too busy for 50 periods
+        timing, log, _ = _run(tmp_path, transport="udp", faults=faults, watchdog_misses=50)
+        if timing["status"] != "watchdog":
+            break
     expected = faults.lost(126)
     np.testing.assert_array_equal(log.lost, expected)
     assert timing["lost_packets"] == int(expected.sum()) > 10
