@@ -11,7 +11,7 @@ from click.testing import CliRunner
 
 import nnsmc
 from nnsmc.cli import main
-from nnsmc.studies.experiment import ExperimentConfig, build_robot
+from nnsmc.studies.configuration import ExperimentConfig, build_robot
 
 from _helpers import ARM3_URDF
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from nnsmc.cli import main
-from nnsmc.studies.experiment import ExperimentConfig
+from nnsmc.studies.configuration import ExperimentConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 

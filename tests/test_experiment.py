@@ -9,7 +9,8 @@ from click.testing import CliRunner
 
 import nnsmc
 from nnsmc.cli import main
-from nnsmc.studies.experiment import ExperimentConfig, run_experiments
+from nnsmc.studies.configuration import ExperimentConfig
+from nnsmc.studies.running import run_experiments
 
 SHORT = {"name": "paper", "n_changes": 1, "duration_s": 6.0}
 
@@ -109,7 +110,7 @@ def test_the_robot_table_selects_the_arm_everything_is_built_for(tmp_path):
 
 
 def test_the_paper_column_appears_for_the_paper_experiment_alone_and_phases_are_named(tmp_path):
-    from nnsmc.studies.experiment import is_paper_experiment, summary_markdown
+    from nnsmc.studies.summaries import is_paper_experiment, summary_markdown
 
     assert is_paper_experiment({"name": "paper"})
     assert is_paper_experiment({"name": "paper", "duration_s": 25.0})
@@ -127,7 +128,7 @@ def test_the_paper_column_appears_for_the_paper_experiment_alone_and_phases_are_
 
 
 def test_experiments_naming_the_same_arm_and_scenario_share_them_and_an_edited_robot_file_is_read_again(tmp_path):
-    from nnsmc.studies.experiment import Prepared
+    from nnsmc.studies.configuration import Prepared
 
     from _helpers import ARM2_XML
 

@@ -2,7 +2,7 @@
 no traceback, nothing written (test_faults.py injects faults into running sweeps).
 
 Values are generated from the same declarations the files are checked against (schema.py,
-experiment.TABLES): for each table and key, values of another type, non-finite numbers, sizes no
+configuration.TABLES): for each table and key, values of another type, non-finite numbers, sizes no
 machine holds, unknown keys; files that are not UTF-8 or not TOML. No bad input may start a run:
 the simulator is replaced by a tripwire. The tally printed at the end (`pytest -s`) is the figure
 of docs/RELIABILITY.md."""
@@ -25,7 +25,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnsmc
-from nnsmc.studies import experiment
+from nnsmc.studies import configuration
 from nnsmc.cli import main
 from nnsmc.controllers import controller_names
 from nnsmc.errors import ConfigError
@@ -82,7 +82,7 @@ NON_FINITE = st.sampled_from([float("nan"), float("inf"), -float("inf")])
 
 def _tables(controller: str, scenario: str, plant: str) -> dict[str, dict]:
     data = {"controller": controller, "scenario": {"name": scenario}, "plant": {"name": plant}}
-    return {table: keys(data) for table, keys in experiment.TABLES.items()}
+    return {table: keys(data) for table, keys in configuration.TABLES.items()}
 
 
 def _numeric(annotation) -> bool:
@@ -92,7 +92,7 @@ def _numeric(annotation) -> bool:
 def test_every_built_in_declaration_has_a_checked_type():
     for controller in controller_names():
         for scenario in nnsmc.scenario_names():
-            for plant in experiment.PLANTS:
+            for plant in configuration.PLANTS:
                 for table, keys in _tables(controller, scenario, plant).items():
                     assert all(understood(a) for a in keys.values()), (controller, scenario, plant, table, keys)
 
@@ -103,7 +103,7 @@ def bad_experiments(draw) -> dict:
     machine holds, an unknown key, or a table that is not a table."""
     controller = draw(st.sampled_from(controller_names()))
     scenario = draw(st.sampled_from(nnsmc.scenario_names()))
-    plant = draw(st.sampled_from(experiment.PLANTS))
+    plant = draw(st.sampled_from(configuration.PLANTS))
     data = {"controller": controller, "scenario": {"name": scenario}, "plant": {"name": plant}}
     tables = _tables(controller, scenario, plant)
     defect = draw(st.sampled_from(["type", "non-finite", "size", "unknown key", "not a table", "top"]))

@@ -3,6 +3,8 @@ envs -> sim -> controllers -> model, with analysis beside and the foundations un
 every module's import statements, those inside functions included."""
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -132,3 +134,11 @@ def test_no_import_cycle_but_the_intended_one():
     assert INTENDED_CYCLE in cycles     # seen: the graph has the imports inside functions
     unintended = [sorted(c) for c in cycles if c != INTENDED_CYCLE]
     assert not unintended, f"import cycles: {unintended}"
+
+
+def test_the_controller_process_does_not_import_matplotlib():
+    """The process that runs beside a robot loads the builders it needs (studies/configuration.py),
+    not the figures and report pages of the studies."""
+    code = "import sys, nnsmc.realtime.controller_process; print('matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False"]

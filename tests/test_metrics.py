@@ -10,7 +10,7 @@ import pytest
 
 import nnsmc
 from nnsmc.analysis import metrics
-from nnsmc.studies.experiment import json_safe
+from nnsmc.studies.running import json_safe
 from nnsmc.analysis.metrics import phase_metrics, saturation_time, settling_time, torque_variation
 
 TOL = metrics.SETTLING_TOLERANCE_M   # 0.1 mm

@@ -8,7 +8,7 @@ from click.testing import CliRunner
 
 import nnsmc
 from nnsmc.cli import main
-from nnsmc.studies.experiment import ExperimentConfig, Prepared
+from nnsmc.studies.configuration import ExperimentConfig, Prepared
 from nnsmc.sim.scenarios import with_payload_scale
 
 ROBOT = nnsmc.default_robot()

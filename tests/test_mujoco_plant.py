@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import nnsmc
-from nnsmc.studies.experiment import ExperimentConfig, run_experiments
+from nnsmc.studies.configuration import ExperimentConfig
+from nnsmc.studies.running import run_experiments
 from nnsmc.controllers.base import Controller
 from nnsmc.controllers.pd import PDController, PDOptions
 from nnsmc.sim.scenarios import Scenario

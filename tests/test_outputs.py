@@ -93,7 +93,7 @@ EVERY_COMMAND = {"demo": ["demo"], "reproduce": ["reproduce", "--controllers", "
 def no_work_may_start(monkeypatch):
     def tripwire(*args, **kwargs):
         raise AssertionError("the work started before the output place was checked")
-    for target in ["nnsmc.studies.experiment.simulate", "nnsmc.studies.bench.run_benchmarks",
+    for target in ["nnsmc.studies.configuration.simulate", "nnsmc.studies.bench.run_benchmarks",
                    "nnsmc.studies.sweeps.run.run_sweep", "nnsmc.studies.tuning.tune",
                    "nnsmc.realtime.rehearsal.ControllerProcess"]:
         monkeypatch.setattr(target, tripwire)

@@ -10,7 +10,7 @@ import nnsmc
 from nnsmc.errors import ConfigError
 from nnsmc.model.dynamics import mass_matrix
 from nnsmc.model.random_arms import HELD_OUT_SEEDS, MAX_JOINTS, MIN_JOINTS, TUNING_SEEDS, random_arm
-from nnsmc.studies.experiment import ExperimentConfig, Prepared
+from nnsmc.studies.configuration import ExperimentConfig, Prepared
 from nnsmc.studies.sweeps.spec import Sweep, experiment_for
 
 ARMS = [(seed, MIN_JOINTS + seed % (MAX_JOINTS - MIN_JOINTS + 1)) for seed in range(300)]

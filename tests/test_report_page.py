@@ -12,7 +12,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from nnsmc.studies.experiment import ExperimentConfig, run_comparison, run_experiments
+from nnsmc.studies.configuration import ExperimentConfig
+from nnsmc.studies.running import run_comparison, run_experiments
 from nnsmc.studies.sweeps.report import write_report
 
 CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",

@@ -165,7 +165,7 @@ def test_tip_path_follows_its_waypoints_through_inverse_kinematics():
 
 
 def test_a_waypoint_scenario_from_an_experiment_file(tmp_path):
-    from nnsmc.studies.experiment import ExperimentConfig, Prepared
+    from nnsmc.studies.configuration import ExperimentConfig, Prepared
 
     path = tmp_path / "waypoints.toml"
     path.write_text('controller = "pd"\n[scenario]\nname = "waypoints"\ntimes_s = [0.0, 1.0, 2.5, 3.0]\n'

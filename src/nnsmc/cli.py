@@ -118,7 +118,8 @@ def main() -> None:
 @click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
 def demo(out: Path | None, duration: float | None, figure_format: str, dpi: int, force: bool) -> None:
     """PD control through a PTP move to 1 rad on all joints and a payload step; writes a plot."""
-    from .studies.experiment import demo_config, demo_report
+    from .studies.configuration import demo_config
+    from .studies.summaries import demo_report
 
     out = out if out is not None else _default_out("demo")
     click.echo(demo_report(_run_with_progress([demo_config(duration)], out, _style(figure_format, dpi), force)))
@@ -200,7 +201,8 @@ class _ProgressBar:
 
 def _run_with_progress(configs, out: Path, style, force: bool) -> dict:
     """run_experiments under a progress bar; the summary."""
-    from .studies.experiment import Prepared, run_experiments
+    from .studies.configuration import Prepared
+    from .studies.running import run_experiments
 
     total = sum(Prepared(c).scenario.n_samples for c in configs)
     bar = _ProgressBar(total)
@@ -243,7 +245,7 @@ def reproduce(controllers: str, duration: float | None, n_changes: int | None, p
               figure_format: str, dpi: int, force: bool) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
     from .controllers.nnsmc import NNSMCOptions
-    from .studies.experiment import ExperimentConfig, robot_table
+    from .studies.configuration import ExperimentConfig, robot_table
 
     names = _controller_list(controllers)
     scen = _paper_table(duration, n_changes, payload_kg)
@@ -314,7 +316,8 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
             figure_format: str, dpi: int, force: bool) -> None:
     """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
     from .controllers import controller_names
-    from .studies.experiment import COMPARE_SCENARIOS, build_robot, robot_table, run_comparison
+    from .studies.configuration import build_robot, robot_table
+    from .studies.running import COMPARE_SCENARIOS, run_comparison
     from .sim.scenarios import scenario
 
     names = _controller_list(controllers) or controller_names()
@@ -349,7 +352,7 @@ def run(config: Path, out: Path | None, robot: str | None, tip: str | None, free
     """Run one experiment described in a TOML file (see the README for an example)."""
     from dataclasses import replace
 
-    from .studies.experiment import ExperimentConfig, robot_table
+    from .studies.configuration import ExperimentConfig, robot_table
 
     other_arm = _robot_given(robot, tip, freeze, "the file's [robot]")
     experiment = ExperimentConfig.from_toml(config)
@@ -391,7 +394,7 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
     if other_arm:
         from dataclasses import replace
 
-        from .studies.experiment import robot_table
+        from .studies.configuration import robot_table
 
         spec = replace(spec, base={**spec.base, "robot": robot_table(robot, tip, freeze)})
     check_size(spec, max_runs=max_runs, yes=yes)
@@ -460,7 +463,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     from tqdm import tqdm
 
     from .controllers import controller_names
-    from .studies.experiment import build_robot, robot_table
+    from .studies.configuration import build_robot, robot_table
     from .studies.outputs import FolderLock
     from .studies.sweeps.executors import LocalPool
     from .studies.tuning import SCORED_SCENARIOS, Procedure, runs_per_controller, write_results
@@ -584,7 +587,8 @@ def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no
     from tqdm import tqdm
 
     from .studies.bench import format_report, run_benchmarks, stages
-    from .studies.experiment import build_robot, robot_table, write_json
+    from .studies.configuration import build_robot, robot_table
+    from .studies.running import write_json
     from .studies.outputs import check_file
 
     names = _controller_list(controllers)

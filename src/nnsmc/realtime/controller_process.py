@@ -25,7 +25,7 @@ from ..controllers import Controller, make_controller
 from ..errors import ConfigError, NnsmcError
 from ..interrupts import die_with_parent
 from .._click_types import robot_options
-from ..studies.experiment import build_robot, robot_table
+from ..studies.configuration import build_robot, robot_table
 from ..model.robots import DEFAULT_ROBOT
 from . import protocol, settings
 from .clock import now_ns, period_ns

@@ -22,7 +22,8 @@ import numpy as np
 
 from ..analysis import metrics
 from ..errors import ConfigError
-from ..studies.experiment import ExperimentConfig, Prepared, build_plant, robot_table, write_json
+from ..studies.configuration import ExperimentConfig, Prepared, build_plant, robot_table
+from ..studies.running import write_json
 from ..studies.outputs import make_folder
 from ..analysis.result import Result
 from ..model.robots import DEFAULT_ROBOT

@@ -40,7 +40,8 @@ from .._atomic import naming, write_file
 from .._validation import integer
 from ..controllers import make_controller
 from ..errors import ConfigError
-from .experiment import build_robot, write_json
+from .configuration import build_robot
+from .running import write_json
 from ..model.robot import Robot
 from ..model.random_arms import HELD_OUT_SEEDS, TUNING_SEEDS
 from ..model.robots import DEFAULT_ROBOT
@@ -250,7 +251,7 @@ class _Evaluator:
 def base_experiment(controller: str, robot: str | dict[str, Any]) -> dict[str, Any]:
     """The experiment every scored run varies: the controller on the robot, never a generated arm of
     the held-out seeds (model/random_arms.py HELD_OUT_SEEDS: they judge what tuning made)."""
-    from .experiment import robot_table
+    from .configuration import robot_table
 
     table = robot_table(robot)
     if "generator" in table and table.get("seed") in HELD_OUT_SEEDS:

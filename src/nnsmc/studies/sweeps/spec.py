@@ -39,7 +39,7 @@ import numpy as np
 from ..._validation import integer, read_toml, reject_unknown
 from ...errors import ConfigError
 from ...schema import matches
-from ..experiment import ExperimentConfig, Prepared, robot_file_beside
+from ..configuration import ExperimentConfig, Prepared, robot_file_beside
 
 TABLES = ("robot", "controller_options", "scenario", "plant", "sensor")
 SWEEP_KEYS = ("max_runs", "base", "grid", "random")
