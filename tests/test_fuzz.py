@@ -49,7 +49,7 @@ def _report_tally():
 def _no_run_may_start(monkeypatch):
     def tripwire(*args, **kwargs):
         raise AssertionError("a bad input started a run")
-    monkeypatch.setattr(experiment, "simulate", tripwire)
+    monkeypatch.setattr(configuration, "simulate", tripwire)
     monkeypatch.setattr("nnsmc.studies.bench.run_benchmarks", tripwire)
     monkeypatch.setattr("nnsmc.studies.sweeps.run.run_sweep", tripwire)
     monkeypatch.setattr("nnsmc.studies.tuning.tune", tripwire)
