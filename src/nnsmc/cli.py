@@ -379,11 +379,8 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
           dpi: int) -> None:
     """Run every variation of a base experiment given in a sweep file (see docs/SWEEPS.md)."""
     from ._extras import require
-    from .studies.outputs import FolderLock
-    from .studies.sweeps.executors import DaskCluster, LocalPool
-    from .studies.sweeps.run import check_size, validate
+    from .studies.sweeps.run import sweep as run_sweep_spec
     from .studies.sweeps.spec import Sweep
-    from .studies.sweeps.store import SweepStore
 
     require("pyarrow", "sweeps", "nnsmc sweep")
 
@@ -397,30 +394,16 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
         from .studies.configuration import robot_table
 
         spec = replace(spec, base={**spec.base, "robot": robot_table(robot, tip, freeze)})
-    check_size(spec, max_runs=max_runs, yes=yes)
-    runs = spec.runs()
-    validate(spec, runs, max_runs=max_runs, yes=yes)
     out = out if out is not None else Path("results") / f"sweep-{sweep_file.stem}"
-    executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)
-    try:
-        with FolderLock(out):
-            SweepStore(out, spec)      # a folder of another plan is refused before anything is printed
-            _run_sweep_with_progress(spec, out, executor, f"Sweep `{sweep_file.name}`",
-                                     _style(figure_format, dpi))
-    finally:
-        executor.close()
-
-
-def _run_sweep_with_progress(spec, out: Path, executor, title: str, style) -> None:
-    """run_sweep under a progress bar of runs (figures in `style`); then its report, or status 130 if
-    interrupted."""
-    from tqdm import tqdm
-
-    from .studies.sweeps.run import run_sweep
-
-    click.echo(f"{spec.size} runs on a {executor.description}; writing {out}")
-    bar = tqdm(total=spec.size, unit="run", dynamic_ncols=True)
+    bar = None
     failed = 0
+
+    def start(executor: str) -> None:
+        nonlocal bar
+        from tqdm import tqdm
+
+        click.echo(f"{spec.size} runs on a {executor}; writing {out}")
+        bar = tqdm(total=spec.size, unit="run", dynamic_ncols=True)
 
     def update(row: dict) -> None:
         nonlocal failed
@@ -429,9 +412,12 @@ def _run_sweep_with_progress(spec, out: Path, executor, title: str, style) -> No
         bar.set_postfix(failed=failed)
 
     try:
-        outcome = run_sweep(spec, out, executor, title=title, progress=update, validated=True, style=style)
+        outcome = run_sweep_spec(spec, scheduler, out=out, workers=workers, progress=update, max_runs=max_runs,
+                                 yes=yes, style=_style(figure_format, dpi), title=f"Sweep `{sweep_file.name}`",
+                                 starting=start)
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     done = len(outcome.table)
     click.echo(f"{done} of {outcome.planned} runs finished ({outcome.ran} now, {outcome.failed} failed or "
                f"diverged); table: {out / 'sweep.parquet'}, {out / 'sweep.csv'}")

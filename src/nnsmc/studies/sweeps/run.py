@@ -98,11 +98,14 @@ def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progre
 
 def sweep(spec: Sweep | dict[str, Any] | str | Path, client: Any = None, *, out: str | Path | None = None,
           workers: int | None = None, progress: Progress | None = None, max_runs: int | None = None,
-          yes: bool = False, style: FigureStyle = FigureStyle()) -> SweepOutcome:
-    """Run a sweep from Python (`nnsmc.sweep`): `spec` a Sweep, a dict laid out as a sweep file, or a
-    sweep file's path; on the caller's Dask `client` (a distributed.Client, left open) when given,
-    else on a local pool of `workers` processes. Writes into `out` (default results/sweep-PLANHASH;
-    rerunning into it completes the sweep) and returns the outcome, its table included."""
+          yes: bool = False, style: FigureStyle = FigureStyle(), title: str = "sweep",
+          starting: Callable[[str], None] | None = None) -> SweepOutcome:
+    """Run a sweep from Python (`nnsmc.sweep`, and `nnsmc sweep`): `spec` a Sweep, a dict laid out as a
+    sweep file, or a sweep file's path; on the caller's Dask `client` (a distributed.Client, left open,
+    or a scheduler's address) when given, else on a local pool of `workers` processes. Writes into `out`
+    (default results/sweep-PLANHASH; rerunning into it completes the sweep), the report under `title`,
+    and returns the outcome, its table included. starting(the executor's description) is told once
+    the output folder is taken (locked, not another plan's), before the first run."""
     if isinstance(spec, (str, Path)):
         spec = Sweep.from_toml(Path(spec))
     elif isinstance(spec, dict):
@@ -113,6 +116,10 @@ def sweep(spec: Sweep | dict[str, Any] | str | Path, client: Any = None, *, out:
     validate(spec, runs, max_runs=max_runs, yes=yes)
     executor = DaskCluster(client) if client is not None else LocalPool(workers)
     try:
-        return run_sweep(spec, out, executor, progress=progress, validated=True, style=style)
+        with FolderLock(out):
+            SweepStore(out, spec)      # a folder of another plan is refused before `starting` is told
+            if starting is not None:
+                starting(executor.description)
+            return run_sweep(spec, out, executor, title=title, progress=progress, validated=True, style=style)
     finally:
         executor.close()
