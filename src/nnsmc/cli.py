@@ -118,7 +118,8 @@ def main() -> None:
 @click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
 def demo(out: Path | None, duration: float | None, figure_format: str, dpi: int, force: bool) -> None:
     """PD control through a PTP move to 1 rad on all joints and a payload step; writes a plot."""
-    from .studies.experiment import demo_config, demo_report
+    from .studies.configuration import demo_config
+    from .studies.summaries import demo_report
 
     out = out if out is not None else _default_out("demo")
     click.echo(demo_report(_run_with_progress([demo_config(duration)], out, _style(figure_format, dpi), force)))
@@ -200,7 +201,8 @@ class _ProgressBar:
 
 def _run_with_progress(configs, out: Path, style, force: bool) -> dict:
     """run_experiments under a progress bar; the summary."""
-    from .studies.experiment import Prepared, run_experiments
+    from .studies.configuration import Prepared
+    from .studies.running import run_experiments
 
     total = sum(Prepared(c).scenario.n_samples for c in configs)
     bar = _ProgressBar(total)
@@ -243,7 +245,7 @@ def reproduce(controllers: str, duration: float | None, n_changes: int | None, p
               figure_format: str, dpi: int, force: bool) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""
     from .controllers.nnsmc import NNSMCOptions
-    from .studies.experiment import ExperimentConfig, robot_table
+    from .studies.configuration import ExperimentConfig, robot_table
 
     names = _controller_list(controllers)
     scen = _paper_table(duration, n_changes, payload_kg)
@@ -314,7 +316,8 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
             figure_format: str, dpi: int, force: bool) -> None:
     """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
     from .controllers import controller_names
-    from .studies.experiment import COMPARE_SCENARIOS, build_robot, robot_table, run_comparison
+    from .studies.configuration import build_robot, robot_table
+    from .studies.running import COMPARE_SCENARIOS, run_comparison
     from .sim.scenarios import scenario
 
     names = _controller_list(controllers) or controller_names()
@@ -349,7 +352,7 @@ def run(config: Path, out: Path | None, robot: str | None, tip: str | None, free
     """Run one experiment described in a TOML file (see the README for an example)."""
     from dataclasses import replace
 
-    from .studies.experiment import ExperimentConfig, robot_table
+    from .studies.configuration import ExperimentConfig, robot_table
 
     other_arm = _robot_given(robot, tip, freeze, "the file's [robot]")
     experiment = ExperimentConfig.from_toml(config)
@@ -376,11 +379,8 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
           dpi: int) -> None:
     """Run every variation of a base experiment given in a sweep file (see docs/SWEEPS.md)."""
     from ._extras import require
-    from .studies.outputs import FolderLock
-    from .studies.sweeps.executors import DaskCluster, LocalPool
-    from .studies.sweeps.run import check_size, validate
+    from .studies.sweeps.run import sweep as run_sweep_spec
     from .studies.sweeps.spec import Sweep
-    from .studies.sweeps.store import SweepStore
 
     require("pyarrow", "sweeps", "nnsmc sweep")
 
@@ -391,33 +391,19 @@ def sweep(sweep_file: Path, out: Path | None, workers: int | None, scheduler: st
     if other_arm:
         from dataclasses import replace
 
-        from .studies.experiment import robot_table
+        from .studies.configuration import robot_table
 
         spec = replace(spec, base={**spec.base, "robot": robot_table(robot, tip, freeze)})
-    check_size(spec, max_runs=max_runs, yes=yes)
-    runs = spec.runs()
-    validate(spec, runs, max_runs=max_runs, yes=yes)
     out = out if out is not None else Path("results") / f"sweep-{sweep_file.stem}"
-    executor = DaskCluster(scheduler) if scheduler is not None else LocalPool(workers)
-    try:
-        with FolderLock(out):
-            SweepStore(out, spec)      # a folder of another plan is refused before anything is printed
-            _run_sweep_with_progress(spec, out, executor, f"Sweep `{sweep_file.name}`",
-                                     _style(figure_format, dpi))
-    finally:
-        executor.close()
-
-
-def _run_sweep_with_progress(spec, out: Path, executor, title: str, style) -> None:
-    """run_sweep under a progress bar of runs (figures in `style`); then its report, or status 130 if
-    interrupted."""
-    from tqdm import tqdm
-
-    from .studies.sweeps.run import run_sweep
-
-    click.echo(f"{spec.size} runs on a {executor.description}; writing {out}")
-    bar = tqdm(total=spec.size, unit="run", dynamic_ncols=True)
+    bar = None
     failed = 0
+
+    def start(executor: str) -> None:
+        nonlocal bar
+        from tqdm import tqdm
+
+        click.echo(f"{spec.size} runs on a {executor}; writing {out}")
+        bar = tqdm(total=spec.size, unit="run", dynamic_ncols=True)
 
     def update(row: dict) -> None:
         nonlocal failed
@@ -426,9 +412,12 @@ def _run_sweep_with_progress(spec, out: Path, executor, title: str, style) -> No
         bar.set_postfix(failed=failed)
 
     try:
-        outcome = run_sweep(spec, out, executor, title=title, progress=update, validated=True, style=style)
+        outcome = run_sweep_spec(spec, scheduler, out=out, workers=workers, progress=update, max_runs=max_runs,
+                                 yes=yes, style=_style(figure_format, dpi), title=f"Sweep `{sweep_file.name}`",
+                                 starting=start)
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     done = len(outcome.table)
     click.echo(f"{done} of {outcome.planned} runs finished ({outcome.ran} now, {outcome.failed} failed or "
                f"diverged); table: {out / 'sweep.parquet'}, {out / 'sweep.csv'}")
@@ -460,7 +449,7 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
     from tqdm import tqdm
 
     from .controllers import controller_names
-    from .studies.experiment import build_robot, robot_table
+    from .studies.configuration import build_robot, robot_table
     from .studies.outputs import FolderLock
     from .studies.sweeps.executors import LocalPool
     from .studies.tuning import SCORED_SCENARIOS, Procedure, runs_per_controller, write_results
@@ -584,7 +573,8 @@ def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no
     from tqdm import tqdm
 
     from .studies.bench import format_report, run_benchmarks, stages
-    from .studies.experiment import build_robot, robot_table, write_json
+    from .studies.configuration import build_robot, robot_table
+    from .studies.running import write_json
     from .studies.outputs import check_file
 
     names = _controller_list(controllers)
