@@ -24,8 +24,8 @@ import numpy as np
 
 import nnsmc
 from nnsmc.model.dynamics import arm_model
-from nnsmc.sim.integrators import _integrate
 from nnsmc.model.robots import random_chain
+from nnsmc.sim.integrators import _integrate
 from nnsmc.sim.scenarios import reference_poses
 
 

@@ -21,10 +21,10 @@ import multiprocessing
 from pathlib import Path
 
 import pandas as pd
+from held_out_table import markdown
 from tqdm import tqdm
 
 import nnsmc
-from held_out_table import markdown
 from nnsmc.controllers import gain_rule
 from nnsmc.studies.sweeps.runner import run_one
 from nnsmc.studies.sweeps.spec import Run, Sweep

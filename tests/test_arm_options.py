@@ -7,13 +7,12 @@ from __future__ import annotations
 import json
 
 import pytest
+from _helpers import ARM3_URDF
 from click.testing import CliRunner
 
 import nnsmc
 from nnsmc.cli import main
 from nnsmc.studies.configuration import ExperimentConfig, build_robot
-
-from _helpers import ARM3_URDF
 
 # the 3-joint test arm with a two-finger gripper on its tool link, the fingers coupled by <mimic>
 GRIPPER = """  <joint name="finger_left" type="prismatic"><parent link="tool"/><child link="left"/>

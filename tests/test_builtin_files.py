@@ -10,7 +10,6 @@ from importlib.resources import files
 import mujoco
 import numpy as np
 import pytest
-
 from _helpers import close_rel
 
 FILES = ("pelican", "panda", "ur5")

@@ -9,14 +9,14 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from _helpers import box_inertias, close_rel, mujoco_forward, mujoco_model, rotation_from_quaternion
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnsmc
 from nnsmc.model.dynamics import kinetic_energy, potential_energy
-from nnsmc.sim.integrators import _integrate_held
 from nnsmc.model.robots import random_chain
-from _helpers import box_inertias, close_rel, mujoco_forward, mujoco_model, rotation_from_quaternion
+from nnsmc.sim.integrators import _integrate_held
 
 RTOL = 1e-9
 JOINT_COUNTS = (1, 2, 4, 7)

@@ -11,13 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _helpers import planar_arm
 from hypothesis import given
 from hypothesis import strategies as st
 
 import nnsmc
 from nnsmc.controllers import learned_controllers
-
-from _helpers import planar_arm
 
 LEARNED = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc", "adaptive")
 

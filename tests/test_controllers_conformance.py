@@ -10,10 +10,10 @@ import json
 
 import numpy as np
 import pytest
+from _helpers import hold_scenario
 
 import nnsmc
 from nnsmc.sampling import DEFAULT_SAMPLE_TIME_S
-from _helpers import hold_scenario
 
 NAMES = nnsmc.controller_names()
 # A divergence guard, not a performance test: a 1 s hold from rest at the reference must finish inside the

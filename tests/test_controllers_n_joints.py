@@ -9,13 +9,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from _helpers import planar_arm, seven_joint_chain
 
 import nnsmc
 from nnsmc.controllers import gain_rule
 from nnsmc.controllers.pd import TUNED_3
 from nnsmc.model.robots import random_chain
-
-from _helpers import planar_arm, seven_joint_chain
 
 ROBOTS = {2: planar_arm(), 7: seven_joint_chain()}
 LOOP_ROBOTS = {1: random_chain(1), **ROBOTS, 4: random_chain(4)}   # the joint counts of test_chains.py too

@@ -7,13 +7,22 @@ from dataclasses import replace
 import mujoco
 import numpy as np
 import pytest
+from _helpers import (
+    ROBOT,
+    box_inertias,
+    close_rel,
+    joint_accelerations,
+    joint_angles,
+    joint_speeds,
+    mujoco_forward,
+    mujoco_model,
+    payloads,
+)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnsmc
 from nnsmc.model.dynamics import kinetic_energy, potential_energy
-from _helpers import (ROBOT, box_inertias, close_rel, joint_accelerations, joint_angles, joint_speeds,
-                      mujoco_forward, mujoco_model, payloads)
 
 RTOL = 1e-9
 G_VEC = np.array([0.0, 0.0, -9.81])

@@ -128,9 +128,9 @@ def test_the_paper_column_appears_for_the_paper_experiment_alone_and_phases_are_
 
 
 def test_experiments_naming_the_same_arm_and_scenario_share_them_and_an_edited_robot_file_is_read_again(tmp_path):
-    from nnsmc.studies.configuration import Prepared
-
     from _helpers import ARM2_XML
+
+    from nnsmc.studies.configuration import Prepared
 
     base = {"controller": "pd", "scenario": {"name": "ptp", "duration_s": 4.0}}
     first = Prepared(ExperimentConfig.from_dict(base))

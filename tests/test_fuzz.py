@@ -25,11 +25,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnsmc
-from nnsmc.studies import configuration
 from nnsmc.cli import main
 from nnsmc.controllers import controller_names
 from nnsmc.errors import ConfigError
 from nnsmc.schema import INT64_MAX, matches, understood
+from nnsmc.studies import configuration
 from nnsmc.studies.sweeps.executors import SCHEDULER_ADDRESS
 from nnsmc.studies.sweeps.spec import Sweep
 from nnsmc.studies.sweeps.store import SweepStore

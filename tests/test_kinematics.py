@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _helpers import ROBOT, joint_angles
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import nnsmc
 from nnsmc.model.kinematics import tip_positions
-from _helpers import ROBOT, joint_angles
 
 G = ROBOT.geometry
 A2, D3, D4, A3, H = G.upper_arm_m, G.shoulder_offset_m, G.forearm_m, G.forearm_offset_m, G.shoulder_height_m

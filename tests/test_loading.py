@@ -11,13 +11,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from _helpers import ARM2_XML, ARM3_URDF, ARM4_URDF, ARM4_XML
 
 import nnsmc
 from nnsmc.errors import ConfigError, NnsmcWarning
 from nnsmc.model.robots import load_robot
 from nnsmc.model.verification import _mujoco_engine, _pinocchio_engine, verify_against_engines
-
-from _helpers import ARM2_XML, ARM3_URDF, ARM4_URDF, ARM4_XML
 
 ARM2_URDF = """<robot name="arm2u">
   <link name="base"/>

@@ -10,8 +10,8 @@ import pytest
 
 import nnsmc
 from nnsmc.analysis import metrics
-from nnsmc.studies.running import json_safe
 from nnsmc.analysis.metrics import phase_metrics, saturation_time, settling_time, torque_variation
+from nnsmc.studies.running import json_safe
 
 TOL = metrics.SETTLING_TOLERANCE_M   # 0.1 mm
 

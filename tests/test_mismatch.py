@@ -8,8 +8,8 @@ from click.testing import CliRunner
 
 import nnsmc
 from nnsmc.cli import main
-from nnsmc.studies.configuration import ExperimentConfig, Prepared
 from nnsmc.sim.scenarios import with_payload_scale
+from nnsmc.studies.configuration import ExperimentConfig, Prepared
 
 ROBOT = nnsmc.default_robot()
 

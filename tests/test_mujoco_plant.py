@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 import nnsmc
-from nnsmc.studies.configuration import ExperimentConfig
-from nnsmc.studies.running import run_experiments
 from nnsmc.controllers.base import Controller
 from nnsmc.controllers.pd import PDController, PDOptions
+from nnsmc.sim.mujoco_plant import MuJoCoPlant
 from nnsmc.sim.scenarios import Scenario
 from nnsmc.sim.trajectory import Trajectory
-from nnsmc.sim.mujoco_plant import MuJoCoPlant
+from nnsmc.studies.configuration import ExperimentConfig
+from nnsmc.studies.running import run_experiments
 
 ROBOT = nnsmc.default_robot()
 # the two friction models made equivalent: no Coulomb term (tanh here, frictionloss in MuJoCo)

@@ -11,10 +11,9 @@ import importlib.util
 from pathlib import Path
 
 import pytest
+from _helpers import EVERY_ARM_CONTROLLERS, EVERY_ARM_FILES, every_arm
 
 import nnsmc
-
-from _helpers import EVERY_ARM_CONTROLLERS, EVERY_ARM_FILES, every_arm
 
 _SCRIPT = Path(__file__).resolve().parents[1] / "docs" / "regenerate.py"
 _spec = importlib.util.spec_from_file_location("regenerate", _SCRIPT)

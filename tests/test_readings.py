@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _helpers import learning_gradient
 
 import nnsmc
 from nnsmc.controllers import _nnsmc_kernel as k
-from _helpers import learning_gradient
 
 NN_CONTROLLERS = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 

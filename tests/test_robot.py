@@ -6,12 +6,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from _helpers import ROBOT, box_inertias
 from hypothesis import given
 from hypothesis import strategies as st
 
 import nnsmc
 from nnsmc import ConfigError, Geometry, Joint, Payload, RigidBody
-from _helpers import ROBOT, box_inertias
 
 GOOD_INERTIA = (0.1, 0.1, 0.1, 0.0, 0.0, 0.0)
 GOOD_JOINT = dict(rotor_inertia_kgm2=0.1, viscous_Nms=1.0, coulomb_Nm=1.0, torque_limit_Nm=100.0,

@@ -12,7 +12,6 @@ import sys
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator
-from pathlib import Path
 
 import pytest
 

@@ -9,12 +9,12 @@ from dataclasses import replace
 import mujoco
 import numpy as np
 import pytest
+from _helpers import close_rel, mujoco_forward, mujoco_model
 
 import nnsmc
 from nnsmc.model.dynamics import kinetic_energy, potential_energy
-from nnsmc.sim.integrators import _integrate_held
 from nnsmc.model.robots import DirectDriveMotor, Solid, aluminium_tube, hollow_cylinder, rigid_body
-from _helpers import close_rel, mujoco_forward, mujoco_model
+from nnsmc.sim.integrators import _integrate_held
 
 ROBOTS = nnsmc.robot_names()
 

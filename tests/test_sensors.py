@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import joint_angles
 from hypothesis import given
 from hypothesis import strategies as st
 
 import nnsmc
 from nnsmc.sampling import FilteredDifferentiator, lowpass_gain
 from nnsmc.sim.sensors import Sensor
-from _helpers import joint_angles
 
 TS = 0.002
 

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from _helpers import DESIGN_PD, ROBOT, hold_scenario
 
 import nnsmc
-from nnsmc.controllers.base import Controller
 from nnsmc.analysis.result import SERIES
-from _helpers import DESIGN_PD, ROBOT, hold_scenario
+from nnsmc.controllers.base import Controller
 
 TS = 0.002
 

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from _helpers import Serial
 from click.testing import CliRunner
 
 import nnsmc
-from _helpers import Serial
 from nnsmc.cli import main
 from nnsmc.errors import ConfigError
 from nnsmc.studies.sweeps.executors import WORKER_DIED, DaskCluster, LocalPool

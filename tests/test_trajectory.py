@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _helpers import ROBOT, joint_angles
 from hypothesis import given
 from hypothesis import strategies as st
 
 import nnsmc
 from nnsmc.sim.trajectory import QUINTIC_PEAK_SPEED, ptp_duration
-from _helpers import ROBOT, joint_angles
 
 Q0 = (0.1, -0.2, 0.3)
 GOAL = (1.1, 0.8, -0.9)

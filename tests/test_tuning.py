@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import Serial
 from click.testing import CliRunner
 
-from _helpers import Serial
-from nnsmc.studies import tuning
 from nnsmc.cli import main
 from nnsmc.controllers import controller_names
 from nnsmc.errors import ConfigError
+from nnsmc.studies import tuning
 
 SUMMARY = {"diverged": False, "ptp_peak_error_mm": 3.0, "ptp_settling_time_s": 2.0,
            "load_peak_error_mm": [10.0, 7.0], "load_settling_time_s": [1.0, None],

@@ -1,17 +1,23 @@
 """nnsmc: neural-network sliding-mode control of any fixed-base serial robot arm, simulated (built-in
 arms, URDF or MJCF files, generated arms; the paper's direct-drive 3-DOF arm by default)."""
 
+from .analysis.result import Result
 from .controllers import Controller, controller_names, make_controller, register_controller
-from .model.dynamics import (bias_torque, forward_dynamics, friction_torque, gravity_torque, inverse_dynamics,
-                       mass_matrix)
 from .errors import ConfigError, NnsmcError
+from .model.dynamics import (
+    bias_torque,
+    forward_dynamics,
+    friction_torque,
+    gravity_torque,
+    inverse_dynamics,
+    mass_matrix,
+)
 from .model.kinematics import inverse_kinematics, tip_jacobian, tip_position
 from .model.mjcf import to_mjcf
-from .sim.plant import AnalyticPlant, Plant
-from .analysis.result import Result
 from .model.robot import Geometry, Joint, Payload, RigidBody, Robot
 from .model.robots import builtin_robot, default_robot, load_robot, robot_names
 from .model.verification import verify_against_engines
+from .sim.plant import AnalyticPlant, Plant
 from .sim.scenarios import Disturbance, PayloadChange, Scenario, register_scenario, scenario, scenario_names
 from .sim.sensors import SensorConfig
 from .sim.simulation import simulate

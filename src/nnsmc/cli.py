@@ -12,11 +12,10 @@ from typing import NoReturn
 
 import click
 
+from ._click_types import robot_options
 from .errors import NnsmcError
 from .interrupts import stop_requests
-from ._click_types import robot_options
 from .model.robots import DEFAULT_ROBOT
-
 
 
 def _default_out(kind: str) -> Path:
@@ -316,9 +315,9 @@ def compare(controllers: str | None, plant: str, mismatch: str, seed: int, robot
             figure_format: str, dpi: int, force: bool) -> None:
     """Every controller on the `paper` and `circle` scenarios: metrics, plots, and who wins where."""
     from .controllers import controller_names
+    from .sim.scenarios import scenario
     from .studies.configuration import build_robot, robot_table
     from .studies.running import COMPARE_SCENARIOS, run_comparison
-    from .sim.scenarios import scenario
 
     names = _controller_list(controllers) or controller_names()
     plant_spec = {"name": plant, **_parse_mismatch(mismatch)}
@@ -574,8 +573,8 @@ def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no
 
     from .studies.bench import format_report, run_benchmarks, stages
     from .studies.configuration import build_robot, robot_table
-    from .studies.running import write_json
     from .studies.outputs import check_file
+    from .studies.running import write_json
 
     names = _controller_list(controllers)
     arm = build_robot(robot_table(robot, tip, freeze))     # checked before check_file makes the folders of --out

@@ -30,15 +30,16 @@ import numpy as np
 
 from ._jit import entry, kernel
 from ._validation import finite_float, integer, positive_float, typed
-from .errors import ConfigError
-from .sim.plant import AnalyticPlant
 from .analysis.result import Result
+from .errors import ConfigError
 from .model.robot import Robot
 from .model.robots import default_robot
-from .sim.scenarios import Scenario, scenario as make_scenario
-from .sim.sensors import SensorConfig
 from .sim.compiled_loop import STATUS_COMPLETED
+from .sim.plant import AnalyticPlant
 from .sim.sample import Q_MEAS, QD_MEAS
+from .sim.scenarios import Scenario
+from .sim.scenarios import scenario as make_scenario
+from .sim.sensors import SensorConfig
 from .sim.simulation import MAX_TIP_ERROR_M, SampleLoop, act_analytic, prepare, run_result
 
 try:

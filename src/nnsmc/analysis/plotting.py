@@ -27,6 +27,7 @@ from .._atomic import discard_partial, replacing
 from ..interrupts import signals_deferred, start_worker, stop_workers
 from .result import Result
 
+
 def joint_label(result: Result, j: int) -> str:
     """"joint 2 (shoulder)": the joint's number from 1 and, where the run recorded it, its name."""
     names = result.meta.get("joint_names")

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from .._atomic import replacing
 from .._archive import Archive, Member
+from .._atomic import replacing
 from .._validation import file_path
 from ..errors import ConfigError
 

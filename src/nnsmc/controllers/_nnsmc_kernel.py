@@ -30,8 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import vecn as vn
 from .._jit import inline_kernel, kernel
+from ..model import vecn as vn
 from ..model.dynamics import arm_model, link_frames, mass_frames
 from ..model.robot import unpacked
 from ._screen import finite, hold, keep

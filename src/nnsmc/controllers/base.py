@@ -34,7 +34,6 @@ from ..model.robots import default_robot
 from ..sampling import DEFAULT_SAMPLE_TIME_S
 from . import _screen, state_file
 
-
 INPUTS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
 _F8 = np.dtype(np.float64)
 _empty = np.empty       # read once a step from module globals, not through numpy's module: 0.1 us here

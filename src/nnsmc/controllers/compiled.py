@@ -10,8 +10,8 @@ from typing import Any
 
 from .._jit import kernel
 from ..errors import ConfigError
-from .base import Controller
 from ._nnsmc_kernel import P_CONFIGURATION, configuration_inertia, nnsmc_step
+from .base import Controller
 from .model_based import CONTROLLER_CTC, CONTROLLER_SMC, ctc_step, smc_step
 from .neural_adaptive import CONTROLLER_ADAPTIVE, adaptive_step
 from .nnsmc import CONTROLLER_NNSMC

@@ -30,14 +30,14 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .._validation import as_tuple, finite_float, integer, per_joint, positive_float, vector
-from ..model.dynamics import mass_matrix
 from ..errors import ConfigError
-from ..sampling import filtered_difference, lowpass_gain
-from .nn import OUTPUT_ACTIVATIONS, forward, init_weights, learn
+from ..model.dynamics import mass_matrix
 from ..model.robot import Robot
+from ..sampling import filtered_difference, lowpass_gain
 from . import _nnsmc_kernel as k
 from . import gain_rule
 from .base import Controller, has_presets, register_controller
+from .nn import OUTPUT_ACTIVATIONS, forward, init_weights, learn
 
 GAIN_FIELDS = ("kp", "kv", "d", "eta")
 READING_FIELDS = ("output_activation", "output_scale", "input_scale", "learning_order", "acceleration",

@@ -19,9 +19,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import inline_kernel, kernel
+from .._validation import state_vector
 from . import vec3 as v3
 from . import vecn as vn
-from .._validation import state_vector
 from .kinematics import _link_step
 from .robot import Robot, RobotArrays
 

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit import inline_kernel, kernel
 from .._validation import state_vector, vector
 from ..errors import ConfigError
 from . import vec3 as v3
-from .._jit import inline_kernel, kernel
 from .robot import Robot, RobotArrays
 
 

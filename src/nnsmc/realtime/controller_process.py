@@ -21,12 +21,12 @@ from collections.abc import Callable
 import click
 import numpy as np
 
+from .._click_types import robot_options
 from ..controllers import Controller, make_controller
 from ..errors import ConfigError, NnsmcError
 from ..interrupts import die_with_parent
-from .._click_types import robot_options
-from ..studies.configuration import build_robot, robot_table
 from ..model.robots import DEFAULT_ROBOT
+from ..studies.configuration import build_robot, robot_table
 from . import protocol, settings
 from .clock import now_ns, period_ns
 from .link import TRANSPORTS, Link, check_transport

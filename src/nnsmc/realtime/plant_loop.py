@@ -16,11 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import finite_float
-from ..sim.plant import Plant
 from ..model.robot import Robot
+from ..sim.plant import Plant
+from ..sim.sample import Run
 from ..sim.scenarios import Scenario
 from ..sim.sensors import Sensor, SensorConfig
-from ..sim.sample import Run
 from ..sim.simulation import StopRules, prepare
 from . import protocol
 from .clock import now_ns, sleep_until, spin_until

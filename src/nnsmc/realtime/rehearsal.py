@@ -21,13 +21,13 @@ from typing import Any
 import numpy as np
 
 from ..analysis import metrics
-from ..errors import ConfigError
-from ..studies.configuration import ExperimentConfig, Prepared, build_plant, robot_table
-from ..studies.running import write_json
-from ..studies.outputs import make_folder
 from ..analysis.result import Result
+from ..errors import ConfigError
 from ..model.robots import DEFAULT_ROBOT
 from ..sim.simulation import MAX_TIP_ERROR_M, run_result
+from ..studies.configuration import ExperimentConfig, Prepared, build_plant, robot_table
+from ..studies.outputs import make_folder
+from ..studies.running import write_json
 from . import protocol, settings
 from .clock import period_ns
 from .controller_process import PERIODS

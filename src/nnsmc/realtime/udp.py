@@ -15,9 +15,9 @@ import errno
 import select
 import socket
 
-from ..errors import ConfigError
 import numpy as np
 
+from ..errors import ConfigError
 from .clock import now_ns
 from .link import Link
 

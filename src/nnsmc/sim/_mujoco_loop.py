@@ -22,11 +22,11 @@ import numpy as np
 from llvmlite import binding
 from numba import types
 
-from . import compiled_loop
-from .sample import Run, command_sample, sense_sample
 from .._jit import kernel
 from ..controllers.compiled import controller_step
+from . import compiled_loop
 from .mujoco_plant import MuJoCoPlant
+from .sample import Run, command_sample, sense_sample
 from .sensors import Sensor
 
 

@@ -16,9 +16,9 @@ from ..controllers.compiled import controller_step
 from ..model import vec3 as v3
 from ..model import vecn as vn
 from ..model.dynamics import arm_model
-from .integrators import _integrate
 from ..model.kinematics import tip_point
 from ..model.robot import RobotArrays
+from .integrators import _integrate
 
 STATUS_COMPLETED = 0
 STATUS_NON_FINITE_STATE = 1

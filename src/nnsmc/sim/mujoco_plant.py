@@ -16,8 +16,8 @@ import numpy as np
 from .._validation import integer, state_vector
 from ..errors import ConfigError
 from ..model.mjcf import to_mjcf
-from .plant import Plant
 from ..model.robot import Payload, Robot, inertia_tensor
+from .plant import Plant
 
 
 class MuJoCoPlant(Plant):

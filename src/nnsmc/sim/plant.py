@@ -10,12 +10,12 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ..model import vecn as vn
 from .._jit import kernel
 from .._validation import integer, state_vector
+from ..model import vecn as vn
 from ..model.dynamics import arm_model
-from .integrators import _integrate
 from ..model.robot import Payload, Robot, unpacked
+from .integrators import _integrate
 
 
 class Plant(ABC):

@@ -9,11 +9,11 @@ from functools import cached_property
 
 import numpy as np
 
-from . import compiled_loop
-from ..model import vec3 as v3
 from .._jit import kernel
+from ..model import vec3 as v3
 from ..model.kinematics import tip_point
 from ..model.robot import unpacked
+from . import compiled_loop
 from .sensors import measure_into
 
 RECORDED = ("q", "qd", "q_meas", "qd_meas", "tau_cmd", "tau")

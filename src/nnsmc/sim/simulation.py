@@ -20,20 +20,19 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import compiled_loop
 from .._jit import entry, kernel
 from .._validation import integer, positive_float, require_memory, typed
+from ..analysis.result import Result
 from ..controllers.base import Controller
 from ..controllers.compiled import compiled_step
 from ..errors import ConfigError
-from ..sampling import lowpass_gain
 from ..model.kinematics import tip_position_kernel, tip_positions
-from .plant import AnalyticPlant, Plant, advance_state
-from ..analysis.result import Result
 from ..model.robot import Robot
+from ..sampling import lowpass_gain
+from . import compiled_loop
+from .plant import AnalyticPlant, Plant, advance_state
+from .sample import Q_MEAS, QD, QD_MEAS, TAU, TAU_CMD, Q, Run, _state_status, command_sample, empty_record, sense_sample
 from .scenarios import Scenario
-from .sample import (Q, QD, Q_MEAS, QD_MEAS, TAU, TAU_CMD, Run, _state_status, command_sample, empty_record,
-                      sense_sample)
 from .sensors import Sensor, SensorConfig
 
 ProgressCallback = Callable[[int, int], None]

@@ -31,13 +31,13 @@ from typing import Any
 import numpy as np
 
 from .._jit import kernel
-from ..interrupts import die_with_parent
+from ..analysis.result import SERIES
 from ..controllers import controller_names, make_controller
 from ..controllers.compiled import controller_step
-from ..sim.plant import AnalyticPlant
-from ..analysis.result import SERIES
+from ..interrupts import die_with_parent
 from ..model.robot import Robot
 from ..model.robots import default_robot
+from ..sim.plant import AnalyticPlant
 from ..sim.scenarios import scenario
 from ..sim.simulation import simulate
 

@@ -19,16 +19,16 @@ from typing import Any
 import numpy as np
 
 from .._validation import finite_float, integer, positive_float, read_toml, reject_unknown
+from ..analysis.result import Result
 from ..controllers import controller_names, controller_options, make_controller
 from ..errors import ConfigError
-from ..sim.plant import AnalyticPlant, Plant
-from ..analysis.result import Result
 from ..model.dynamics import mass_matrix
-from ..model.robot import Robot
 from ..model.random_arms import GENERATORS, MAX_JOINTS, MIN_JOINTS, random_arm
+from ..model.robot import Robot
 from ..model.robots import DEFAULT_ROBOT, load_robot, robot_names
-from ..sim.scenarios import scenario, scenario_factory, with_payload_scale
 from ..schema import check_table, option_types, parameter_types
+from ..sim.plant import AnalyticPlant, Plant
+from ..sim.scenarios import scenario, scenario_factory, with_payload_scale
 from ..sim.sensors import SensorConfig
 from ..sim.simulation import require_memory_for, simulate
 

@@ -11,17 +11,17 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..analysis import metrics
 from .._atomic import write_file
 from .._jit import CACHE_DIR, mark_compiled, not_compiled
-from ..errors import ConfigError
+from ..analysis import metrics
 from ..analysis.paper import paper_distance
-from .outputs import claim_folder
 from ..analysis.plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_error, plot_tip_error_multiples
 from ..analysis.report_page import write_report_page
 from ..analysis.result import Result
+from ..errors import ConfigError
 from ..model.robots import DEFAULT_ROBOT, is_paper_arm
 from .configuration import ExperimentConfig, Prepared, robot_table
+from .outputs import claim_folder
 from .summaries import compare_markdown, is_paper_experiment, payload_line, summary_markdown
 
 

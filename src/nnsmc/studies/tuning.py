@@ -40,11 +40,11 @@ from .._atomic import naming, write_file
 from .._validation import integer
 from ..controllers import make_controller
 from ..errors import ConfigError
+from ..model.random_arms import HELD_OUT_SEEDS, TUNING_SEEDS
+from ..model.robot import Robot
+from ..model.robots import DEFAULT_ROBOT
 from .configuration import build_robot
 from .running import write_json
-from ..model.robot import Robot
-from ..model.random_arms import HELD_OUT_SEEDS, TUNING_SEEDS
-from ..model.robots import DEFAULT_ROBOT
 from .sweeps.runner import summarize
 from .sweeps.spec import Run
 

@@ -10,7 +10,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-
 from matplotlib.figure import Figure
 
 from ..._atomic import write_file

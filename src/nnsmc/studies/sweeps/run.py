@@ -10,9 +10,9 @@ from typing import Any
 
 import pandas as pd
 
+from ...analysis.plotting import FigureStyle
 from ...errors import ConfigError
 from ..outputs import FolderLock
-from ...analysis.plotting import FigureStyle
 from .executors import DaskCluster, LocalPool
 from .report import log_axes, write_report
 from .runner import run_one
