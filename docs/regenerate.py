@@ -203,13 +203,12 @@ def paper_cell_differences(printed: str, controller: str, row: tuple, summary: d
     if summary["diverged"] or printed.count(" / ") != expected.count(" / "):
         return [] if printed == expected else [f"the table says {printed!r}, the run {expected!r}"]
     measured, *reported = printed.split(" / ", 1)
-    fresh, *paper = expected.split(" / ", 1)
-    parts, values = measured.split(", "), fresh.split(", ")
+    paper = expected.split(" / ", 1)[1:]
+    parts = measured.split(", ")
     value = row[1](summary)
-    raw = value if isinstance(value, (list, tuple)) else [value]
+    values = value if isinstance(value, (list, tuple)) else [value]
     if reported != paper or len(parts) != len(values) or any(
-            (p == "never") != (v is None) or (v is not None and (p == "never" or not agrees(p, v)))
-            for p, v in zip(parts, raw)):
+            (p == "never") != (v is None) or (v is not None and not agrees(p, v)) for p, v in zip(parts, values)):
         return [f"the table says {printed!r}, the run {expected!r}"]
     return []
 
