@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import nnsmc
 from nnsmc.cli import main
 from nnsmc.studies.configuration import ExperimentConfig
 
@@ -151,8 +152,6 @@ def test_the_first_quick_start_command_needs_no_optional_extra(tmp_path):
 
 
 def test_the_elbow_inertia_ratios_results_quotes_are_those_of_the_payloads_paper_runs():
-    import nnsmc
-
     text = " ".join((ROOT / "docs" / "RESULTS.md").read_text().split())
     for name in ("direct-drive", "puma560"):
         robot = nnsmc.builtin_robot(name)
@@ -163,8 +162,6 @@ def test_the_elbow_inertia_ratios_results_quotes_are_those_of_the_payloads_paper
 
 
 def test_every_paper_si_run_diverges_when_results_says_it_does():
-    import nnsmc
-
     text = " ".join((ROOT / "docs" / "RESULTS.md").read_text().split())
     for name in ("direct-drive", "puma560"):
         robot = nnsmc.builtin_robot(name)
