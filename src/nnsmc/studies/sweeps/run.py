@@ -58,19 +58,16 @@ def validate(sweep: Sweep, runs: list[Run], *, max_runs: int | None = None, yes:
 
 def run_sweep(sweep: Sweep, out: Path, executor, *, title: str = "sweep", progress: Progress | None = None,
               max_runs: int | None = None, yes: bool = False, validated: bool = False,
-              style: FigureStyle = FigureStyle(), starting: Callable[[str], None] | None = None) -> SweepOutcome:
+              style: FigureStyle = FigureStyle()) -> SweepOutcome:
     """Run the sweep into `out` (validated first unless the caller already did: `validated`); figures
-    in `style`. starting(the executor's description) is told once the output folder is taken (locked,
-    not another plan's), before the first run."""
+    in `style`."""
     if not validated:
         check_size(sweep, max_runs=max_runs, yes=yes)
     runs = sweep.runs()
     if not validated:
         validate(sweep, runs, max_runs=max_runs, yes=yes)
     with FolderLock(out):
-        store = SweepStore(out, sweep)     # a folder of another plan is refused before `starting` is told
-        if starting is not None:
-            starting(executor.description)
+        store = SweepStore(out, sweep)
         earlier = {row["run"]: row for row in store.rows()}      # the last record of a run wins
         todo = [run for run in runs if run.index not in earlier]
         failed = sum(1 for row in earlier.values() if row.get("error"))
@@ -107,7 +104,8 @@ def sweep(spec: Sweep | dict[str, Any] | str | Path, client: Any = None, *, out:
     sweep file, or a sweep file's path; on the caller's Dask `client` (a distributed.Client, left open,
     or a scheduler's address) when given, else on a local pool of `workers` processes. Writes into `out`
     (default results/sweep-PLANHASH; rerunning into it completes the sweep), the report under `title`,
-    and returns the outcome, its table included; `starting` as run_sweep's."""
+    and returns the outcome, its table included. starting(the executor's description) is told once
+    the output folder is taken (locked, not another plan's), before the first run."""
     if isinstance(spec, (str, Path)):
         spec = Sweep.from_toml(Path(spec))
     elif isinstance(spec, dict):
@@ -118,7 +116,10 @@ def sweep(spec: Sweep | dict[str, Any] | str | Path, client: Any = None, *, out:
     validate(spec, runs, max_runs=max_runs, yes=yes)
     executor = DaskCluster(client) if client is not None else LocalPool(workers)
     try:
-        return run_sweep(spec, out, executor, title=title, progress=progress, validated=True, style=style,
-                         starting=starting)
+        with FolderLock(out):
+            SweepStore(out, spec)      # a folder of another plan is refused before `starting` is told
+            if starting is not None:
+                starting(executor.description)
+            return run_sweep(spec, out, executor, title=title, progress=progress, validated=True, style=style)
     finally:
         executor.close()
