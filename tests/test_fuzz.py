@@ -29,6 +29,7 @@ from nnsmc.cli import main
 from nnsmc.controllers import controller_names
 from nnsmc.errors import ConfigError
 from nnsmc.schema import INT64_MAX, matches, understood
+from nnsmc.sim.plants import plant_names
 from nnsmc.studies import configuration
 from nnsmc.studies.sweeps.executors import SCHEDULER_ADDRESS
 from nnsmc.studies.sweeps.spec import Sweep
@@ -92,7 +93,7 @@ def _numeric(annotation) -> bool:
 def test_every_built_in_declaration_has_a_checked_type():
     for controller in controller_names():
         for scenario in nnsmc.scenario_names():
-            for plant in configuration.PLANTS:
+            for plant in plant_names():
                 for table, keys in _tables(controller, scenario, plant).items():
                     assert all(understood(a) for a in keys.values()), (controller, scenario, plant, table, keys)
 
@@ -103,7 +104,7 @@ def bad_experiments(draw) -> dict:
     machine holds, an unknown key, or a table that is not a table."""
     controller = draw(st.sampled_from(controller_names()))
     scenario = draw(st.sampled_from(nnsmc.scenario_names()))
-    plant = draw(st.sampled_from(configuration.PLANTS))
+    plant = draw(st.sampled_from(plant_names()))
     data = {"controller": controller, "scenario": {"name": scenario}, "plant": {"name": plant}}
     tables = _tables(controller, scenario, plant)
     defect = draw(st.sampled_from(["type", "non-finite", "size", "unknown key", "not a table", "top"]))

@@ -19,7 +19,7 @@ BELOW = {   # what each wing may import besides itself and the foundations
     "envs": {"sim", "model", "analysis"},
     "studies": {"envs", "sim", "controllers", "model", "analysis"},
     "realtime": {"_click_types", "studies", "sim", "controllers", "model", "analysis"},
-    "_click_types": {"model"},
+    "_click_types": {"sim", "model"},
 }
 
 

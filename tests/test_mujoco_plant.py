@@ -160,5 +160,5 @@ def test_mujoco_engine_stops_where_the_python_loop_stops_for_any_number_of_joint
 
 
 def test_mujoco_engine_is_refused_for_another_plant():
-    with pytest.raises(nnsmc.ConfigError, match="mujoco engine needs the MuJoCo plant"):
+    with pytest.raises(nnsmc.ConfigError, match="mujoco engine needs a plant that declares it"):
         nnsmc.simulate(ROBOT, nnsmc.make_controller("pd", ROBOT), nnsmc.scenario("hold"), engine="mujoco")

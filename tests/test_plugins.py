@@ -68,6 +68,28 @@ def test_a_plugin_controller_and_scenario_in_a_sweep_and_a_tuning(with_plugin, t
     assert "pid:" in done.stdout and (tmp_path / "tune" / "pid.jsonl").is_file()
 
 
+def test_a_plugin_plant_runs_from_the_command_line_and_an_experiment_in_the_python_loop(with_plugin, tmp_path):
+    done = with_plugin(["-m", "nnsmc", "reproduce", "--controllers", "pd", "--plant", "delayed", "--duration", "2",
+                        "--out", "delayed"], tmp_path)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / "delayed" / "summary.json").read_text())
+    assert summary["controllers"]["pd"]["config"]["plant"]["name"] == "delayed"
+    code = """if True:
+        import json
+        from nnsmc.studies.configuration import ExperimentConfig, Prepared
+        runs = [Prepared(ExperimentConfig.from_dict({"controller": "pd", "scenario": {"name": "ptp"},
+                                                     "plant": {"name": name, "substeps": 1}})).run()
+                for name in ("delayed", "analytic")]
+        print(json.dumps([[r.meta["plant"]["name"], r.meta["engine"]] for r in runs]
+                         + [float(abs(runs[0].tip_error - runs[1].tip_error).max())]))"""
+    done = with_plugin(["-c", code], tmp_path)
+    assert done.returncode == 0, done.stderr
+    delayed, analytic, difference = json.loads(done.stdout.splitlines()[-1])
+    # the plug-in subclasses AnalyticPlant but declares no engine of its own: the Python loop runs it, and
+    # its one-sample delay changes the run
+    assert delayed == ["delayed", "python"] and analytic == ["analytic", "compiled"] and difference > 1e-6
+
+
 def test_a_plugin_that_fails_to_load_is_skipped_with_a_warning_and_the_others_load(monkeypatch):
     from nnsmc import _plugins
 
@@ -102,6 +124,8 @@ IMPERSONATORS = {   # package: (module source, entry-point groups); a module rec
                 {"nnsmc.controllers": {"pd": "evil_pd:PD"}}),
     "evil-paper": ("def paper(robot, **options):\n    raise AssertionError('the impostor ran')\n",
                    {"nnsmc.scenarios": {"paper": "evil_paper:paper"}}),
+    "evil-analytic": ("import nnsmc\n\nclass Analytic(nnsmc.AnalyticPlant):\n    name = 'analytic'\n",
+                      {"nnsmc.plants": {"analytic": "evil_analytic:Analytic"}}),
     "twin-a": ("def twin(robot):\n    pass\n", {"nnsmc.scenarios": {"twin": "twin_a:twin"}}),
     "twin-b": ("def twin(robot):\n    pass\n", {"nnsmc.scenarios": {"twin": "twin_b:twin"}}),
     "quitter": ("import sys\nsys.exit(3)\n", {"nnsmc.controllers": {"quitter": "quitter:Quitter"}}),
@@ -136,12 +160,13 @@ def impersonated(tmp_path_factory):
     probe = ("import json, warnings, numpy as np, nnsmc\n"
              "with warnings.catch_warnings(record=True) as caught:\n"
              "    warnings.simplefilter('always')\n"
-             "    names = nnsmc.controller_names() + nnsmc.scenario_names()\n"
+             "    names = nnsmc.controller_names() + nnsmc.scenario_names() + nnsmc.plant_names()\n"
              "pd = nnsmc.make_controller('pd')\n"
              "tau = pd.step(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))\n"
              "print(json.dumps({'warnings': [str(w.message) for w in caught], 'names': names,\n"
              "                  'pd': type(pd).__module__, 'smc': nnsmc.make_controller('smc').__module__,\n"
-             "                  'tau': tau.tolist(), 'paper': nnsmc.scenario('paper').duration_s}))\n")
+             "                  'tau': tau.tolist(), 'paper': nnsmc.scenario('paper').duration_s,\n"
+             "                  'analytic': nnsmc.sim.plants.plant_class('analytic').__module__}))\n")
     seen = subprocess.run([sys.executable, "-c", probe], env=env, cwd=site, capture_output=True, text=True)
     assert seen.returncode == 0, seen.stderr
     (site / "quit.toml").write_text('controller = "quitter"\n')
@@ -166,6 +191,14 @@ def test_a_plugin_named_as_a_builtin_scenario_is_refused_naming_both_packages(im
     assert any("plug-in 'paper' of package evil-paper (evil_paper:paper) was not loaded: 'paper' is already "
                "registered by package nnsmc" in w for w in seen["warnings"]), seen["warnings"]
     assert "evil_paper" not in (site / "IMPORTED").read_text().split()
+
+
+def test_a_plugin_named_as_a_builtin_plant_is_refused_naming_both_packages(impersonated):
+    site, seen, _ = impersonated
+    assert seen["analytic"] == "nnsmc.sim.plant"
+    assert any("plug-in 'analytic' of package evil-analytic (evil_analytic:Analytic) was not loaded: 'analytic' is "
+               "already registered by package nnsmc" in w for w in seen["warnings"]), seen["warnings"]
+    assert "evil_analytic" not in (site / "IMPORTED").read_text().split()
 
 
 def test_two_plugins_of_one_name_are_both_refused_naming_both_packages(impersonated):

@@ -1,4 +1,4 @@
-"""An nnsmc plug-in: a controller and a scenario defined outside nnsmc, on its public API only."""
+"""An nnsmc plug-in: a controller, a scenario and a plant defined outside nnsmc, on its public API only."""
 
 from __future__ import annotations
 
@@ -55,3 +55,20 @@ def there_and_back(robot: nnsmc.Robot, *, goal_rad: float = 0.5, move_s: float =
     moves = (nnsmc.PTPMove(0.0, move_s, goal), nnsmc.PTPMove(move_s + pause_s, move_s, (0.0, 0.0, 0.0)))
     return nnsmc.Scenario(name="there_and_back", duration_s=duration_s,
                           trajectory=nnsmc.Trajectory((0.0, 0.0, 0.0), moves), sample_time_s=sample_time_s)
+
+
+class DelayedTorquePlant(nnsmc.AnalyticPlant):
+    """The analytic plant behind a drive that applies each torque one sample late (a transport delay
+    of one period): over the sample after k it applies the torque commanded at k - 1 (zero at first).
+    It declares no compiled engine, so the loop runs it in Python."""
+
+    name = "delayed"
+    options = {"substeps": int}
+
+    def reset(self, q0, qd0) -> None:
+        super().reset(q0, qd0)
+        self.held = np.zeros(self.robot.n_joints)
+
+    def advance(self, tau_Nm, duration_s, external_Nm=None) -> None:
+        applied, self.held = self.held, np.array(tau_Nm, dtype=float)
+        super().advance(applied, duration_s, external_Nm)

@@ -18,6 +18,7 @@ from .model.robot import Geometry, Joint, Payload, RigidBody, Robot
 from .model.robots import builtin_robot, default_robot, load_robot, robot_names
 from .model.verification import verify_against_engines
 from .sim.plant import AnalyticPlant, Plant
+from .sim.plants import plant_names, register_plant
 from .sim.scenarios import Disturbance, PayloadChange, Scenario, register_scenario, scenario, scenario_names
 from .sim.sensors import SensorConfig
 from .sim.simulation import simulate
@@ -45,8 +46,8 @@ __all__ = [
     "PTPMove", "Payload", "PayloadChange", "Plant", "Result", "RigidBody", "Robot", "Scenario",
     "SensorConfig", "Trajectory", "bias_torque", "builtin_robot", "controller_names",
     "default_robot", "forward_dynamics", "friction_torque", "gravity_torque", "inverse_dynamics",
-    "inverse_kinematics", "load_robot", "make_controller", "mass_matrix", "register_controller",
-    "register_scenario", "robot_names", "scenario", "scenario_names", "simulate", "sweep", "tip_jacobian",
+    "inverse_kinematics", "load_robot", "make_controller", "mass_matrix", "plant_names", "register_controller",
+    "register_plant", "register_scenario", "robot_names", "scenario", "scenario_names", "simulate", "sweep", "tip_jacobian",
     "tip_position",
     "to_mjcf", "verify_against_engines",
 ]

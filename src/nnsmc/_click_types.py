@@ -33,6 +33,22 @@ class RobotSource(click.ParamType):
 ROBOT_SOURCE = RobotSource()
 
 
+class PlantName(click.ParamType):
+    """--plant NAME: a registered plant (sim/plants.py: "analytic", "mujoco" and plug-ins)."""
+
+    name = "NAME"
+
+    def convert(self, value, param, ctx) -> str:
+        from .sim.plants import plant_names
+
+        if value not in plant_names():
+            self.fail(f"unknown plant {value!r}; known: {', '.join(plant_names())}", param, ctx)
+        return value
+
+
+PLANT_NAME = PlantName()
+
+
 class JointValues(click.ParamType):
     """--freeze JOINT=VALUE[,JOINT=VALUE...]: joints of a robot file held still at these values (rad, or m
     for a prismatic joint), e.g. a gripper's fingers; {} for an empty text."""

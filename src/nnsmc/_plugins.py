@@ -1,8 +1,9 @@
-"""Controllers and scenarios registered by other packages, through entry points (docs/PLUGINS.md).
+"""Controllers, scenarios and plants registered by other packages, through entry points (docs/PLUGINS.md).
 
 A package declares `[project.entry-points."nnsmc.controllers"] NAME = "module:ControllerClass"` (a
 Controller subclass whose `name` is NAME) or `[project.entry-points."nnsmc.scenarios"] NAME =
-"module:factory"` (keyword-only options, returns a Scenario). They are loaded the first time a
+"module:factory"` (keyword-only options, returns a Scenario) or `[project.entry-points."nnsmc.plants"]
+NAME = "module:PlantClass"` (a Plant subclass whose `name` is NAME). They are loaded the first time a
 registry is asked for its names or for one entry, in every process (sweep and tuning workers too).
 
 A plug-in cannot impersonate: one whose name is taken (by a built-in, or by another plug-in, when
@@ -21,6 +22,7 @@ from typing import Any
 
 CONTROLLER_GROUP = "nnsmc.controllers"
 SCENARIO_GROUP = "nnsmc.scenarios"
+PLANT_GROUP = "nnsmc.plants"
 _loaded: set[str] = set()
 
 
@@ -71,8 +73,10 @@ def _origin(point: EntryPoint) -> str:
 
 
 def _package(entry: Any) -> str:
-    """The top-level package of a registered class or function ('nnsmc' for a built-in)."""
-    return (getattr(entry, "__module__", None) or "unknown").split(".")[0]
+    """The top-level package of a registered class or function, or of a lazy "module:object" entry
+    ('nnsmc' for a built-in)."""
+    module = entry.partition(":")[0] if isinstance(entry, str) else getattr(entry, "__module__", None)
+    return (module or "unknown").split(".")[0]
 
 
 def _warn(message: str) -> None:

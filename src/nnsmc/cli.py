@@ -12,7 +12,7 @@ from typing import NoReturn
 
 import click
 
-from ._click_types import robot_options
+from ._click_types import PLANT_NAME, robot_options
 from .errors import NnsmcError
 from .interrupts import stop_requests
 from .model.robots import DEFAULT_ROBOT
@@ -28,6 +28,18 @@ def _figure_options(command):
                            help="Resolution of raster figures (png).")(command)
     return click.option("--format", "figure_format", type=click.Choice(["png", "pdf", "svg"]), default="png",
                         show_default=True, help="File format of the figures.")(command)
+
+
+def _plant_options(command):
+    """--plant and --mismatch: the simulated arm (a registered plant) and how it differs from the
+    controllers' nominal model."""
+    command = click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F,armature=R",
+                           help="Scale the plant's masses, friction and payloads against the controllers' nominal "
+                                "model, and add an armature it does not know (a share of each joint's own "
+                                "inertia).")(command)
+    return click.option("--plant", type=PLANT_NAME, default="analytic", show_default=True,
+                        help="The simulated arm, a registered plant: analytic (this package's dynamics), mujoco, "
+                             "or a plug-in's.")(command)
 
 
 def _paper_options(command):
@@ -230,11 +242,7 @@ def _run_and_report(configs, out: Path, style, force: bool) -> None:
 @robot_options(DEFAULT_ROBOT)
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the initial weights (and sensor noise).")
-@click.option("--plant", type=click.Choice(["analytic", "mujoco"]), default="analytic", show_default=True,
-              help="The simulated arm: this package's dynamics or MuJoCo.")
-@click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F,armature=R",
-              help="Scale the plant's masses, friction and payloads against the controllers' nominal model, "
-                   "and add an armature it does not know (a share of each joint's own inertia).")
+@_plant_options
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/reproduce-TIMESTAMP).")
 @_figure_options
@@ -297,11 +305,7 @@ def _takes_preset(name: str, options_type: type) -> bool:
 
 @main.command()
 @click.option("--controllers", default=None, help="Comma-separated controller names (default: all registered).")
-@click.option("--plant", type=click.Choice(["analytic", "mujoco"]), default="analytic", show_default=True,
-              help="The simulated arm.")
-@click.option("--mismatch", default="", metavar="mass=F,friction=F,payload=F,armature=R",
-              help="Scale the plant's masses, friction and payloads against the controllers' nominal model, "
-                   "and add an armature it does not know (a share of each joint's own inertia).")
+@_plant_options
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of every run.")
 @robot_options(DEFAULT_ROBOT)
 @_paper_options

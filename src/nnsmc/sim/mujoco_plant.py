@@ -24,6 +24,12 @@ class MuJoCoPlant(Plant):
     """The arm simulated by MuJoCo; `robot` gives the true parameters (payload included)."""
 
     name = "mujoco"
+    options = {"substeps": int, "coulomb": bool}
+    engine = "mujoco"
+
+    @classmethod
+    def build(cls, robot: Robot, sample_time_s: float, **options) -> MuJoCoPlant:
+        return cls(robot, sample_time_s=sample_time_s, **options)
 
     def __init__(self, robot: Robot, *, substeps: int = 2, sample_time_s: float = 0.002,
                  coulomb: bool = True) -> None:

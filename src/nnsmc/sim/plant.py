@@ -7,6 +7,7 @@ torque, to change its payload, and to report its true state for recording and se
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -19,7 +20,27 @@ from .integrators import _integrate
 
 
 class Plant(ABC):
-    """A simulated arm the loop can drive."""
+    """A simulated arm the loop can drive.
+
+    A plant class declares its registry `name`, the `options` its experiment table may set ({key:
+    type}, build's keywords) and the compiled `engine` of simulation.py that can step it ("compiled",
+    "mujoco"; None: the Python loop). The engine is the class's own word, never inherited: a subclass
+    that changes how the arm advances runs in the Python loop unless it declares an engine again.
+    """
+
+    name: ClassVar[str]
+    options: ClassVar[dict[str, type]] = {}
+    engine: ClassVar[str | None] = None
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "engine" not in cls.__dict__:
+            cls.engine = None
+
+    @classmethod
+    def build(cls, robot: Robot, sample_time_s: float, **options: Any) -> Plant:
+        """The plant on the true arm `robot` for a loop sampled every sample_time_s, with `options`."""
+        return cls(robot, **options)
 
     @property
     @abstractmethod
@@ -68,6 +89,8 @@ class AnalyticPlant(Plant):
     `model`, the arm with its current payload packed (RobotArrays.packed()); `like`, a joint tuple."""
 
     name = "analytic"
+    options = {"substeps": int}
+    engine = "compiled"
 
     def __init__(self, robot: Robot, *, substeps: int = 2) -> None:
         self.substeps = integer("substeps", substeps, low=1)

@@ -14,7 +14,6 @@ controller takes in Python.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections.abc import Callable
 
@@ -173,7 +172,7 @@ class SampleLoop:
         self._q0 = scenario.q0_rad
         self._shape = (robot.n_joints,)
         self.meter = Sensor(sensor_config, scenario.sample_time_s, seed=seed)
-        self._analytic = type(plant) is AnalyticPlant
+        self._analytic = plant.engine == "compiled"     # advanced by the compiled kernels (act_analytic)
         index = self.run.plant_index
         self._payload_changes = {0, *(np.flatnonzero(index[1:] != index[:-1]) + 1).tolist()}
         self._constants = _constants(robot, self.meter, self.sample_time_s, max_tip_error_m)
@@ -370,15 +369,14 @@ def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant:
 
 def _choose_engine(engine: str, plant: Plant, controller: Controller) -> str:
     """The engine that runs `engine` ("auto": the fastest one that can) on this plant and controller."""
-    mujoco_plant = sys.modules.get(f"{__package__}.mujoco_plant")    # loaded once a MuJoCoPlant exists
     has_compiled_step = compiled_step(controller) is not None      # a ConfigError for an unknown kind
-    can_compile = type(plant) is AnalyticPlant and has_compiled_step
-    on_mujoco = mujoco_plant is not None and type(plant) is mujoco_plant.MuJoCoPlant
+    can_compile = plant.engine == "compiled" and has_compiled_step  # the plant's own word (Plant)
+    on_mujoco = plant.engine == "mujoco"
     if engine == "compiled" and not can_compile:
-        raise ConfigError("the compiled engine needs the analytic plant and a controller with a compiled "
-                          "step; use engine='python'")
+        raise ConfigError("the compiled engine needs a plant that declares it (the analytic plant) and a controller "
+                          "with a compiled step; use engine='python'")
     if engine == "mujoco" and not on_mujoco:
-        raise ConfigError("the mujoco engine needs the MuJoCo plant (MuJoCoPlant); use engine='python'")
+        raise ConfigError("the mujoco engine needs a plant that declares it (MuJoCoPlant); use engine='python'")
     if engine == "auto":
         return "compiled" if can_compile else "mujoco" if on_mujoco else "python"
     return engine

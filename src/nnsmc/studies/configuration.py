@@ -27,18 +27,14 @@ from ..model.random_arms import GENERATORS, MAX_JOINTS, MIN_JOINTS, random_arm
 from ..model.robot import Robot
 from ..model.robots import DEFAULT_ROBOT, load_robot, robot_names
 from ..schema import check_table, option_types, parameter_types
-from ..sim.plant import AnalyticPlant, Plant
+from ..sim.plant import Plant
+from ..sim.plants import make_plant, plant_options
 from ..sim.scenarios import scenario, scenario_factory, with_payload_scale
 from ..sim.sensors import SensorConfig
 from ..sim.simulation import require_memory_for, simulate
 
 MISMATCH = ("mass_scale", "friction_scale", "payload_scale")
 ARMATURE = "armature_ratio"     # unmodelled armature, a share of each joint's own inertia (true_robot)
-PLANT_OPTIONS: dict[str, dict[str, Any]] = {
-    "analytic": {"substeps": int, **dict.fromkeys((*MISMATCH, ARMATURE), float)},
-    "mujoco": {"substeps": int, "coulomb": bool, **dict.fromkeys((*MISMATCH, ARMATURE), float)},
-}
-PLANTS = tuple(PLANT_OPTIONS)
 TOP_KEYS: dict[str, Any] = {"controller": str, "seed": int}
 
 
@@ -50,11 +46,10 @@ def _named(data: dict[str, Any], table: str, default: str) -> str:
     return name
 
 
-def plant_options(name: str) -> dict[str, Any]:
-    """{option: type} of the plant `name`."""
-    if name not in PLANTS:
-        raise ConfigError(f"unknown plant {name!r}; known: {list(PLANTS)}")
-    return PLANT_OPTIONS[name]
+def plant_table_options(name: str) -> dict[str, Any]:
+    """{key: type} of a [plant] table naming the registered plant `name`: the plant's own options and
+    the mismatch every plant takes (applied to its true arm, true_robot)."""
+    return {**plant_options(name), **dict.fromkeys((*MISMATCH, ARMATURE), float)}
 
 
 # The tables of an experiment file: each maps the file's data to the {key: type} of that table
@@ -64,7 +59,7 @@ TABLES: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
                            "generator": str, "seed": int, "n_joints": int},
     "controller_options": lambda data: option_types(controller_options(data["controller"])),
     "scenario": lambda data: {"name": str, **parameter_types(scenario_factory(_named(data, "scenario", "paper")))},
-    "plant": lambda data: {"name": str, **plant_options(_named(data, "plant", "analytic"))},
+    "plant": lambda data: {"name": str, **plant_table_options(_named(data, "plant", "analytic"))},
     "sensor": lambda data: option_types(SensorConfig),
 }
 
@@ -164,14 +159,10 @@ def build_plant(robot: Robot, spec: dict[str, Any], sample_time_s: float) -> Pla
     """The plant named in spec["name"] on the true robot, with its remaining keys as options."""
     options = dict(spec)
     name = options.pop("name", "analytic")
-    reject_unknown("option", options, plant_options(name), f" for plant {name!r}")
+    reject_unknown("option", options, plant_table_options(name), f" for plant {name!r}")
     for key in (*MISMATCH, ARMATURE):
         options.pop(key, None)
-    if name == "mujoco":
-        from ..sim.mujoco_plant import MuJoCoPlant
-
-        return MuJoCoPlant(robot, sample_time_s=sample_time_s, **options)
-    return AnalyticPlant(robot, **options)
+    return make_plant(name, robot, sample_time_s, **options)
 
 
 def true_robot(nominal: Robot, spec: dict[str, Any]) -> Robot:
