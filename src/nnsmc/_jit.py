@@ -45,8 +45,9 @@ inline_kernel = numba.njit(cache=True, fastmath=False, nogil=True, inline="alway
 def entry(dispatcher, *args):
     """The machine code of the kernel `dispatcher` for the types of `args` (from the cache, or compiled
     now), to call once a sample from Python without Numba's dispatch, which types every argument on
-    every call (about 0.3 us an argument on this project's machine). It converts nothing and checks no
-    dtype or layout: its caller passes arguments of exactly these types, or they are misread."""
+    every call (what that costs: benchmarks/HISTORY.md, "The kernels' machine code called directly").
+    It converts nothing and checks no dtype or layout: its caller passes arguments of exactly these
+    types, or they are misread."""
     return dispatcher.compile(tuple(dispatcher.typeof_pyval(a) for a in args))
 
 
