@@ -68,6 +68,7 @@ def test_frozen_fingers_and_a_tip_give_the_three_joint_arm(gripper_arm):
     assert sum(b.mass_kg for b in arm.links) == pytest.approx(sum(b.mass_kg for b in plain.links) + 0.1)
 
 
+@pytest.mark.slow
 def test_reproduce_runs_the_frozen_gripper_arm_short(gripper_arm, tmp_path):
     out = tmp_path / "o"
     result = CliRunner().invoke(main, [*COMMANDS["reproduce"], "--robot", str(gripper_arm), "--tip", "tool",

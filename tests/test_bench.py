@@ -3,7 +3,11 @@ measured by the benchmark, not by tests)."""
 
 from __future__ import annotations
 
+import pytest
+
 from nnsmc.studies.bench import format_report, run_benchmarks, stages
+
+pytestmark = pytest.mark.slow  # the benchmark command, timed runs
 
 
 def test_bench_reports_step_times_and_real_time_factor():

@@ -18,6 +18,8 @@ from nnsmc.model.dynamics import kinetic_energy, potential_energy
 from nnsmc.model.robots import random_chain
 from nnsmc.sim.integrators import _integrate_held
 
+pytestmark = pytest.mark.slow  # generated chains against MuJoCo and Pinocchio
+
 RTOL = 1e-9
 JOINT_COUNTS = (1, 2, 4, 7)
 

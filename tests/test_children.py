@@ -19,7 +19,8 @@ from nnsmc.analysis.plotting import FigureQueue
 from nnsmc.interrupts import stop_requests
 from nnsmc.studies.outputs import FolderLock
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+pytestmark = [pytest.mark.slow,  # commands killed mid-run, their children watched
+              pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")]
 
 RUN = """
 controller = "pd"

@@ -11,6 +11,8 @@ from click.testing import CliRunner
 import nnsmc
 from nnsmc.cli import main
 
+pytestmark = pytest.mark.slow  # every controller on two scenarios, figures
+
 
 def test_circle_reference_is_a_smooth_circle_at_the_tip():
     scen = nnsmc.scenario("circle", radius_m=0.08, laps=1.0, duration_s=4.0)

@@ -10,6 +10,8 @@ import pytest
 import nnsmc
 from nnsmc.sampling import DEFAULT_SAMPLE_TIME_S
 
+pytestmark = pytest.mark.slow  # every controller through every engine
+
 NAMES = nnsmc.controller_names()
 NN_CONTROLLERS = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 # (controller, path): "step" everywhere, and the NumPy reference of the neural-network law

@@ -16,6 +16,8 @@ from nnsmc.controllers import gain_rule
 from nnsmc.controllers.pd import TUNED_3
 from nnsmc.model.robots import random_chain
 
+pytestmark = pytest.mark.slow  # every controller on arms of 1 to 7 joints, compiled loops for each
+
 ROBOTS = {2: planar_arm(), 7: seven_joint_chain()}
 LOOP_ROBOTS = {1: random_chain(1), **ROBOTS, 4: random_chain(4)}   # the joint counts of test_chains.py too
 BUILT_IN = ("pd", "cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc", "ctc", "smc", "adaptive")

@@ -40,6 +40,7 @@ def test_readme_example_is_the_shipped_example_and_is_valid():
     assert config.controller == "cnnsmc"
 
 
+@pytest.mark.slow
 def test_readme_sweep_example_is_the_shipped_smoke_sweep_and_every_shipped_sweep_is_valid():
     from nnsmc.studies.sweeps.spec import Sweep
 
@@ -136,6 +137,7 @@ def test_the_simulation_doc_names_every_registered_scenario():
     assert all(f"| `{n}` |" in text for n in scenario_names())
 
 
+@pytest.mark.slow
 def test_the_first_quick_start_command_needs_no_optional_extra(tmp_path):
     """`pip install -e .` then `nnsmc reproduce`: nothing that only an extra installs is imported."""
     import subprocess

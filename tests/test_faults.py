@@ -22,6 +22,8 @@ from click.testing import CliRunner
 
 from nnsmc.cli import main
 
+pytestmark = pytest.mark.slow  # killed and interrupted sweeps rerun
+
 RUNS = 16
 SWEEP = f"""
 [base]

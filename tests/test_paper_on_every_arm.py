@@ -15,6 +15,8 @@ from _helpers import EVERY_ARM_CONTROLLERS, EVERY_ARM_FILES, every_arm
 
 import nnsmc
 
+pytestmark = pytest.mark.slow  # the paper's scenario with every controller on every arm
+
 _SCRIPT = Path(__file__).resolve().parents[1] / "docs" / "regenerate.py"
 _spec = importlib.util.spec_from_file_location("regenerate", _SCRIPT)
 regenerate = importlib.util.module_from_spec(_spec)

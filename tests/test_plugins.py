@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # installs a package, runs commands in fresh processes
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "nnsmc-plugin-example"
 
 

@@ -13,6 +13,8 @@ from nnsmc.model.random_arms import HELD_OUT_SEEDS, MAX_JOINTS, MIN_JOINTS, TUNI
 from nnsmc.studies.configuration import ExperimentConfig, Prepared
 from nnsmc.studies.sweeps.spec import Sweep, experiment_for
 
+pytestmark = pytest.mark.slow  # hundreds of generated arms
+
 ARMS = [(seed, MIN_JOINTS + seed % (MAX_JOINTS - MIN_JOINTS + 1)) for seed in range(300)]
 
 

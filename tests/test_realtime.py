@@ -33,6 +33,8 @@ from nnsmc.realtime.shm import ShmLink
 from nnsmc.realtime.timing import PeriodLog
 from nnsmc.realtime.udp import UdpLink, parse_address
 
+pytestmark = pytest.mark.slow  # controller processes at the plant's clock
+
 # 250 Hz with the torque due at 90 % of the 4 ms period: room for a machine that is busy with other work
 HOLD = {"scenario": "hold", "duration_s": 0.5, "rate_hz": 250.0, "deadline_fraction": 0.9, "realtime": False}
 

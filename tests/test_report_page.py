@@ -16,6 +16,8 @@ from nnsmc.studies.configuration import ExperimentConfig
 from nnsmc.studies.running import run_comparison, run_experiments
 from nnsmc.studies.sweeps.report import write_report
 
+pytestmark = pytest.mark.slow  # whole runs rendered in headless Chromium
+
 CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync", "--window-size=1280,1600")
 

@@ -21,6 +21,8 @@ from nnsmc.studies.sweeps.run import run_sweep
 from nnsmc.studies.sweeps.runner import run_one
 from nnsmc.studies.sweeps.spec import Sweep
 
+pytestmark = pytest.mark.slow  # sweeps on worker pools and Dask clusters
+
 SMOKE = Path(__file__).resolve().parent.parent / "examples" / "sweep-smoke.toml"
 SHORT = {"controller": "dnnsmc", "scenario": {"name": "ptp", "duration_s": 1.6, "payload_time_s": 1.2}}
 
