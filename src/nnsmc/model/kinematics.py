@@ -88,7 +88,25 @@ def _tip_jacobian(a: RobotArrays, q) -> np.ndarray:
 
 
 def tip_position(robot: Robot, q: object) -> np.ndarray:
-    """Tip position (3,) in metres in the base frame at joint values q (n,)."""
+    """Tip position in the base frame: the forward kinematics of the tip point.
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm.
+    q : array_like, shape (n,)
+        Joint values, rad (m for a prismatic joint).
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        The tip's position in the base frame, m.
+
+    Raises
+    ------
+    ConfigError
+        If q is not n finite numbers.
+    """
     return tip_position_kernel(robot.arrays, state_vector("q", q, robot.n_joints))
 
 
@@ -98,7 +116,25 @@ def tip_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
 
 
 def tip_jacobian(robot: Robot, q: object) -> np.ndarray:
-    """Tip Jacobian (3, n), m/rad, in the base frame: tip velocity = J(q) @ qd."""
+    """Tip Jacobian J(q) in the base frame: tip velocity = J(q) @ qd.
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm.
+    q : array_like, shape (n,)
+        Joint values, rad (m for a prismatic joint).
+
+    Returns
+    -------
+    ndarray, shape (3, n)
+        J(q), m/rad (a prismatic joint's column dimensionless, m/m).
+
+    Raises
+    ------
+    ConfigError
+        If q is not n finite numbers.
+    """
     return _tip_jacobian(robot.arrays, state_vector("q", q, robot.n_joints))
 
 
@@ -109,13 +145,34 @@ IK_LIMIT_MARGIN = 0.02      # numerical solutions keep this fraction of each joi
 
 
 def inverse_kinematics(robot: Robot, p: object, *, q_start: object = None) -> np.ndarray:
-    """Joint values (n,) that put the tip at p (3,) m, base frame; ConfigError if p is out of reach.
+    """Joint values that put the tip at a point of the base frame.
 
-    A PUMA-like arm (robot.geometry) has a closed form (puma_inverse_kinematics). Any other arm is
-    solved numerically by damped least squares, dq = J^T (J J^T + lambda^2 E)^-1 (p - tip(q)) with
-    lambda = IK_DAMPING_M, each step kept inside the position limits less IK_LIMIT_MARGIN of each
-    joint's range (a reference on a limit would stop the run), from q_start (default: the middle of
-    the limits), to IK_TOLERANCE_M: of a redundant arm's solutions, one near q_start.
+    A PUMA-like arm (robot.geometry) has a closed form (puma_inverse_kinematics: the arm reaching
+    forward, elbow up). Any other arm, or any arm given q_start, is solved numerically by damped least
+    squares, dq = J^T (J J^T + lambda^2 E)^-1 (p - tip(q)) with lambda = IK_DAMPING_M, each step kept
+    inside the position limits less IK_LIMIT_MARGIN of each joint's range (a reference on a limit
+    would stop the run), to IK_TOLERANCE_M: of a redundant arm's solutions, one near q_start.
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm.
+    p : array_like, shape (3,)
+        The tip's target position in the base frame, m.
+    q_start : array_like, shape (n,), optional
+        Joint values the numerical solution starts from, rad (m for a prismatic joint); default the
+        middle of the position limits (and the closed form where the arm has one).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Joint values, rad (m for a prismatic joint), inside the position limits.
+
+    Raises
+    ------
+    ConfigError
+        If p is out of reach (within the joint limits), or p or q_start is not finite numbers of the
+        right length.
     """
     p = vector("p", p, 3)
     if robot.geometry is not None and q_start is None:

@@ -1,0 +1,98 @@
+"""The public API's docstrings follow one convention, NumPy's (numpydoc), and docs/API.md is their
+rendering by docs/api.py: every name of `nnsmc.__all__` has a docstring documenting each of its
+parameters (a class: its constructor's) with a description, and what it returns."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+from numpydoc.validate import validate
+
+import nnsmc
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# The numpydoc codes that fail a public docstring: no docstring, a parameter not documented, an
+# unknown parameter documented, a parameter without description, no Returns section (a function that
+# returns), a return without description.
+CODES = ("GL08", "PR01", "PR02", "PR07", "RT01", "RT03")
+# Defined in sim/scenarios.py and sim/simulation.py, which another branch is splitting: the lead writes
+# their docstrings after that merge, then empties this set. docs/API.md renders them as they are.
+PENDING = {"Scenario", "Disturbance", "PayloadChange", "scenario", "scenario_names", "register_scenario", "simulate"}
+# Not converted yet: this branch converts the docstrings wing by wing and empties this set in its last commit.
+UNCONVERTED = {"AnalyticPlant", "ConfigError", "Controller", "Geometry", "Joint", "MuJoCoPlant", "NnsmcError",
+               "PTPMove", "Payload", "Plant", "Result", "RigidBody", "Robot", "SensorConfig", "Trajectory",
+               "builtin_robot", "controller_names", "default_robot", "load_robot", "make_controller", "plant_names",
+               "register_controller", "register_plant", "robot_names", "sweep", "to_mjcf", "verify_against_engines"}
+
+
+def _api_script():
+    spec = importlib.util.spec_from_file_location("api_page", ROOT / "docs" / "api.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def problems(name: str) -> list[str]:
+    """The failing numpydoc findings of nnsmc.NAME, each as 'CODE message'."""
+    return [f"{code} {message}" for code, message in validate(f"nnsmc.{name}")["errors"] if code in CODES]
+
+
+@pytest.mark.parametrize("name", sorted(set(nnsmc.__all__) - PENDING - UNCONVERTED))
+def test_every_public_name_has_a_complete_numpy_docstring(name):
+    found = problems(name)
+    assert not found, f"nnsmc.{name}: " + "; ".join(found)
+
+
+def test_pending_names_are_public_names():
+    assert PENDING <= set(nnsmc.__all__)
+
+
+MASS_MATRIX = nnsmc.mass_matrix.__doc__
+
+
+@pytest.mark.parametrize("code, mutate", [
+    ("GL08", lambda doc: None),
+    ("PR01", lambda doc: doc.replace("q : array_like", "q_unused : array_like")),
+    ("PR02", lambda doc: doc.replace("    Returns\n", "    extra : float\n        Not a parameter.\n\n    Returns\n")),
+    ("PR07", lambda doc: doc.replace("Joint values, rad (m for a prismatic joint).", "")),
+    ("RT01", lambda doc: doc.split("    Returns\n")[0]),
+    ("RT03", lambda doc: doc.split("    Returns\n")[0] + "    Returns\n    -------\n    ndarray\n"),
+])
+def test_a_mutated_docstring_fails_the_check(code, mutate, monkeypatch):
+    """The check can fail: each mutant of mass_matrix's docstring is caught by its code."""
+    assert not problems("mass_matrix")
+    mutant = mutate(MASS_MATRIX)
+    assert mutant != MASS_MATRIX
+    monkeypatch.setattr(nnsmc.mass_matrix, "__doc__", mutant)
+    assert any(p.startswith(code) for p in problems("mass_matrix")), problems("mass_matrix")
+
+
+def test_the_api_page_is_the_rendering_of_the_docstrings():
+    page = (ROOT / "docs" / "API.md").read_text()
+    assert page == _api_script().render(), "docs/API.md is stale: run `python docs/api.py`"
+
+
+def test_the_api_page_has_every_public_name_once():
+    page = (ROOT / "docs" / "API.md").read_text()
+    for name in nnsmc.__all__:
+        assert page.count(f"### `nnsmc.{name}`") == 1, name
+
+
+def test_the_api_page_check_fails_on_a_stale_page(tmp_path, monkeypatch):
+    api = _api_script()
+    monkeypatch.setattr(api, "API_MD", tmp_path / "API.md")
+    assert api.main(["--check"]) == 1           # no page
+    api.main([])
+    assert api.main(["--check"]) == 0
+    (tmp_path / "API.md").write_text((tmp_path / "API.md").read_text().replace("N m", "Nm", 1))
+    assert api.main(["--check"]) == 1
+
+
+def test_a_public_name_left_out_of_the_page_groups_is_an_error(monkeypatch):
+    api = _api_script()
+    monkeypatch.setattr(api, "GROUPS", api.GROUPS[:-1])
+    with pytest.raises(ValueError, match="ConfigError"):
+        api.render()
