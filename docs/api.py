@@ -97,9 +97,8 @@ def _entries(title: str, entries) -> list[str]:
         return []
     out = [f"**{title}**", ""]
     for entry in entries:
-        head = f"`{entry.name}`" if entry.name else ""
         kind = f"*{entry.type}*" if entry.type else ""
-        label = " : ".join(part for part in (head, kind) if part)
+        label = f"`{entry.name}` ({kind})" if entry.name and kind else f"`{entry.name}`" if entry.name else kind
         out.append(f"- {label}: {_text(entry.desc)}" if entry.desc else f"- {label}")
     return out + [""]
 

@@ -5,6 +5,7 @@ parameters (a class: its constructor's) with a description, and what it returns.
 from __future__ import annotations
 
 import importlib.util
+import inspect
 from pathlib import Path
 
 import pytest
@@ -22,10 +23,10 @@ CODES = ("GL08", "PR01", "PR02", "PR07", "RT01", "RT03")
 # their docstrings after that merge, then empties this set. docs/API.md renders them as they are.
 PENDING = {"Scenario", "Disturbance", "PayloadChange", "scenario", "scenario_names", "register_scenario", "simulate"}
 # Not converted yet: this branch converts the docstrings wing by wing and empties this set in its last commit.
-UNCONVERTED = {"AnalyticPlant", "ConfigError", "Controller", "Geometry", "Joint", "MuJoCoPlant", "NnsmcError",
-               "PTPMove", "Payload", "Plant", "Result", "RigidBody", "Robot", "SensorConfig", "Trajectory",
-               "builtin_robot", "controller_names", "default_robot", "load_robot", "make_controller", "plant_names",
-               "register_controller", "register_plant", "robot_names", "sweep", "to_mjcf", "verify_against_engines"}
+UNCONVERTED = {"AnalyticPlant", "ConfigError", "Controller", "MuJoCoPlant", "NnsmcError",
+               "PTPMove", "Plant", "Result", "SensorConfig", "Trajectory",
+               "controller_names", "make_controller", "plant_names",
+               "register_controller", "register_plant", "sweep"}
 
 
 def _api_script():
@@ -68,6 +69,13 @@ def test_a_mutated_docstring_fails_the_check(code, mutate, monkeypatch):
     assert mutant != MASS_MATRIX
     monkeypatch.setattr(nnsmc.mass_matrix, "__doc__", mutant)
     assert any(p.startswith(code) for p in problems("mass_matrix")), problems("mass_matrix")
+
+
+def test_a_class_constructor_parameter_left_out_fails_the_check(monkeypatch):
+    doc = inspect.getdoc(nnsmc.Payload)
+    assert not problems("Payload") and "mass_kg : " in doc
+    monkeypatch.setattr(nnsmc.Payload, "__doc__", doc.replace("mass_kg : ", "mass : "))
+    assert any(p.startswith("PR01") and "mass_kg" in p for p in problems("Payload"))
 
 
 def test_the_api_page_is_the_rendering_of_the_docstrings():

@@ -33,7 +33,28 @@ def _quat(rotation: np.ndarray) -> str:
 
 def to_mjcf(robot: Robot, *, timestep_s: float = 0.0005, include_damping: bool = True,
             include_frictionloss: bool = True) -> str:
-    """MJCF XML text of `robot`, including its current payload as the body named "payload"."""
+    """MJCF XML text of a robot, including its current payload as the body named "payload".
+
+    Each link a body with its joint (hinge or slide, with its armature) and inertial, a site "tip" at
+    the tip point, one motor per joint with the torque limits as its control range, and gravity
+    along -z; MuJoCo's RK4 integrator.
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm.
+    timestep_s : float, default 0.0005
+        The model's integration time step, s.
+    include_damping : bool, default True
+        Write each joint's viscous_Nms as its damping (else 0).
+    include_frictionloss : bool, default True
+        Write each joint's coulomb_Nm as its frictionloss (else 0).
+
+    Returns
+    -------
+    str
+        The MJCF document.
+    """
     names = robot.joint_names
     payload = robot.payload
     p_inertia = np.array(payload.inertia_kgm2)

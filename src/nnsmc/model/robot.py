@@ -47,8 +47,20 @@ def inertia_tensor(name: str, values: object) -> np.ndarray:
 class RigidBody:
     """Inertial properties of one link, in that link's frame.
 
-    mass_kg > 0; com_m (3,) the centre of mass; inertia_kgm2 = (ixx, iyy, izz, ixy, ixz, iyz) about
-    the centre of mass, positive definite and satisfying the triangle inequality.
+    Parameters
+    ----------
+    mass_kg : float
+        The link's mass, kg, > 0.
+    com_m : array_like, shape (3,)
+        The centre of mass in the link's frame, m.
+    inertia_kgm2 : array_like, shape (6,)
+        (ixx, iyy, izz, ixy, ixz, iyz) about the centre of mass, axes of the link's frame, kg m^2:
+        positive definite and satisfying the triangle inequality of principal moments.
+
+    Raises
+    ------
+    ConfigError
+        If a value is not finite, mass_kg is not positive, or the inertia is not a physical rigid body's.
     """
 
     mass_kg: float
@@ -71,8 +83,21 @@ class RigidBody:
 
 @dataclass(frozen=True)
 class Payload:
-    """A load held at the tip: mass_kg >= 0, optional inertia about its own centre (at the tip),
-    axes of the last link's frame, (ixx, iyy, izz, ixy, ixz, iyz) in kg m^2."""
+    """A load held at the tip, its centre of mass at the tip point; merged into the last link.
+
+    Parameters
+    ----------
+    mass_kg : float, default 0.0
+        The load's mass, kg, >= 0.
+    inertia_kgm2 : array_like, shape (6,), default zeros
+        (ixx, iyy, izz, ixy, ixz, iyz) about its own centre (the tip), axes of the last link's frame,
+        kg m^2: positive semi-definite, and zero when mass_kg is 0.
+
+    Raises
+    ------
+    ConfigError
+        If mass_kg is negative or not finite, or the inertia is not physical or belongs to no mass.
+    """
 
     mass_kg: float = 0.0
     inertia_kgm2: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -91,12 +116,41 @@ class Payload:
 class Joint:
     """One joint: its motor and friction, its limits, and where it sits in the chain.
 
-    Friction torque, Eq. (1) term F: viscous_Nms * qd + coulomb_Nm * tanh(qd / coulomb_smoothing_rad_s).
-    rotor_inertia_kgm2 is an armature term on the joint's own acceleration (a geared motor's
-    reflected rotor; zero for a direct drive whose rotor is part of the link). For a prismatic joint
-    read m for rad, N for N m and kg for kg m^2. origin_m (3,) and rotation (9 values, row-major 3x3,
-    a proper rotation) place the link frame in the parent's at q = 0; axis (3,) is a unit vector in
-    the link frame.
+    Friction torque, Eq. (1) term F: viscous_Nms * qd + coulomb_Nm * tanh(qd / coulomb_smoothing_rad_s)
+    (the smoothing velocity is the Robot's). For a prismatic joint read m for rad, N for N m and kg
+    for kg m^2.
+
+    Parameters
+    ----------
+    rotor_inertia_kgm2 : float
+        Armature on the joint's own acceleration, kg m^2, >= 0: a geared motor's reflected rotor;
+        zero for a direct drive whose rotor is part of the link.
+    viscous_Nms : float
+        Viscous friction coefficient, N m s/rad, >= 0.
+    coulomb_Nm : float
+        Coulomb friction torque, N m, >= 0.
+    torque_limit_Nm : float
+        The motor's torque limit (either sign), N m, > 0.
+    speed_limit_rad_s : float
+        The joint's speed limit, rad/s, > 0.
+    position_limits_rad : array_like, shape (2,)
+        (low, high) position limits, rad, low < high.
+    origin_m : array_like, shape (3,), default (0, 0, 0)
+        The link frame's origin in the parent's frame at q = 0, m.
+    axis : array_like, shape (3,), default (0, 0, 1)
+        The joint's axis, a unit vector in the link frame.
+    rotation : array_like, shape (9,) or (3, 3), default the identity
+        The link frame's orientation in the parent's at q = 0, row-major, a proper rotation.
+    kind : {"revolute", "prismatic"}, default "revolute"
+        Whether the joint turns the link about `axis` or slides it along `axis`.
+    name : str, default ""
+        The joint's name ("" reads as `joint<i>`, Robot.joint_names).
+
+    Raises
+    ------
+    ConfigError
+        If a value is out of its range or not finite, the axis not a unit vector, the rotation not a
+        proper rotation, or the kind unknown.
     """
 
     rotor_inertia_kgm2: float
@@ -147,14 +201,26 @@ class Joint:
 
 @dataclass(frozen=True)
 class Geometry:
-    """PUMA-like link geometry in metres (the names follow the Puma560 DH parameters), for the
-    3-joint arms of robots.py, which it places (puma_like) and gives a closed-form inverse kinematics.
+    """PUMA-like link geometry (the names follow the Puma560 DH parameters), for the 3-joint arms of
+    robots.py, which it places (puma_like) and gives a closed-form inverse kinematics.
 
-    shoulder_height_m: shoulder axis above the base origin (on the waist axis);
-    upper_arm_m (a2): shoulder to elbow along the upper arm;
-    shoulder_offset_m (d3): lateral (y) offset of the elbow from the shoulder;
-    forearm_m (d4): elbow to tip along the forearm;
-    forearm_offset_m (a3): tip offset perpendicular to the forearm, in the arm's plane.
+    Parameters
+    ----------
+    shoulder_height_m : float, default 0.6604
+        The shoulder axis above the base origin (on the waist axis), m.
+    upper_arm_m : float, default 0.4318
+        a2: shoulder to elbow along the upper arm, m, > 0.
+    shoulder_offset_m : float, default 0.15005
+        d3: lateral (y) offset of the elbow from the shoulder, m.
+    forearm_m : float, default 0.4318
+        d4: elbow to tip along the forearm, m, > 0.
+    forearm_offset_m : float, default 0.0203
+        a3: tip offset perpendicular to the forearm, in the arm's plane, m.
+
+    Raises
+    ------
+    ConfigError
+        If a length is not finite, or upper_arm_m or forearm_m is not positive.
     """
 
     shoulder_height_m: float = 0.6604
@@ -226,10 +292,38 @@ def unpacked(flat) -> RobotArrays:
 
 @dataclass(frozen=True)
 class Robot:
-    """The whole arm: n links and n joints, the tip point (in link n's frame), the current tip
-    payload and gravity. `geometry` (PUMA-like arms only) gives a closed-form inverse kinematics;
-    `name` and `source` (a file's SHA-256 for a loaded arm) say which arm this is; `rated_payload_kg`
-    is the payload its maker rates it for, where one is declared (it caps the scenarios' sized payloads)."""
+    """The whole arm: n links and n joints, the tip point, the current tip payload and gravity.
+
+    Parameters
+    ----------
+    links : sequence of RigidBody
+        One body per joint, link i moved by joint i (1 to MAX_JOINTS = 12 of them).
+    joints : sequence of Joint
+        The joints from the base outwards, as many as links.
+    tip_m : array_like, shape (3,)
+        The tip point in link n's frame, m.
+    payload : Payload, default Payload()
+        The load held at the tip now (with_payload gives the arm with another).
+    gravity_m_s2 : float, default 9.81
+        Gravity's magnitude, m/s^2, >= 0, along -z of the base frame.
+    coulomb_smoothing_rad_s : float, default 0.02
+        The velocity of the Coulomb friction's tanh smoothing (Joint), rad/s, > 0.
+    geometry : Geometry or None, default None
+        PUMA-like arms only (3 joints): gives a closed-form inverse kinematics.
+    name : str, default "custom"
+        Which arm this is (a built-in name, or a loaded file's stem).
+    source : str, default ""
+        A loaded arm's file SHA-256; "" for an arm built in code.
+    rated_payload_kg : float or None, default None
+        The payload its maker rates it for, kg, > 0, where one is declared (it caps the scenarios'
+        sized payloads).
+
+    Raises
+    ------
+    ConfigError
+        If the joints or links are not 1 to 12 Joint and RigidBody values of equal number, a value
+        is out of its range, or geometry is given for an arm that is not 3-joint.
+    """
 
     links: tuple[RigidBody, ...]
     joints: tuple[Joint, ...]
@@ -278,6 +372,7 @@ class Robot:
 
     @property
     def n_joints(self) -> int:
+        """The number of joints n."""
         return len(self.joints)
 
     @property

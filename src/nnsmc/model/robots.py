@@ -214,29 +214,78 @@ def is_paper_arm(robot: Robot) -> bool:
 
 
 def robot_names() -> list[str]:
-    """The names of the built-in arms, the default first."""
+    """The names of the built-in arms, the default first.
+
+    Returns
+    -------
+    list of str
+        The names builtin_robot and load_robot take, "direct-drive" (the default) first.
+    """
     return list(_BUILTIN)
 
 
 def builtin_robot(name: str) -> Robot:
-    """The built-in arm `name` (robot_names())."""
+    """The built-in arm of a name.
+
+    Parameters
+    ----------
+    name : str
+        One of robot_names().
+
+    Returns
+    -------
+    Robot
+        The arm, without payload (docs/ROBOT.md gives its numbers' sources).
+
+    Raises
+    ------
+    ConfigError
+        If name is not a built-in arm's.
+    """
     if name not in _BUILTIN:
         raise ConfigError(f"unknown robot {name!r}; known: {robot_names()}")
     return _BUILTIN[name]()
 
 
 def default_robot() -> Robot:
-    """The documented default arm (docs/ROBOT.md): the direct-drive arm."""
+    """The documented default arm (docs/ROBOT.md): the direct-drive arm of the paper's experiment.
+
+    Returns
+    -------
+    Robot
+        builtin_robot("direct-drive").
+    """
     return builtin_robot(DEFAULT_ROBOT)
 
 
 def load_robot(source: str | os.PathLike, *, tip: str | None = None, freeze: Mapping[str, float] | None = None,
                check: bool = True) -> Robot:
-    """The Robot of a built-in name (robot_names()) or of an MJCF (.xml) or URDF (.urdf) file
-    (loading.load_file, which documents tip and freeze; a built-in arm ignores them).
+    """The Robot of a built-in name or of an MJCF (.xml) or URDF (.urdf) file (loading.load_file).
 
-    check: verify_against_engines (verification.py) on a file's robot before returning it (raises
-    ConfigError on a disagreement).
+    Parameters
+    ----------
+    source : str or os.PathLike
+        A built-in arm's name (robot_names()) or the path of an MJCF (.xml) or URDF (.urdf) file.
+    tip : str, optional
+        A file's body, site or URDF link (also one behind a fixed joint) on the last link whose origin
+        is the tip; default the site "tip", else the origin of the last body of the last link.
+        Ignored for a built-in arm.
+    freeze : mapping of str to float, optional
+        {joint name: value, rad (m for a prismatic joint)} of a file's joints held still (a gripper's
+        fingers); their bodies join the parent link. Ignored for a built-in arm.
+    check : bool, default True
+        Run verify_against_engines on a file's robot before returning it.
+
+    Returns
+    -------
+    Robot
+        The arm; a file's is named after the file's stem, its source the file's SHA-256.
+
+    Raises
+    ------
+    ConfigError
+        If an argument has the wrong type, source is neither a built-in name nor an existing MJCF or
+        URDF file, the file cannot be read as an arm, or (check) the engines disagree with it.
     """
     typed("source", source, (str, os.PathLike), "a built-in arm's name or a path to an MJCF or URDF file")
     freeze = str_mapping("freeze", freeze)

@@ -85,15 +85,39 @@ def _pinocchio_engine(path: Path, robot: Robot, freeze: Mapping[str, float],
 
 def verify_against_engines(robot: Robot, path: str | Path, *, freeze: Mapping[str, float] | None = None,
                            n_states: int = CHECK_STATES, seed: int = 0, rtol: float = CHECK_RTOL) -> dict[str, float]:
-    """Compare robot's M(q), bias h + g and gravity torque with MuJoCo's (mj_fullM, qfrc_bias) and
-    Pinocchio's (crba, rnea, computeGeneralizedGravity), both built from the file, at n_states seeded
-    random states inside the joint limits (|qd| up to the speed limits; frozen joints at `freeze`).
+    """Compare a robot's M(q), bias h + g and gravity torque with MuJoCo's and Pinocchio's.
 
-    A row i fails when |ours_i - theirs_i| > rtol |theirs| + CHECK_ATOL (norms over the whole
-    quantity): ConfigError naming the quantity, the joint, the engine and the state. An engine that
-    refuses the file is a ConfigError naming it; Pinocchio is skipped, with an NnsmcWarning giving
-    the reason, where its model lacks one of the robot's joints. Returns the largest
-    relative difference by "engine quantity" (e.g. "Pinocchio M(q)").
+    MuJoCo's (mj_fullM, qfrc_bias) and Pinocchio's (crba, rnea, computeGeneralizedGravity), both built
+    from the file, at n_states seeded random states inside the joint limits (|qd| up to the speed
+    limits; frozen joints at `freeze`). A row i fails when |ours_i - theirs_i| > rtol |theirs| +
+    CHECK_ATOL (norms over the whole quantity). Pinocchio is skipped, with an NnsmcWarning giving the
+    reason, where its model lacks one of the robot's joints.
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm loaded from the file.
+    path : str or Path
+        The MJCF (.xml) or URDF (.urdf) file it was loaded from.
+    freeze : mapping of str to float, optional
+        {joint name: value, rad (m for a prismatic joint)} of the joints held still when it was loaded.
+    n_states : int, default CHECK_STATES (4)
+        How many random states each engine is compared at.
+    seed : int, default 0
+        Seed of the random states.
+    rtol : float, default CHECK_RTOL (1e-8)
+        Relative tolerance, to the norm of the quantity compared.
+
+    Returns
+    -------
+    dict of str to float
+        The largest relative difference by "engine quantity" (e.g. "Pinocchio M(q)").
+
+    Raises
+    ------
+    ConfigError
+        Naming the quantity, the joint, the engine and the state, where a row fails; naming the
+        engine, where one refuses the file.
     """
     path = _source_path(path)
     model = compile_file(path)
