@@ -9,7 +9,7 @@ import inspect
 from pathlib import Path
 
 import pytest
-from numpydoc.validate import validate
+from numpydoc.validate import Validator, get_doc_object, validate
 
 import nnsmc
 
@@ -23,10 +23,10 @@ CODES = ("GL08", "PR01", "PR02", "PR07", "RT01", "RT03")
 # their docstrings after that merge, then empties this set. docs/API.md renders them as they are.
 PENDING = {"Scenario", "Disturbance", "PayloadChange", "scenario", "scenario_names", "register_scenario", "simulate"}
 # Not converted yet: this branch converts the docstrings wing by wing and empties this set in its last commit.
-UNCONVERTED = {"AnalyticPlant", "ConfigError", "Controller", "MuJoCoPlant", "NnsmcError",
+UNCONVERTED = {"AnalyticPlant", "ConfigError", "MuJoCoPlant", "NnsmcError",
                "PTPMove", "Plant", "Result", "SensorConfig", "Trajectory",
-               "controller_names", "make_controller", "plant_names",
-               "register_controller", "register_plant", "sweep"}
+               "plant_names",
+               "register_plant", "sweep"}
 
 
 def _api_script():
@@ -36,9 +36,28 @@ def _api_script():
     return module
 
 
+class FunctionValidator(Validator):
+    """numpydoc's Validator, but a module-level function's first parameter named cls (the registry
+    decorators' register_controller(cls), register_plant(cls)) is a parameter to document: numpydoc
+    drops a first `self` or `cls` as if every function were a method."""
+
+    def __init__(self, obj_name: str) -> None:
+        super().__init__(get_doc_object(Validator._load_obj(obj_name)))
+
+    @property
+    def signature_parameters(self):
+        params = super().signature_parameters
+        if inspect.isfunction(self.obj) and "." not in self.obj.__qualname__:
+            first = next(iter(inspect.signature(self.obj).parameters), None)
+            if first in ("self", "cls"):
+                return (first, *params)
+        return params
+
+
 def problems(name: str) -> list[str]:
     """The failing numpydoc findings of nnsmc.NAME, each as 'CODE message'."""
-    return [f"{code} {message}" for code, message in validate(f"nnsmc.{name}")["errors"] if code in CODES]
+    found = validate(f"nnsmc.{name}", validator_cls=FunctionValidator)["errors"]
+    return [f"{code} {message}" for code, message in found if code in CODES]
 
 
 @pytest.mark.parametrize("name", sorted(set(nnsmc.__all__) - PENDING - UNCONVERTED))
@@ -76,6 +95,13 @@ def test_a_class_constructor_parameter_left_out_fails_the_check(monkeypatch):
     assert not problems("Payload") and "mass_kg : " in doc
     monkeypatch.setattr(nnsmc.Payload, "__doc__", doc.replace("mass_kg : ", "mass : "))
     assert any(p.startswith("PR01") and "mass_kg" in p for p in problems("Payload"))
+
+
+def test_a_decorators_undocumented_cls_fails_the_check(monkeypatch):
+    doc = inspect.getdoc(nnsmc.register_controller)
+    assert not problems("register_controller") and "cls : type" in doc
+    monkeypatch.setattr(nnsmc.register_controller, "__doc__", doc.replace("cls : type", "klass : type"))
+    assert any(p.startswith("PR01") and "cls" in p for p in problems("register_controller"))
 
 
 def test_the_api_page_is_the_rendering_of_the_docstrings():

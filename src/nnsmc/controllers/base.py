@@ -40,8 +40,29 @@ _empty = np.empty       # read once a step from module globals, not through nump
 
 
 class Controller(ABC):
-    """Base class: subclasses declare `name`, an `Options` frozen dataclass, `_reset` and `_step`;
-    a learned controller also `_state_arrays`, `learned` and `state_options`."""
+    """Base class of the controllers: subclasses declare `name`, an `Options` frozen dataclass,
+    `_reset` and `_step`; a learned controller also `_state_arrays`, `learned` and `state_options`.
+
+    Built by make_controller rather than directly; step is called once a sample (the module's text
+    gives the contract).
+
+    Parameters
+    ----------
+    robot : Robot
+        The nominal model the law is built on (never the plant's).
+    options : Options
+        An instance of the subclass's Options dataclass; values left unset are filled for the robot
+        (resolve).
+    seed : int, default 0
+        Seed of the initial weights, >= 0.
+    sample_time_s : float, default DEFAULT_SAMPLE_TIME_S (0.002)
+        The control period, s, > 0.
+
+    Raises
+    ------
+    ConfigError
+        If seed is not an integer >= 0, sample_time_s is not positive, or an option is invalid.
+    """
 
     name: ClassVar[str]
     Options: ClassVar[type]
@@ -269,7 +290,19 @@ _REGISTRY: dict[str, type[Controller]] = {}
 
 
 def register_controller(cls: type[Controller]) -> type[Controller]:
-    """Class decorator: make `cls` available to make_controller under cls.name."""
+    """Class decorator: make a controller class available to make_controller under its name.
+
+    Parameters
+    ----------
+    cls : type
+        A Controller subclass; its `name` attribute is the name it is registered under (an earlier
+        class of that name is replaced).
+
+    Returns
+    -------
+    type
+        `cls` itself, registered.
+    """
     _REGISTRY[cls.name] = cls
     return cls
 
@@ -288,6 +321,14 @@ def _load_plugins() -> None:
 
 
 def controller_names() -> list[str]:
+    """The names of the registered controllers, plug-ins (the nnsmc.controllers entry points) included.
+
+    Returns
+    -------
+    list of str
+        The names make_controller takes, in registration order ("pd" first, then the paper's four,
+        the other baselines, the plug-ins).
+    """
     _load_plugins()
     return list(_REGISTRY)
 
@@ -317,7 +358,33 @@ def build_options(options_type: type, given: dict[str, Any], *, what: str) -> An
 
 def make_controller(name: str, robot: Robot | None = None, seed: int = 0, *,
                     sample_time_s: float = DEFAULT_SAMPLE_TIME_S, **options: Any) -> Controller:
-    """Build the registered controller `name` on the nominal model `robot` (default_robot())."""
+    """Build a registered controller on a nominal model.
+
+    Parameters
+    ----------
+    name : str
+        A registered controller's name (controller_names()).
+    robot : Robot, optional
+        The nominal model the law is built on (never the plant's); default default_robot().
+    seed : int, default 0
+        Seed of the initial weights (the learned controllers), >= 0.
+    sample_time_s : float, default DEFAULT_SAMPLE_TIME_S (0.002)
+        The control period, s, > 0.
+    **options
+        Fields of the controller's Options dataclass (docs/CONTROLLERS.md gives each controller's
+        gains and their units); gains not given come from its preset or the default-gain rule.
+
+    Returns
+    -------
+    Controller
+        The controller, in its initial state.
+
+    Raises
+    ------
+    ConfigError
+        If the name is not registered, an option is unknown or invalid, robot is not a Robot, or the
+        controller would need more memory than is available.
+    """
     cls = controller_class(name)
     opts = build_options(cls.Options, options, what=f"controller {name!r}")
     robot = default_robot() if robot is None else typed("robot", robot, Robot, "an nnsmc.Robot")

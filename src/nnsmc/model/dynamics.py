@@ -271,7 +271,7 @@ def mass_matrix(robot: Robot, q: object) -> np.ndarray:
     Returns
     -------
     ndarray, shape (n, n)
-        M(q), kg m^2 (kg for a prismatic joint's entries), symmetric positive definite.
+        M(q), kg m^2 (kg m or kg in a prismatic joint's row and column), symmetric positive definite.
 
     Raises
     ------
