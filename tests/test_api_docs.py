@@ -23,10 +23,7 @@ CODES = ("GL08", "PR01", "PR02", "PR07", "RT01", "RT03")
 # their docstrings after that merge, then empties this set. docs/API.md renders them as they are.
 PENDING = {"Scenario", "Disturbance", "PayloadChange", "scenario", "scenario_names", "register_scenario", "simulate"}
 # Not converted yet: this branch converts the docstrings wing by wing and empties this set in its last commit.
-UNCONVERTED = {"AnalyticPlant", "ConfigError", "MuJoCoPlant", "NnsmcError",
-               "PTPMove", "Plant", "Result", "SensorConfig", "Trajectory",
-               "plant_names",
-               "register_plant", "sweep"}
+UNCONVERTED = {"ConfigError", "NnsmcError", "Result", "sweep"}
 
 
 def _api_script():

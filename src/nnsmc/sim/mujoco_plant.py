@@ -21,7 +21,25 @@ from .plant import Plant
 
 
 class MuJoCoPlant(Plant):
-    """The arm simulated by MuJoCo; `robot` gives the true parameters (payload included)."""
+    """The arm simulated by MuJoCo, from the robot's to_mjcf() (docs/MUJOCO.md).
+
+    Parameters
+    ----------
+    robot : Robot
+        The true arm, its payload included.
+    substeps : int, default 2
+        MuJoCo RK4 steps per control sample, >= 1.
+    sample_time_s : float, default 0.002
+        The loop's sample time, s: MuJoCo's time step is sample_time_s / substeps, and advance takes
+        whole multiples of it.
+    coulomb : bool, default True
+        Model the Coulomb friction as MuJoCo's frictionloss (False: viscous friction alone).
+
+    Raises
+    ------
+    ConfigError
+        If substeps is not an integer >= 1, coulomb is not a bool, or MuJoCo cannot compile the model.
+    """
 
     name = "mujoco"
     options = {"substeps": int, "coulomb": bool}

@@ -83,10 +83,23 @@ def advance_state(model, x, like, tau, external, duration: float, substeps: int)
 
 
 class AnalyticPlant(Plant):
-    """The arm of model/robot.py / model/dynamics.py, integrated with `substeps` RK4 steps per advance.
+    """The arm of model/robot.py / model/dynamics.py (Eq. (1)), integrated by RK4.
 
     For the kernels that advance it in place (advance_state): `x`, the true state (q, qd) (2 n,);
-    `model`, the arm with its current payload packed (RobotArrays.packed()); `like`, a joint tuple."""
+    `model`, the arm with its current payload packed (RobotArrays.packed()); `like`, a joint tuple.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true arm, its payload included (the plant's parameters, not the controller's model).
+    substeps : int, default 2
+        RK4 steps per advance (per control sample in the loop), >= 1.
+
+    Raises
+    ------
+    ConfigError
+        If substeps is not an integer >= 1.
+    """
 
     name = "analytic"
     options = {"substeps": int}

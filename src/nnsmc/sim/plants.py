@@ -31,7 +31,24 @@ def _checked(name: str, cls: Any) -> type[Plant]:
 
 
 def register_plant(cls: type[Plant]) -> type[Plant]:
-    """Register a Plant subclass under its `name` in this process (usable as a class decorator)."""
+    """Register a Plant subclass under its `name` in this process (usable as a class decorator).
+
+    Parameters
+    ----------
+    cls : type
+        A Plant subclass; its `name` attribute is the name it is registered under (an earlier plant of
+        that name is replaced).
+
+    Returns
+    -------
+    type
+        `cls` itself, registered.
+
+    Raises
+    ------
+    ConfigError
+        If cls is not a Plant subclass or has no name.
+    """
     _REGISTRY[_checked(getattr(cls, "name", ""), cls).name] = cls
     return cls
 
@@ -41,6 +58,14 @@ def _load_plugins() -> None:
 
 
 def plant_names() -> list[str]:
+    """The names of the registered plants, plug-ins (the nnsmc.plants entry points) included.
+
+    Returns
+    -------
+    list of str
+        The names `--plant` and an experiment's [plant] name take: "analytic", "mujoco", then those
+        registered and the plug-ins.
+    """
     _load_plugins()
     return list(_REGISTRY)
 

@@ -21,9 +21,25 @@ SENSOR_MODES = ("encoder", "ideal")
 
 @dataclass(frozen=True)
 class SensorConfig:
-    """mode "encoder" (default) or "ideal"; counts_per_rev: encoder resolution; noise_counts: standard
-    deviation of Gaussian noise added before quantization, in counts; velocity_cutoff_hz: low-pass
-    cutoff of the velocity estimator (None: raw backward difference)."""
+    """What the controller sees: encoder angles and the velocity estimated from them.
+
+    Parameters
+    ----------
+    mode : {"encoder", "ideal"}, default "encoder"
+        "encoder": quantized (and optionally noisy) angles and a filtered difference of them;
+        "ideal": the true state passed through, for debugging only.
+    counts_per_rev : float, default 655360.0
+        Encoder resolution, counts per revolution (2 pi rad), > 0.
+    noise_counts : float, default 0.0
+        Standard deviation of the Gaussian noise added before quantization, counts, >= 0.
+    velocity_cutoff_hz : float or None, default 200.0
+        Low-pass cutoff of the velocity estimator, Hz, > 0 (None: raw backward difference).
+
+    Raises
+    ------
+    ConfigError
+        If the mode is unknown or a number is out of its range.
+    """
 
     mode: str = "encoder"
     counts_per_rev: float = 655360.0

@@ -34,7 +34,22 @@ def ptp_duration(q_start: np.ndarray, q_goal: np.ndarray, speed_limits_rad_s: np
 
 @dataclass(frozen=True)
 class PTPMove:
-    """Quintic point-to-point move to `goal_rad` starting at `start_s`, lasting `duration_s`."""
+    """Quintic (minimum-jerk) point-to-point move, at rest at both ends.
+
+    Parameters
+    ----------
+    start_s : float
+        When the move starts, s, >= 0.
+    duration_s : float
+        How long it lasts, s, > 0.
+    goal_rad : array_like, shape (n,)
+        The joint values it ends at, rad (m for a prismatic joint).
+
+    Raises
+    ------
+    ConfigError
+        If a time is out of its range or goal_rad is not a non-empty list of finite numbers.
+    """
 
     start_s: float
     duration_s: float
@@ -47,12 +62,28 @@ class PTPMove:
 
     @property
     def end_s(self) -> float:
+        """When the move ends, s."""
         return self.start_s + self.duration_s
 
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Start pose `q0_rad` and moves in time order (non-overlapping); no moves is a constant hold."""
+    """Joint reference: a start pose and moves that run one after another; no moves is a constant hold.
+
+    Between and after the moves the reference holds still.
+
+    Parameters
+    ----------
+    q0_rad : array_like, shape (n,)
+        The pose at t = 0, rad (m for a prismatic joint).
+    moves : sequence of PTPMove, default ()
+        The moves in time order, not overlapping, each with n goal values.
+
+    Raises
+    ------
+    ConfigError
+        If q0_rad is not finite numbers, a move's goal has another length, or two moves overlap.
+    """
 
     q0_rad: tuple[float, ...]
     moves: tuple[PTPMove, ...] = ()
