@@ -22,8 +22,6 @@ CODES = ("GL08", "PR01", "PR02", "PR07", "RT01", "RT03")
 # Defined in sim/scenarios.py and sim/simulation.py, which another branch is splitting: the lead writes
 # their docstrings after that merge, then empties this set. docs/API.md renders them as they are.
 PENDING = {"Scenario", "Disturbance", "PayloadChange", "scenario", "scenario_names", "register_scenario", "simulate"}
-# Not converted yet: this branch converts the docstrings wing by wing and empties this set in its last commit.
-UNCONVERTED = {"ConfigError", "NnsmcError", "Result", "sweep"}
 
 
 def _api_script():
@@ -57,7 +55,7 @@ def problems(name: str) -> list[str]:
     return [f"{code} {message}" for code, message in found if code in CODES]
 
 
-@pytest.mark.parametrize("name", sorted(set(nnsmc.__all__) - PENDING - UNCONVERTED))
+@pytest.mark.parametrize("name", sorted(set(nnsmc.__all__) - PENDING))
 def test_every_public_name_has_a_complete_numpy_docstring(name):
     found = problems(name)
     assert not found, f"nnsmc.{name}: " + "; ".join(found)

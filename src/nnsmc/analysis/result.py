@@ -34,12 +34,45 @@ UNITS = {"q_ref": "rad", "qd_ref": "rad/s", "qdd_ref": "rad/s^2", "q": "rad", "q
 
 @dataclass
 class Result:
-    """Time series of a run, k = 0 .. N-1 at t[k] = k Ts.
+    """Time series of a run, k = 0 .. N-1 at t[k] = k Ts, for an arm of n joints.
 
-    t (N,) s; for an arm of n joints, q_ref, qd_ref, qdd_ref (N, n) reference; q, qd (N, n) true state;
-    q_meas, qd_meas (N, n) what the controller saw; tau_cmd (N, n) controller output and tau (N, n)
-    torque applied over [t_k, t_k+1) after clipping (without disturbance); payload_kg (N,); tip_ref,
-    tip (N, 3) desired and true tip position, m, base frame; tip_error (N,) m, Eq. (40).
+    simulate returns one, load reads one that save wrote (docs/RESULTS-FORMAT.md). For a prismatic
+    joint read m for rad and N for N m.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample times, s.
+    q_ref : ndarray, shape (N, n)
+        Reference joint values, rad.
+    qd_ref : ndarray, shape (N, n)
+        Reference joint velocities, rad/s.
+    qdd_ref : ndarray, shape (N, n)
+        Reference joint accelerations, rad/s^2.
+    q : ndarray, shape (N, n)
+        True joint values, rad.
+    qd : ndarray, shape (N, n)
+        True joint velocities, rad/s.
+    q_meas : ndarray, shape (N, n)
+        The joint values the controller saw (the sensor's), rad.
+    qd_meas : ndarray, shape (N, n)
+        The joint velocities the controller saw (estimated), rad/s.
+    tau_cmd : ndarray, shape (N, n)
+        The controller's output, N m.
+    tau : ndarray, shape (N, n)
+        The torque applied over [t_k, t_k+1) after clipping to the motor limits (without
+        disturbance), N m.
+    payload_kg : ndarray, shape (N,)
+        The payload's mass at each sample, kg.
+    tip_ref : ndarray, shape (N, 3)
+        The desired tip position, base frame, m.
+    tip : ndarray, shape (N, 3)
+        The true tip position, base frame, m.
+    tip_error : ndarray, shape (N,)
+        The tip error of Eq. (40), the distance ||tip_ref - tip||, m.
+    meta : dict, default {}
+        The run's metadata, JSON-compatible: controller, scenario, phases, plant, sensor, status,
+        sample_time_s.
     """
 
     t: np.ndarray
@@ -65,6 +98,7 @@ class Result:
 
     @property
     def sample_time_s(self) -> float:
+        """The run's sample time Ts, s (from meta)."""
         return float(self.meta["sample_time_s"])
 
     def __repr__(self) -> str:

@@ -100,12 +100,45 @@ def sweep(spec: Sweep | dict[str, Any] | str | Path, client: Any = None, *, out:
           workers: int | None = None, progress: Progress | None = None, max_runs: int | None = None,
           yes: bool = False, style: FigureStyle = FigureStyle(), title: str = "sweep",
           starting: Callable[[str], None] | None = None) -> SweepOutcome:
-    """Run a sweep from Python (`nnsmc.sweep`, and `nnsmc sweep`): `spec` a Sweep, a dict laid out as a
-    sweep file, or a sweep file's path; on the caller's Dask `client` (a distributed.Client, left open,
-    or a scheduler's address) when given, else on a local pool of `workers` processes. Writes into `out`
-    (default results/sweep-PLANHASH; rerunning into it completes the sweep), the report under `title`,
-    and returns the outcome, its table included. starting(the executor's description) is told once
-    the output folder is taken (locked, not another plan's), before the first run."""
+    """Run a sweep from Python (`nnsmc.sweep`, and `nnsmc sweep`): every run validated first, then run,
+    written row by row, tables, figures and a report (docs/SWEEPS.md).
+
+    Parameters
+    ----------
+    spec : Sweep, dict or str or Path
+        A Sweep, a dict laid out as a sweep file, or a sweep file's (TOML) path.
+    client : distributed.Client or str, optional
+        The caller's Dask client (left open) or a scheduler's address; default a local pool.
+    out : str or Path, optional
+        The output folder; default results/sweep-PLANHASH. Rerunning into it completes the sweep.
+    workers : int, optional
+        Processes of the local pool (without client), 1 to 4 per core; default one per core.
+    progress : callable, optional
+        Called with each finished run's row (a dict) as it arrives.
+    max_runs : int, optional
+        The largest plan run without `yes`; default the sweep file's max_runs.
+    yes : bool, default False
+        Run a plan larger than max_runs.
+    style : FigureStyle, default FigureStyle()
+        How the figures are written (format, dpi).
+    title : str, default "sweep"
+        The report's title.
+    starting : callable, optional
+        Told the executor's description (a str) once the output folder is taken (locked, not another
+        plan's), before the first run.
+
+    Returns
+    -------
+    SweepOutcome
+        The outcome: `table` (a pandas DataFrame, one row per run), `planned`, `ran` (by this call),
+        `failed` (rows with an error), `interrupted` (Ctrl-C), `report` (the report's path, or None).
+
+    Raises
+    ------
+    ConfigError
+        If the spec or one of its runs is invalid (the first bad run named), the plan is too large,
+        the workers out of range, or the output folder is locked or holds another plan.
+    """
     if isinstance(spec, (str, Path)):
         spec = Sweep.from_toml(Path(spec))
     elif isinstance(spec, dict):
