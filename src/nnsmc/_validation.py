@@ -6,7 +6,7 @@ import math
 import numbers
 import os
 import tomllib
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -141,6 +141,28 @@ def joint_vector(name: str, value: object) -> np.ndarray:
 def as_tuple(values: Iterable[float]) -> tuple[float, ...]:
     """Plain-float tuple for storage in frozen dataclasses."""
     return tuple(float(v) for v in values)
+
+
+def tupled(check: Callable[..., Iterable[float]]) -> Callable[..., tuple[float, ...]]:
+    """`check` (vector, joint_vector, per_joint) giving its values as a plain-float tuple (as_tuple)."""
+    def check_as_tuple(name: str, value: object, *args: Any, **limits: Any) -> tuple[float, ...]:
+        return as_tuple(check(name, value, *args, **limits))
+    return check_as_tuple
+
+
+def set_fields(obj: object, **values: Any) -> None:
+    """Set fields of the frozen dataclass `obj` to normalized values, from its __post_init__."""
+    for name, value in values.items():
+        object.__setattr__(obj, name, value)
+
+
+def checked(obj: object, name: str, check: Callable[..., Any], *args: Any, label: str | None = None,
+            **limits: Any) -> Any:
+    """Set field `name` of the frozen dataclass `obj` (from its __post_init__) to check(label, value,
+    *args, **limits), `label` (the name in the error) defaulting to the field's name; return it."""
+    value = check(name if label is None else label, getattr(obj, name), *args, **limits)
+    object.__setattr__(obj, name, value)
+    return value
 
 
 def read_toml(path: Path, kind: str) -> dict:

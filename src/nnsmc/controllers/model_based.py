@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import kernel
-from .._validation import positive_float
+from .._validation import checked, positive_float
 from ..model import vecn as vn
 from ..model.dynamics import arm_model, inverse_dynamics_kernel
 from . import gain_rule
@@ -114,7 +114,7 @@ class SMCOptions:
     phi: float = 0.2
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "phi", positive_float("phi", self.phi))
+        checked(self, "phi", positive_float)
 
 
 SMC_TUNED_3 = {"lam": (59.26463943340192, 118.52927886680384, 167.62571371173667),

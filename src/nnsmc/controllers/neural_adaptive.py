@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .._jit import kernel
-from .._validation import finite_float, integer, positive_float
+from .._validation import checked, finite_float, integer, positive_float
 from . import gain_rule
 from ._screen import finite, hold, keep
 from .base import Controller, fill_per_joint, has_presets, register_controller
@@ -149,12 +149,12 @@ class NeuralAdaptiveOptions:
     init_range: float = 0.5
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden", integer("hidden", self.hidden, low=1))
+        checked(self, "hidden", integer, low=1)
         if self.f is not None:
-            object.__setattr__(self, "f", positive_float("f", self.f))
-        object.__setattr__(self, "g", positive_float("g", self.g))
-        object.__setattr__(self, "kappa", finite_float("kappa", self.kappa, low=0.0))
-        object.__setattr__(self, "init_range", finite_float("init_range", self.init_range, low=0.0))
+            checked(self, "f", positive_float)
+        checked(self, "g", positive_float)
+        checked(self, "kappa", finite_float, low=0.0)
+        checked(self, "init_range", finite_float, low=0.0)
 
 
 ADAPTIVE_TUNED_3 = {"lam": (20.0, 20.0, 20.0), "kv": (134.43642028750978, 430.1965449200313, 95.0609044237429),

@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import kernel
-from .._validation import as_tuple, finite_float, positive_float, vector
+from .._validation import as_tuple, checked, finite_float, positive_float, set_fields, tupled, vector
 from ..errors import ConfigError
 
 GRAVITY_M_S2 = 9.81
@@ -56,12 +56,12 @@ class RigidBody:
     inertia_kgm2: tuple[float, float, float, float, float, float]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mass_kg", positive_float("mass_kg", self.mass_kg))
-        object.__setattr__(self, "com_m", as_tuple(vector("com_m", self.com_m, 3)))
+        checked(self, "mass_kg", positive_float)
+        checked(self, "com_m", tupled(vector), 3)
         inertia = inertia_tensor("inertia_kgm2", self.inertia_kgm2)
         if np.any(np.linalg.eigvalsh(inertia) <= 0):
             raise ConfigError("inertia_kgm2 of a link must be positive definite")
-        object.__setattr__(self, "inertia_kgm2", as_tuple(vector("inertia_kgm2", self.inertia_kgm2, 6)))
+        checked(self, "inertia_kgm2", tupled(vector), 6)
 
     @property
     def inertia_matrix(self) -> np.ndarray:
@@ -78,13 +78,12 @@ class Payload:
     inertia_kgm2: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mass_kg", finite_float("payload mass_kg", self.mass_kg, low=0.0))
+        checked(self, "mass_kg", finite_float, label="payload mass_kg", low=0.0)
         inertia = inertia_tensor("payload inertia_kgm2", self.inertia_kgm2)
         if self.mass_kg == 0.0 and np.any(inertia != 0.0):
             raise ConfigError("payload inertia_kgm2 must be zero when mass_kg is 0 (a massless body has "
                               "no inertia)")
-        object.__setattr__(self, "inertia_kgm2",
-                           as_tuple(vector("payload inertia_kgm2", self.inertia_kgm2, 6)))
+        checked(self, "inertia_kgm2", tupled(vector), 6, label="payload inertia_kgm2")
 
 
 @dataclass(frozen=True)
@@ -112,28 +111,25 @@ class Joint:
     name: str = ""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "rotor_inertia_kgm2",
-                           finite_float("rotor_inertia_kgm2", self.rotor_inertia_kgm2, low=0.0))
-        object.__setattr__(self, "viscous_Nms", finite_float("viscous_Nms", self.viscous_Nms, low=0.0))
-        object.__setattr__(self, "coulomb_Nm", finite_float("coulomb_Nm", self.coulomb_Nm, low=0.0))
-        object.__setattr__(self, "torque_limit_Nm", positive_float("torque_limit_Nm", self.torque_limit_Nm))
-        object.__setattr__(self, "speed_limit_rad_s",
-                           positive_float("speed_limit_rad_s", self.speed_limit_rad_s))
+        for name in ("rotor_inertia_kgm2", "viscous_Nms", "coulomb_Nm"):
+            checked(self, name, finite_float, low=0.0)
+        for name in ("torque_limit_Nm", "speed_limit_rad_s"):
+            checked(self, name, positive_float)
         lo, hi = vector("position_limits_rad", self.position_limits_rad, 2)
         if not lo < hi:
             raise ConfigError(f"position_limits_rad must satisfy low < high, got ({lo}, {hi})")
-        object.__setattr__(self, "position_limits_rad", (float(lo), float(hi)))
-        object.__setattr__(self, "origin_m", as_tuple(vector("origin_m", self.origin_m, 3)))
+        set_fields(self, position_limits_rad=(float(lo), float(hi)))
+        checked(self, "origin_m", tupled(vector), 3)
         axis = vector("axis", self.axis, 3)
         norm = float(np.linalg.norm(axis))
         if abs(norm - 1.0) > 1e-9:
             raise ConfigError(f"axis must be a unit vector, got {axis.tolist()} (norm {norm:.6g})")
-        object.__setattr__(self, "axis", as_tuple(axis / norm))
+        set_fields(self, axis=as_tuple(axis / norm))
         rot = vector("rotation", np.ravel(np.asarray(self.rotation, dtype=object)).tolist(), 9).reshape(3, 3)
         if not (np.allclose(rot @ rot.T, np.eye(3), atol=1e-9) and np.linalg.det(rot) > 0.0):
             raise ConfigError(f"rotation must be a proper rotation matrix (orthonormal, det +1), got "
                               f"{rot.tolist()}")
-        object.__setattr__(self, "rotation", as_tuple(rot.ravel()))
+        set_fields(self, rotation=as_tuple(rot.ravel()))
         if self.kind not in JOINT_KINDS:
             raise ConfigError(f"kind must be one of {list(JOINT_KINDS)}, got {self.kind!r}")
         if not isinstance(self.name, str):
@@ -165,9 +161,9 @@ class Geometry:
 
     def __post_init__(self) -> None:
         for name in ("shoulder_height_m", "shoulder_offset_m", "forearm_offset_m"):
-            object.__setattr__(self, name, finite_float(name, getattr(self, name)))
+            checked(self, name, finite_float)
         for name in ("upper_arm_m", "forearm_m"):
-            object.__setattr__(self, name, positive_float(name, getattr(self, name)))
+            checked(self, name, positive_float)
 
     @property
     def joint_origins_m(self) -> tuple[tuple[float, float, float], ...]:
@@ -252,14 +248,12 @@ class Robot:
             raise ConfigError("payload must be a Payload")
         if self.geometry is not None and (not isinstance(self.geometry, Geometry) or len(joints) != 3):
             raise ConfigError("geometry must be a Geometry, and only a 3-joint PUMA-like arm has one")
-        object.__setattr__(self, "links", links)
-        object.__setattr__(self, "joints", joints)
-        object.__setattr__(self, "tip_m", as_tuple(vector("tip_m", self.tip_m, 3)))
-        object.__setattr__(self, "gravity_m_s2", finite_float("gravity_m_s2", self.gravity_m_s2, low=0.0))
-        object.__setattr__(self, "coulomb_smoothing_rad_s",
-                           positive_float("coulomb_smoothing_rad_s", self.coulomb_smoothing_rad_s))
+        set_fields(self, links=links, joints=joints)
+        checked(self, "tip_m", tupled(vector), 3)
+        checked(self, "gravity_m_s2", finite_float, low=0.0)
+        checked(self, "coulomb_smoothing_rad_s", positive_float)
         if self.rated_payload_kg is not None:
-            object.__setattr__(self, "rated_payload_kg", positive_float("rated_payload_kg", self.rated_payload_kg))
+            checked(self, "rated_payload_kg", positive_float)
 
     def __repr__(self) -> str:
         """One line: name, joints (their kinds, R or P, unless all revolute), tip, torque limits, and the

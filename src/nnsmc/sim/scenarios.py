@@ -17,7 +17,18 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .. import _plugins
-from .._validation import as_tuple, finite_float, integer, joint_vector, positive_float, reject_unknown, vector
+from .._validation import (
+    as_tuple,
+    checked,
+    finite_float,
+    integer,
+    joint_vector,
+    positive_float,
+    reject_unknown,
+    set_fields,
+    tupled,
+    vector,
+)
 from ..errors import ConfigError, NnsmcWarning
 from ..model.robot import Payload, Robot
 from ..model.robots import default_robot, is_paper_arm
@@ -38,7 +49,7 @@ class PayloadChange:
     payload: Payload
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "time_s", finite_float("payload change time_s", self.time_s, low=0.0))
+        checked(self, "time_s", finite_float, label="payload change time_s", low=0.0)
 
 
 @dataclass(frozen=True)
@@ -50,9 +61,9 @@ class Disturbance:
     torque_Nm: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start_s", finite_float("disturbance start_s", self.start_s, low=0.0))
-        object.__setattr__(self, "end_s", finite_float("disturbance end_s", self.end_s, low=self.start_s))
-        object.__setattr__(self, "torque_Nm", as_tuple(joint_vector("disturbance torque_Nm", self.torque_Nm)))
+        checked(self, "start_s", finite_float, label="disturbance start_s", low=0.0)
+        checked(self, "end_s", finite_float, label="disturbance end_s", low=self.start_s)
+        checked(self, "torque_Nm", tupled(joint_vector), label="disturbance torque_Nm")
 
 
 @dataclass(frozen=True)
@@ -78,11 +89,10 @@ class Scenario:
     payload_rule: str = ""      # how the payload was sized (PayloadSize.rule), for the summary
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "duration_s", positive_float("duration_s", self.duration_s))
-        object.__setattr__(self, "sample_time_s", positive_float("sample_time_s", self.sample_time_s))
-        object.__setattr__(self, "payload_changes",
-                           tuple(sorted(self.payload_changes, key=lambda c: c.time_s)))
-        object.__setattr__(self, "disturbances", tuple(self.disturbances))
+        checked(self, "duration_s", positive_float)
+        checked(self, "sample_time_s", positive_float)
+        set_fields(self, payload_changes=tuple(sorted(self.payload_changes, key=lambda c: c.time_s)),
+                   disturbances=tuple(self.disturbances))
         last_event = max([self.trajectory.end_s]
                          + [c.time_s for c in self.payload_changes]
                          + [d.start_s for d in self.disturbances])

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import kernel
-from .._validation import finite_float, positive_float
+from .._validation import checked, finite_float, positive_float
 from ..errors import ConfigError
 from ..sampling import lowpass_gain
 
@@ -33,11 +33,10 @@ class SensorConfig:
     def __post_init__(self) -> None:
         if self.mode not in SENSOR_MODES:
             raise ConfigError(f"sensor mode must be one of {list(SENSOR_MODES)}, got {self.mode!r}")
-        object.__setattr__(self, "counts_per_rev", positive_float("counts_per_rev", self.counts_per_rev))
-        object.__setattr__(self, "noise_counts", finite_float("noise_counts", self.noise_counts, low=0.0))
+        checked(self, "counts_per_rev", positive_float)
+        checked(self, "noise_counts", finite_float, low=0.0)
         if self.velocity_cutoff_hz is not None:
-            object.__setattr__(self, "velocity_cutoff_hz",
-                               positive_float("velocity_cutoff_hz", self.velocity_cutoff_hz))
+            checked(self, "velocity_cutoff_hz", positive_float)
 
     @property
     def resolution_rad(self) -> float:

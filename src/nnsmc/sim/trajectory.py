@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validation import as_tuple, finite_float, joint_vector, positive_float, vector
+from .._validation import as_tuple, checked, finite_float, joint_vector, positive_float, set_fields, tupled, vector
 from ..errors import ConfigError
 
 QUINTIC_PEAK_SPEED = 15.0 / 8.0  # peak of ds/dtau for s = 10 tau^3 - 15 tau^4 + 6 tau^5
@@ -41,9 +41,9 @@ class PTPMove:
     goal_rad: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start_s", finite_float("start_s", self.start_s, low=0.0))
-        object.__setattr__(self, "duration_s", positive_float("duration_s", self.duration_s))
-        object.__setattr__(self, "goal_rad", as_tuple(joint_vector("goal_rad", self.goal_rad)))
+        checked(self, "start_s", finite_float, low=0.0)
+        checked(self, "duration_s", positive_float)
+        checked(self, "goal_rad", tupled(joint_vector))
 
     @property
     def end_s(self) -> float:
@@ -58,8 +58,8 @@ class Trajectory:
     moves: tuple[PTPMove, ...] = ()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "q0_rad", as_tuple(joint_vector("q0_rad", self.q0_rad)))
-        object.__setattr__(self, "moves", tuple(self.moves))
+        checked(self, "q0_rad", tupled(joint_vector))
+        set_fields(self, moves=tuple(self.moves))
         for move in self.moves:
             if len(move.goal_rad) != len(self.q0_rad):
                 raise ConfigError(f"a move's goal_rad has {len(move.goal_rad)} values but q0_rad has "
@@ -160,9 +160,8 @@ class JointSpline:
     def __post_init__(self) -> None:
         width = np.shape(self.q_rad)[1] if np.ndim(self.q_rad) == 2 else 0
         t, y = _knots("joint waypoints", self.times_s, self.q_rad, max(width, 1))
-        object.__setattr__(self, "times_s", tuple(t.tolist()))
-        object.__setattr__(self, "q_rad", tuple(tuple(row) for row in y.tolist()))
-        object.__setattr__(self, "_m", _clamped_cubic(t, y))
+        set_fields(self, times_s=tuple(t.tolist()), q_rad=tuple(tuple(row) for row in y.tolist()),
+                   _m=_clamped_cubic(t, y))
 
     @property
     def end_s(self) -> float:
@@ -231,9 +230,8 @@ class TipPath(_TaskSpaceReference):
 
     def __post_init__(self) -> None:
         t, y = _knots("tip waypoints", self.times_s, self.tip_m, 3)
-        object.__setattr__(self, "times_s", tuple(t.tolist()))
-        object.__setattr__(self, "tip_m", tuple(tuple(row) for row in y.tolist()))
-        object.__setattr__(self, "_m", _clamped_cubic(t, y))
+        set_fields(self, times_s=tuple(t.tolist()), tip_m=tuple(tuple(row) for row in y.tolist()),
+                   _m=_clamped_cubic(t, y))
         self.sample(np.linspace(0.0, self.end_s, 200))     # raises ConfigError if out of reach
 
     @property
@@ -264,11 +262,10 @@ class TipCircle(_TaskSpaceReference):
     seed_q_rad: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "radius_m", positive_float("radius_m", self.radius_m))
-        for name in ("period_s", "laps", "ramp_s"):
-            object.__setattr__(self, name, positive_float(name, getattr(self, name)))
+        for name in ("radius_m", "period_s", "laps", "ramp_s"):
+            checked(self, name, positive_float)
         for name in ("centre_m", "u", "v"):
-            object.__setattr__(self, name, as_tuple(vector(name, getattr(self, name), 3)))
+            checked(self, name, tupled(vector), 3)
         self.sample(np.linspace(0.0, self.end_s, 200))     # raises ConfigError if out of reach
 
     @property

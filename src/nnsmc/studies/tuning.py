@@ -37,7 +37,7 @@ from typing import Any, Union
 import numpy as np
 
 from .._atomic import naming, write_file
-from .._validation import integer
+from .._validation import checked, integer, set_fields
 from ..controllers import make_controller
 from ..errors import ConfigError
 from ..model.random_arms import HELD_OUT_SEEDS, TUNING_SEEDS
@@ -104,11 +104,11 @@ class Procedure:
         seeds = tuple(integer("seed", s, low=0) for s in self.seeds)
         if not seeds:
             raise ConfigError("give at least one seed")
-        object.__setattr__(self, "seeds", seeds)
-        integer("samples", self.samples, low=0)
-        integer("starts", self.starts, low=1)
-        integer("budget", self.budget, low=1)
-        integer("draw_seed", self.draw_seed, low=0)
+        set_fields(self, seeds=seeds)
+        checked(self, "samples", integer, low=0)
+        checked(self, "starts", integer, low=1)
+        checked(self, "budget", integer, low=1)
+        checked(self, "draw_seed", integer, low=0)
 
 
 @dataclass
