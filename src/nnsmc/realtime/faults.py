@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import finite_float, integer
+from .._validation import checked, finite_float, integer
 from ..errors import ConfigError
 
 
@@ -27,13 +27,12 @@ class Faults:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "delay_us", finite_float("delay_us", self.delay_us, low=0.0))
-        object.__setattr__(self, "jitter_us", finite_float("jitter_us", self.jitter_us, low=0.0))
-        loss = finite_float("loss", self.loss, low=0.0)
+        checked(self, "delay_us", finite_float, low=0.0)
+        checked(self, "jitter_us", finite_float, low=0.0)
+        loss = checked(self, "loss", finite_float, low=0.0)
         if loss >= 1.0:
             raise ConfigError(f"loss must be a probability below 1, got {loss}")
-        object.__setattr__(self, "loss", loss)
-        object.__setattr__(self, "seed", integer("seed", self.seed, low=0))
+        checked(self, "seed", integer, low=0)
 
     @property
     def any(self) -> bool:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import finite_float
+from .._validation import checked, finite_float
 from ..model.robot import Robot
 from ..sim.plant import Plant
 from ..sim.sample import Run
@@ -45,10 +45,9 @@ class ClockOptions:
     spin: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "deadline_fraction", finite_float("deadline_fraction", self.deadline_fraction,
-                                                                   low=0.0, low_inclusive=False, high=0.95))
+        checked(self, "deadline_fraction", finite_float, low=0.0, low_inclusive=False, high=0.95)
         Watchdog(self.watchdog_misses)
-        object.__setattr__(self, "brake_s", finite_float("brake_s", self.brake_s, low=0.0))
+        checked(self, "brake_s", finite_float, low=0.0)
 
     @property
     def deadline_ns(self) -> int:
