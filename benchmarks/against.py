@@ -166,7 +166,8 @@ def main() -> None:
         sys.exit(f"error: unknown {'controller ' + ', '.join(unknown) if unknown else 'robot ' + args.robot}")
     sha, old = export(args.rev)
     header = ("| controller | `paper` before | now | speed-up (range) | step before [µs] | now [µs] | "
-              "paired difference |" + (" MuJoCo speed-up (range) |" if args.mujoco else "") + " largest difference of q [rad] |")
+              "paired difference |" + (" MuJoCo speed-up (range) |" if args.mujoco else "")
+              + " largest difference of q [rad] |")
     print(f"{args.robot}: {sha[:12]} against this checkout, paired in one process\n\n{header}\n"
           + "|---" * header.count(" | ") + "|---|", flush=True)
     rows = []

@@ -93,7 +93,8 @@ def main() -> None:
                "paper_cnnsmc": scenario_speed(robot, "cnnsmc"), "paper_pd": scenario_speed(robot, "pd")}
         rows.append(row)
         print(f"{row['robot']:>13} n={row['joints']}  plant sample {row['plant_sample_us']:.2f} us  "
-              f"cnnsmc step {row['cnnsmc_step_us']:.2f} us  paper RTF cnnsmc {row['paper_cnnsmc']['real_time_factor']:.0f}x"
+              f"cnnsmc step {row['cnnsmc_step_us']:.2f} us  "
+              f"paper RTF cnnsmc {row['paper_cnnsmc']['real_time_factor']:.0f}x"
               f" ({row['paper_cnnsmc']['status']})  pd {row['paper_pd']['real_time_factor']:.0f}x", flush=True)
     args.out.write_text(json.dumps({"date": time.strftime("%Y-%m-%d %H:%M"), "python": platform.python_version(),
                                     "numba": numba.__version__, "rows": rows}, indent=2) + "\n")

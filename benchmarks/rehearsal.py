@@ -26,7 +26,8 @@ from nnsmc.realtime.rehearsal import RehearsalConfig, rehearse
 
 LATENCY_P99_US, LATENCY_P999_US, MISS_FRACTION = 200.0, 1000.0, 1e-4
 STEADY_MM, PTP_FRACTION = 0.1, 0.10
-TIMING_KEYS = ("periods", "status", "message", "latency_us", "period_error_us", "wake_up_lateness_us", "controller_compute_us",
+TIMING_KEYS = ("periods", "status", "message", "latency_us", "period_error_us", "wake_up_lateness_us",
+               "controller_compute_us",
                "deadline_misses", "deadline_miss_fraction", "max_consecutive_misses", "lost_packets",
                "late_replies", "plant_overruns", "realtime_settings")
 
@@ -41,8 +42,8 @@ def _case(label: str, controller: str, transport: str, rate_hz: float, periods: 
     with tempfile.TemporaryDirectory() as out:
         timing = rehearse(config, Path(out))
     wall = time.monotonic() - started
-    row = {"case": label, "transport": transport, "rate_hz": rate_hz, "load": load, "idle_poll": idle_poll, "spin": spin,
-           "scenario": scenario,
+    row = {"case": label, "transport": transport, "rate_hz": rate_hz, "load": load, "idle_poll": idle_poll,
+           "spin": spin, "scenario": scenario,
            "wall_s": wall, **{k: timing[k] for k in TIMING_KEYS}, "metrics": timing["metrics"]}
     print(f"{label:>22} {transport}: {timing['status']}, latency p99 {timing['latency_us']['p99']:.0f} us, "
           f"misses {timing['deadline_misses']}, {wall:.0f} s", file=sys.stderr, flush=True)

@@ -225,8 +225,8 @@ def every_arm_table(check: bool) -> tuple[list[str], str]:
                 cells[controller] = cell(summary)
                 print(f"{arm:14s} {controller:9s} {cells[controller]}", flush=True)
                 if check:
-                    problems += [f"{arm} {controller}: {d}"
-                                 for d in cell_differences(committed.get(arm, {}).get(controller, "(missing)"), summary)]
+                    given = committed.get(arm, {}).get(controller, "(missing)")
+                    problems += [f"{arm} {controller}: {d}" for d in cell_differences(given, summary)]
             payload = fmt(payload_kg(robot))
             if check and committed.get(arm, {}).get("payload") != payload:
                 problems.append(f"{arm}: the table's payload is {committed.get(arm, {}).get('payload')}, "

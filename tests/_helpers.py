@@ -222,14 +222,17 @@ ARM4_URDF = """<robot name="arm4u">
   <link name="u2"><inertial><origin xyz="0.2 0 0" rpy="0 0.3 0.1"/><mass value="2.5"/>
     <inertia ixx="0.01" iyy="0.05" izz="0.052" ixy="-0.001" ixz="0.002" iyz="0"/></inertial></link>
   <joint name="a3" type="prismatic"><parent link="u2"/><child link="u3"/>
-    <origin xyz="0.4 0 0" rpy="0 0.5 0.2"/><axis xyz="1 0 0"/><limit lower="-0.1" upper="0.3" effort="300" velocity="0.4"/></joint>
+    <origin xyz="0.4 0 0" rpy="0 0.5 0.2"/><axis xyz="1 0 0"/>
+    <limit lower="-0.1" upper="0.3" effort="300" velocity="0.4"/></joint>
   <link name="u3"><inertial><origin xyz="0.05 0.01 0" rpy="0.1 0 0"/><mass value="1.1"/>
     <inertia ixx="0.002" iyy="0.008" izz="0.009" ixy="0.0001" ixz="0" iyz="0.0002"/></inertial></link>
   <joint name="a4" type="revolute"><parent link="u3"/><child link="u4"/>
-    <origin xyz="0.2 0 0.05" rpy="-0.3 0.2 0.1"/><axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="30" velocity="5"/></joint>
+    <origin xyz="0.2 0 0.05" rpy="-0.3 0.2 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="30" velocity="5"/></joint>
   <link name="u4"><inertial><origin xyz="0 0 0.04"/><mass value="0.6"/>
     <inertia ixx="0.001" iyy="0.0012" izz="0.0008" ixy="0" ixz="0.0001" iyz="0"/></inertial></link>
-  <joint name="flange" type="fixed"><parent link="u4"/><child link="tool"/><origin xyz="0 0 0.1" rpy="0 1.5708 0"/></joint>
+  <joint name="flange" type="fixed"><parent link="u4"/><child link="tool"/>
+    <origin xyz="0 0 0.1" rpy="0 1.5708 0"/></joint>
   <link name="tool"><inertial><origin xyz="0.02 0 0" rpy="0 0 0.4"/><mass value="0.5"/>
     <inertia ixx="0.0005" iyy="0.0006" izz="0.0007" ixy="0.00005" ixz="0" iyz="0"/></inertial></link>
   <joint name="tcp_joint" type="fixed"><parent link="tool"/><child link="tcp"/><origin xyz="0 0 0.05"/></joint>

@@ -1,7 +1,8 @@
 """The robot files shipped in nnsmc/data/robots, checked with MuJoCo alone against their published
 models: the Pelican against Kelly, Santibanez and Loria's closed-form model, the Panda against an
 independent Lagrangian from Franka's modified DH table and Gaz et al.'s parameter tables, and
-against Gaz et al.'s own generated code, the UR5's kinematics against Universal Robots' DH table. Sources and choices: the comments in the files, docs/ROBOT.md."""
+against Gaz et al.'s own generated code, the UR5's kinematics against Universal Robots' DH table.
+Sources and choices: the comments in the files, docs/ROBOT.md."""
 
 from __future__ import annotations
 

@@ -97,7 +97,8 @@ def test_options_of_the_wrong_length_are_refused_by_name(name):
 
 
 def test_paper_presets_on_another_arm_need_the_gains():
-    with pytest.raises(nnsmc.ConfigError, match=r"preset 'paper' holds the paper's gains of a 3-joint arm.*preset 'tuned'"):
+    with pytest.raises(nnsmc.ConfigError,
+                       match=r"preset 'paper' holds the paper's gains of a 3-joint arm.*preset 'tuned'"):
         nnsmc.make_controller("cnnsmc", ROBOTS[7], preset="paper")
     gains = {"kp": 5.0, "kv": 1.0, "d": 20.0, "eta": 1e-6}
     ctrl = nnsmc.make_controller("cnnsmc", ROBOTS[7], preset="paper", **gains)

@@ -170,9 +170,10 @@ def test_gravity_torque_is_gradient_of_potential_energy(q, payload):
 
 
 def test_gravity_torque_known_poses():
-    """Hand computations on the Puma560-derived arm (diagonal link inertias). Stretched horizontally (q = 0) the shoulder must push up (G2 > 0, joint 2
-    about -y) and the elbow must hold the forearm up (G3 < 0, joint 3 about +y). Pointing straight up
-    (q2 = pi/2, q3 = 0) only the upper arm's small COM offset z = 0.006 m is off the vertical."""
+    """Hand computations on the Puma560-derived arm (diagonal link inertias). Stretched horizontally
+    (q = 0) the shoulder must push up (G2 > 0, joint 2 about -y) and the elbow must hold the forearm up (G3 < 0, joint
+    3 about +y). Pointing straight up (q2 = pi/2, q3 = 0) only the upper arm's small COM offset z = 0.006 m is off the
+    vertical."""
     puma = nnsmc.builtin_robot("puma560")
     g = nnsmc.gravity_torque(puma, np.zeros(3))
     assert g[0] == pytest.approx(0.0, abs=1e-12)
@@ -292,5 +293,6 @@ def test_mass_matrix_equals_the_newton_euler_unit_acceleration_columns(q):
 
     robot = ROBOT.with_payload(nnsmc.Payload(4.0, (0.02, 0.025, 0.03, 0.001, 0.0, 0.002)))
     a = robot.arrays
-    columns = np.column_stack([rnea(a, tuple(q), (0.0,) * 3, tuple(e), np.zeros(3)) for e in np.eye(3)])   # kernels take joint tuples
+    # the kernels take joint tuples
+    columns = np.column_stack([rnea(a, tuple(q), (0.0,) * 3, tuple(e), np.zeros(3)) for e in np.eye(3)])
     np.testing.assert_allclose(nnsmc.mass_matrix(robot, q), columns, rtol=0, atol=1e-12)

@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "nnsmc"
-FOUNDATIONS = {"errors", "_atomic", "_archive", "_engine_output", "_jit", "_validation", "schema", "sampling", "_plugins", "_extras", "interrupts"}
+FOUNDATIONS = {"errors", "_atomic", "_archive", "_engine_output", "_jit", "_validation", "schema", "sampling",
+               "_plugins", "_extras", "interrupts"}
 BELOW = {   # what each wing may import besides itself and the foundations
     "model": set(),
     "controllers": {"model"},
@@ -67,7 +68,8 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
-MODULES = sorted(p for p in PACKAGE.rglob("*.py") if p.parent != PACKAGE or p.stem not in {"__init__", "__main__", "cli"})
+MODULES = sorted(p for p in PACKAGE.rglob("*.py")
+                 if p.parent != PACKAGE or p.stem not in {"__init__", "__main__", "cli"})
 
 
 def test_the_wings_are_the_documented_ones():

@@ -28,9 +28,11 @@ ARM2_URDF = """<robot name="arm2u">
   <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/>
     <origin xyz="0.3 0 0" rpy="0 0.5 0"/><axis xyz="1 0 0"/>
     <limit lower="-0.2" upper="0.2" effort="80" velocity="1"/></joint>
-  <link name="l2"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"><inertial><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <joint name="fix" type="fixed"><parent link="l2"/><child link="tool"/><origin xyz="0 0 0.2"/></joint>
-  <link name="tool"><inertial><mass value="0.5"/><inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tool"><inertial><mass value="0.5"/>
+    <inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
 </robot>
 """
 
@@ -165,9 +167,11 @@ def test_a_builtin_name_gives_the_builtin_robot():
     assert load_robot("puma560") == nnsmc.builtin_robot("puma560")
 
 
-MIMIC_URDF = ARM2_URDF.replace("""  <joint name="fix" type="fixed">""", """  <joint name="finger" type="prismatic"><parent link="l2"/><child link="f"/><axis xyz="0 1 0"/>
+MIMIC_URDF = ARM2_URDF.replace("""  <joint name="fix" type="fixed">""", """  <joint name="finger" type="prismatic">
+    <parent link="l2"/><child link="f"/><axis xyz="0 1 0"/>
     <limit lower="0" upper="0.04" effort="20" velocity="0.2"/><mimic joint="j2"/></joint>
-  <link name="f"><inertial><mass value="0.1"/><inertia ixx="1e-5" iyy="1e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="f"><inertial><mass value="0.1"/>
+    <inertia ixx="1e-5" iyy="1e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <joint name="fix" type="fixed">""")
 
 
@@ -287,7 +291,8 @@ def test_a_file_the_loader_cannot_represent_is_refused_naming_the_element(tmp_pa
 def test_a_missing_file_or_an_unknown_name_is_refused(tmp_path):
     with pytest.raises(ConfigError, match=r"robot file '.*nowhere.urdf' does not exist"):
         load_robot(tmp_path / "nowhere.urdf")
-    with pytest.raises(ConfigError, match=r"unknown robot 'ur10'.*built-in arm \['direct-drive', 'puma560', 'pelican', 'panda', 'ur5'\]"):
+    with pytest.raises(ConfigError, match=r"unknown robot 'ur10'.*built-in arm "
+                                          r"\['direct-drive', 'puma560', 'pelican', 'panda', 'ur5'\]"):
         load_robot("ur10")
 
 

@@ -86,7 +86,8 @@ SWEEP_FILE = '[base]\ncontroller = "pd"\n[base.scenario]\nname = "ptp"\nduration
 EVERY_COMMAND = {"demo": ["demo"], "reproduce": ["reproduce", "--controllers", "pd"],
                  "compare": ["compare", "--controllers", "pd"], "run": ["run", "{dir}/run.toml"],
                  "sweep": ["sweep", "{dir}/sweep.toml"], "tune": ["tune", "--controllers", "pd"],
-                 "bench": ["bench", "--no-startup"], "rehearse": ["rehearse", "--controller", "pd", "--scenario", "ptp"]}
+                 "bench": ["bench", "--no-startup"],
+                 "rehearse": ["rehearse", "--controller", "pd", "--scenario", "ptp"]}
 
 
 @pytest.fixture

@@ -49,7 +49,8 @@ def test_a_cell_agrees_within_half_its_last_printed_digit():
     assert regenerate.fmt(0.0024) == "0.00240" and regenerate.fmt(158.4) == "158" and regenerate.fmt(9.996) == "10.0"
     assert regenerate.agrees("158", 158.49) and regenerate.agrees("158", 157.5) and not regenerate.agrees("158", 158.6)
     assert regenerate.agrees("0.00240", 0.002404) and not regenerate.agrees("0.00240", 0.00241)
-    assert regenerate.agrees("10.0", 9.996) and regenerate.agrees("10.0", 10.049) and not regenerate.agrees("10.0", 10.06)
+    assert regenerate.agrees("10.0", 9.996) and regenerate.agrees("10.0", 10.049)
+    assert not regenerate.agrees("10.0", 10.06)
 
 
 @pytest.mark.parametrize("arm", [*nnsmc.robot_names(), *EVERY_ARM_FILES])

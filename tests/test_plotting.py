@@ -52,7 +52,8 @@ def test_plot_draws_into_the_given_axes_and_returns_its_figure(run):
 
 
 def test_importing_plotting_chooses_no_backend_and_draws_without_pyplot():
-    code = ("import matplotlib; matplotlib.use('svg'); import sys, nnsmc, nnsmc.analysis.plotting, nnsmc.studies.running; "
+    code = ("import matplotlib; matplotlib.use('svg'); "
+            "import sys, nnsmc, nnsmc.analysis.plotting, nnsmc.studies.running; "
             "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["svg", "False"]

@@ -60,7 +60,8 @@ def test_scaling_a_block_changes_exactly_that_blocks_outputs_and_output_learning
     np.testing.assert_array_equal(outputs[7.0][0], outputs[1.0][0])
     np.testing.assert_allclose(outputs[7.0][1], 7.0 * outputs[1.0][1], rtol=1e-14)
     np.testing.assert_array_equal(steps[7.0][:, :n], steps[1.0][:, :n])
-    np.testing.assert_allclose(steps[7.0][:, n:], 7.0 * steps[1.0][:, n:], rtol=1e-9)   # dN/dnet has s_v; rtol: w1 - w0 cancels
+    # dN/dnet has s_v; rtol: w1 - w0 cancels
+    np.testing.assert_allclose(steps[7.0][:, n:], 7.0 * steps[1.0][:, n:], rtol=1e-9)
 
 
 @pytest.mark.parametrize("name", NN_CONTROLLERS)
@@ -118,7 +119,8 @@ def test_acceleration_estimate_raw_or_filtered(acceleration, expected):
 @pytest.mark.parametrize("name, options, match", [
     ("cnnsmc", {"learning": False, "eta": 1e-6}, "'eta' has no effect with learning = false"),
     ("cnnsmc", {"learning": False, "learning_order": "learn_first"}, "'learning_order' has no effect"),
-    ("dnnsmc", {"acceleration": "raw", "accel_cutoff_hz": 20.0}, "'accel_cutoff_hz' has no effect with acceleration = 'raw'"),
+    ("dnnsmc", {"acceleration": "raw", "accel_cutoff_hz": 20.0},
+     "'accel_cutoff_hz' has no effect with acceleration = 'raw'"),
     ("scnnsmc", {"nominal_pose_rad": (0.1, 0.2, 0.3)}, "'nominal_pose_rad' has no effect with a simplified"),
     ("sdnnsmc", {"nominal_inertia": "configuration"}, "'nominal_inertia' has no effect with a simplified"),
     ("cnnsmc", {"identity_inertia": 0.5}, "'identity_inertia' has no effect with a full controller"),

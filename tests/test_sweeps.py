@@ -199,7 +199,8 @@ def test_dask_records_a_run_that_kills_its_worker_and_goes_on(tmp_path):
 
     sweep = _short({"seed": [0, 1, 2]})
     # no retry, and one task per worker thread at a time: only the run on the dying worker is lost
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}), \
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                          "distributed.scheduler.worker-saturation": 1.0}), \
             LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         executor = DaskCluster(cluster.scheduler_address)
         try:

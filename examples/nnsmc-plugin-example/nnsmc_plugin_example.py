@@ -47,8 +47,8 @@ class PIDController(nnsmc.Controller):
                 + nnsmc.gravity_torque(self.robot, q))
 
 
-def there_and_back(robot: nnsmc.Robot, *, goal_rad: float = 0.5, move_s: float = 1.0, pause_s: float = 1.0, duration_s: float = 4.0,
-                   sample_time_s: float = 0.002) -> nnsmc.Scenario:
+def there_and_back(robot: nnsmc.Robot, *, goal_rad: float = 0.5, move_s: float = 1.0, pause_s: float = 1.0,
+                   duration_s: float = 4.0, sample_time_s: float = 0.002) -> nnsmc.Scenario:
     """All joints to goal_rad and back to 0 (two quintic moves with a pause), no payload; the same for
     every robot it is built for."""
     goal = (goal_rad,) * 3

@@ -47,7 +47,7 @@ __all__ = [
     "SensorConfig", "Trajectory", "bias_torque", "builtin_robot", "controller_names",
     "default_robot", "forward_dynamics", "friction_torque", "gravity_torque", "inverse_dynamics",
     "inverse_kinematics", "load_robot", "make_controller", "mass_matrix", "plant_names", "register_controller",
-    "register_plant", "register_scenario", "robot_names", "scenario", "scenario_names", "simulate", "sweep", "tip_jacobian",
-    "tip_position",
+    "register_plant", "register_scenario", "robot_names", "scenario", "scenario_names", "simulate", "sweep",
+    "tip_jacobian", "tip_position",
     "to_mjcf", "verify_against_engines",
 ]

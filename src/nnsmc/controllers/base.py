@@ -5,9 +5,10 @@ robot model (never the plant's), runs at a fixed sampling time, and is called on
 `step(q, qd, q_ref, qd_ref, qdd_ref) -> tau`, all float64 arrays of shape (n,) for an arm of n joints,
 tau in N m, with the measured position and the estimated velocity. Per-joint options left unset are
 filled when the controller is built, for its robot (`resolve`): the tuned 3-joint values on the arms
-they were tuned on (PRESET_ARMS), the default-gain rule (gain_rule.py) on any other. It may keep internal state; `reset()` restores the
-state it had when built (same seed, same weights). A law that needs the time between samples uses
-`period_s` (the nominal sample time, unless `set_period` gave the period measured in a real-time run).
+they were tuned on (PRESET_ARMS), the default-gain rule (gain_rule.py) on any other. It may keep
+internal state; `reset()` restores the state it had when built (same seed, same weights). A law that needs the time
+between samples uses `period_s` (the nominal sample time, unless `set_period` gave the period measured in a real-time
+run).
 
 `step` and `reset` are template methods; a subclass implements the law, `_step` and `_reset`.
 `step` refuses inputs of another shape (ConfigError naming the argument) and screens out a sample

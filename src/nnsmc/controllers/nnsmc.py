@@ -60,7 +60,8 @@ class NNSMCOptions:
     be given).
 
     Gains: kp, kv, d (n,) > 0: G = [Kp Kv] and D of Eq. (20) / (30); eta (3,) > 0: learning rate per
-    joint (n: the arm's joints); hidden: hidden neurons per network (CNNSMC 60 in Eq. 23-24, 80 in Section 2.2; DNNSMC 5).
+    joint (n: the arm's joints); hidden: hidden neurons per network (CNNSMC 60 in Eq. 23-24, 80 in
+    Section 2.2; DNNSMC 5).
     The reading of what the paper leaves open (its units and scalings):
       output_activation "linear" or "tanh": N = s net or N = s tanh(net) (g of Eq. 23, 33);
       output_scale (s_p, s_v) > 0 (a number: both): the scale of the position block N_p and of the

@@ -13,10 +13,10 @@ turns the link about its own origin. q is MuJoCo's qpos (a joint's `ref` is hono
 
 Refused, with a ConfigError naming the file and the element: a file that is not UTF-8 or that MuJoCo
 or Pinocchio refuses (their messages and printed output in the error, none on the terminal), more
-than one root body (a link whose joint is missing), a negative mass or inertia, free and ball joints, a body on several joints
-(unless all are frozen), two moving branches, equality constraints (loops; a joint coupling such as a
-URDF <mimic> is accepted once every joint it couples is frozen), gravity not along -z, no joint left,
-more joints than a Robot holds.
+than one root body (a link whose joint is missing), a negative mass or inertia, free and ball joints, a body on
+several joints (unless all are frozen), two moving branches, equality constraints (loops; a joint coupling such as a
+URDF <mimic> is accepted once every joint it couples is frozen), gravity not along -z, no joint left, more joints than
+a Robot holds.
 
 Conventions (docs/ROBOT.md):
 - torque limit: the tightest of the joint's actuatorfrcrange (URDF <limit effort> arrives as this),

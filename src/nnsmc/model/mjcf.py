@@ -1,9 +1,9 @@
 """The robot written as a MuJoCo MJCF model (an independent engine to cross-check the dynamics).
 
 Bodies mirror robot.py: one body per link, placed by its joint's origin and rotation, one hinge (or
-slide) joint per body, the rotor as joint armature, viscous friction as joint damping, Coulomb friction as joint frictionloss (MuJoCo's
-constraint-based dry friction, not this package's smooth tanh law: docs/MUJOCO.md), torque motors
-limited to the motor torque. The payload is a separate body welded to the last link at the tip (mass 0
+slide) joint per body, the rotor as joint armature, viscous friction as joint damping, Coulomb friction
+as joint frictionloss (MuJoCo's constraint-based dry friction, not this package's smooth tanh law: docs/MUJOCO.md),
+torque motors limited to the motor torque. The payload is a separate body welded to the last link at the tip (mass 0
 when there is none), so that a plant can change it at run time.
 """
 

@@ -48,8 +48,9 @@ def _mujoco_engine(model: mujoco.MjModel, names: tuple[str, ...], freeze: Mappin
 def _pinocchio_engine(path: Path, robot: Robot, freeze: Mapping[str, float],
                       gravity: np.ndarray) -> _Engine | str:
     """The same by Pinocchio built from the file itself, or the reason it cannot check the robot (its
-    model lacks one of the joints, e.g. a body on several frozen joints). The armature is set from the robot (Pinocchio's parsers differ on it): this engine checks the
-    rigid-body model, MuJoCo's checks the armature."""
+    model lacks one of the joints, e.g. a body on several frozen joints). The armature is set from the
+    robot (Pinocchio's parsers differ on it): this engine checks the rigid-body model, MuJoCo's checks
+    the armature."""
     import pinocchio as pin
 
     model = pinocchio_model(path)

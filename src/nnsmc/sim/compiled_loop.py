@@ -93,9 +93,9 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
             break
         i = plant_index[k]
         if i != model_index:
-            arm = arm_model(RobotArrays(plant.joint_pos, plant.joint_rot, plant.rotated, plant.joint_axis, plant.prismatic,
-                                     masses[i], coms[i], inertias[i], plant.rotor, plant.viscous, plant.coulomb,
-                                     plant.coulomb_eps, plant.gravity, plant.tip), q)
+            arm = arm_model(RobotArrays(plant.joint_pos, plant.joint_rot, plant.rotated, plant.joint_axis,
+                                        plant.prismatic, masses[i], coms[i], inertias[i], plant.rotor, plant.viscous,
+                                        plant.coulomb, plant.coulomb_eps, plant.gravity, plant.tip), q)
             model_index = i
         for j in range(len(q)):
             tau = vn.put(tau, j, tau[j] + external[k, j])

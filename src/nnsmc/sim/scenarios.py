@@ -245,7 +245,8 @@ def payload_along_reference(robot: Robot, trajectory: Trajectory, fraction: floa
     if over.any():
         k, j = np.argwhere(over)[0]
         raise MoveTooFast(f"the arm's own torque along the reference exceeds {fraction:g} of the limit of joint "
-                          f"{robot.joint_names[j]} at t = {t[k]:.3f} s ({own[k, j]:.3g} of {limit[j] / fraction:.3g} N m)")
+                          f"{robot.joint_names[j]} at t = {t[k]:.3f} s "
+                          f"({own[k, j]:.3g} of {limit[j] / fraction:.3g} N m)")
     loaded = np.abs(per_kg) > 0.0
     if not loaded.any():
         raise ConfigError("a tip payload exerts no torque on any joint along the reference")

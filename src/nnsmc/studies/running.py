@@ -145,7 +145,8 @@ def run_comparison(controllers: Sequence[str], out: Path, *, plant: dict[str, An
     write_file(out / "compare.md", compare_markdown(summaries, plant))
     write_report_page(out, title=f"nnsmc: controller comparison, plant {plant.get('name', 'analytic')}",
                       reports=[out / "compare.md", *(out / scen / "summary.md" for scen in summaries)],
-                      figures=[path for scen in summaries for path in sorted((out / scen).glob(f"*tip_error.{style.format}"))],
+                      figures=[path for scen in summaries
+                               for path in sorted((out / scen).glob(f"*tip_error.{style.format}"))],
                       configuration={"controllers": list(controllers), "seed": seed, "robot": robot, "plant": plant,
                                      "scenarios": list(summaries)})
     return summaries

@@ -16,8 +16,9 @@
     "plant.friction_scale" = { uniform = [0.7, 1.3] }
 
 Axis names: `controller`, `seed`, `TABLE.OPTION` for TABLE one of robot (e.g. `robot.seed` of a
-generated arm), controller_options, scenario, plant, sensor (the option as in an experiment file), and `gain_scale.OPTION`: a factor applied to the
-controller's own value of OPTION (its preset's or the base's), for sensitivity grids around the defaults.
+generated arm), controller_options, scenario, plant, sensor (the option as in an experiment file), and
+`gain_scale.OPTION`: a factor applied to the controller's own value of OPTION (its preset's or the base's),
+for sensitivity grids around the defaults.
 Random distributions: {uniform = [lo, hi]}, {loguniform = [lo, hi]}, {integers = [lo, hi]} (both
 ends included) and {choice = [v1, v2, ...]}.
 """
