@@ -1,4 +1,5 @@
-"""Scenarios: what happens during a run (reference trajectory, payload changes, disturbances, duration).
+"""Scenarios: what happens during a run (reference trajectory, payload changes, disturbances, duration);
+the registry and the built-in ones (their types: scenario_types.py; their payloads: payload_sizing.py).
 
 Scenarios are registered by name; `scenario(name, robot=None, **options)` builds one for `robot` (the
 default arm if None), which sizes what depends on the arm (start and goal poses, speeds, payloads,
@@ -10,129 +11,33 @@ from __future__ import annotations
 
 import inspect
 import math
-import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .. import _plugins
-from .._validation import (
-    as_tuple,
-    checked,
-    finite_float,
-    integer,
-    joint_vector,
-    positive_float,
-    reject_unknown,
-    set_fields,
-    tupled,
-    vector,
-)
-from ..errors import ConfigError, NnsmcWarning
+from .._validation import as_tuple, finite_float, integer, positive_float, reject_unknown, vector
+from ..errors import ConfigError
 from ..model.robot import Payload, Robot
 from ..model.robots import default_robot, is_paper_arm
 from ..sampling import DEFAULT_SAMPLE_TIME_S
+
+# the scenario's types and the payload sizing, importable from here as before they had modules of their own
+from .payload_sizing import LOAD_TORQUES as LOAD_TORQUES
+from .payload_sizing import MoveTooFast as MoveTooFast
+from .payload_sizing import PayloadSize, _given_payload, sized_payload
+from .payload_sizing import payload_along_reference as payload_along_reference
+from .payload_sizing import payload_for_load_fraction as payload_for_load_fraction
+from .scenario_types import Disturbance as Disturbance
+from .scenario_types import PayloadChange, Scenario
+from .scenario_types import Phase as Phase
+from .scenario_types import with_payload_scale as with_payload_scale
 from .trajectory import JointSpline, PTPMove, TipCircle, TipPath, Trajectory, ptp_duration
 
 JointValues = float | tuple[float, ...]    # one value for every joint, or one per joint
 LIMIT_MARGIN = 0.1      # reference poses keep this fraction of each joint's range from its limits
 MOVE_RAD = 1.0          # the paper's move: every joint by 1 rad
 PTP_PAPER_ARM_PAYLOAD_KG = 5.0   # the ptp scenario's payload step on the paper's arm
-
-
-@dataclass(frozen=True)
-class PayloadChange:
-    """At time_s the tip payload becomes `payload`."""
-
-    time_s: float
-    payload: Payload
-
-    def __post_init__(self) -> None:
-        checked(self, "time_s", finite_float, label="payload change time_s", low=0.0)
-
-
-@dataclass(frozen=True)
-class Disturbance:
-    """An external joint torque torque_Nm (n,) acting from start_s until end_s (not clipped)."""
-
-    start_s: float
-    end_s: float
-    torque_Nm: tuple[float, ...]
-
-    def __post_init__(self) -> None:
-        checked(self, "start_s", finite_float, label="disturbance start_s", low=0.0)
-        checked(self, "end_s", finite_float, label="disturbance end_s", low=self.start_s)
-        checked(self, "torque_Nm", tupled(joint_vector), label="disturbance torque_Nm")
-
-
-@dataclass(frozen=True)
-class Phase:
-    """A stretch of the run scored on its own: the PTP move, or the rest after one load change."""
-
-    label: str
-    start_s: float
-    end_s: float
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """Everything a run needs besides the robot, the controller and the plant."""
-
-    name: str
-    duration_s: float
-    trajectory: Trajectory | JointSpline | TipCircle | TipPath
-    initial_payload: Payload = field(default_factory=Payload)
-    payload_changes: tuple[PayloadChange, ...] = ()
-    disturbances: tuple[Disturbance, ...] = ()
-    sample_time_s: float = DEFAULT_SAMPLE_TIME_S
-    payload_rule: str = ""      # how the payload was sized (PayloadSize.rule), for the summary
-
-    def __post_init__(self) -> None:
-        checked(self, "duration_s", positive_float)
-        checked(self, "sample_time_s", positive_float)
-        set_fields(self, payload_changes=tuple(sorted(self.payload_changes, key=lambda c: c.time_s)),
-                   disturbances=tuple(self.disturbances))
-        last_event = max([self.trajectory.end_s]
-                         + [c.time_s for c in self.payload_changes]
-                         + [d.start_s for d in self.disturbances])
-        samples = self.duration_s / self.sample_time_s
-        if not math.isfinite(samples):
-            raise ConfigError(f"duration_s / sample_time_s = {self.duration_s} / {self.sample_time_s} is too "
-                              f"many samples to count")
-        if abs(samples - round(samples)) > 1e-6:
-            raise ConfigError(f"duration_s = {self.duration_s} s must be a whole number of sample periods "
-                              f"({self.sample_time_s} s)")
-        if self.duration_s <= last_event:
-            raise ConfigError(f"duration_s = {self.duration_s} s must be longer than the scenario's last "
-                              f"event at {last_event} s")
-
-    @property
-    def n_samples(self) -> int:
-        """Number of control samples, t_k = k Ts for k = 0 .. n_samples - 1."""
-        return int(round(self.duration_s / self.sample_time_s)) + 1
-
-    @property
-    def q0_rad(self) -> np.ndarray:
-        return np.array(self.trajectory.q0_rad)
-
-    @property
-    def phases(self) -> tuple[Phase, ...]:
-        """The motion phase from t = 0, then one phase per payload change, each up to the next."""
-        starts = [("ptp", 0.0)] + [(f"load{i + 1}", c.time_s) for i, c in enumerate(self.payload_changes)]
-        ends = [s for _, s in starts[1:]] + [self.duration_s]
-        return tuple(Phase(label, start, end) for (label, start), end in zip(starts, ends))
-
-
-def with_payload_scale(scen: Scenario, factor: float) -> Scenario:
-    """The same scenario with every payload's mass and inertia multiplied by `factor` (> 0)."""
-    factor = positive_float("payload_scale", factor)
-
-    def scale(p: Payload) -> Payload:
-        return Payload(p.mass_kg * factor, tuple(factor * v for v in p.inertia_kgm2))
-
-    return replace(scen, initial_payload=scale(scen.initial_payload),
-                   payload_changes=tuple(PayloadChange(c.time_s, scale(c.payload)) for c in scen.payload_changes))
 
 
 ScenarioFactory = Callable[..., Scenario]
@@ -207,115 +112,6 @@ def _move(robot: Robot, start: np.ndarray, goal: np.ndarray, move_duration_s: fl
         fraction = finite_float("speed_fraction", speed_fraction, low=0.0, low_inclusive=False, high=1.0)
         move_duration_s = ptp_duration(start, goal, fraction * robot.speed_limits_rad_s)
     return PTPMove(0.0, move_duration_s, as_tuple(goal))
-
-
-LOAD_TORQUES = ("payload", "total", "reference")
-REFERENCE_SAMPLES = 400     # poses of the reference at which payload_along_reference checks the torques
-
-
-@dataclass(frozen=True)
-class PayloadSize:
-    """A scenario's payload mass and the rule, in words, that gave it."""
-
-    mass_kg: float
-    rule: str
-
-
-class MoveTooFast(ConfigError):
-    """The arm's own torque along a reference's move exceeds the share a payload is sized to."""
-
-
-def payload_along_reference(robot: Robot, trajectory: Trajectory, fraction: float, *,
-                            rest_only: bool = False) -> float:
-    """The largest tip point mass (kg) with which every joint's torque, the payload carried along the
-    whole reference (gravity plus the move: M qdd + h + G + friction of Eq. 1, the arm's own part
-    included; rest_only: at the rest at its end alone), stays within `fraction` of its motor's
-    maximal torque. The torque is affine in the mass, tau_j(m) = tau0_j + m tau1_j, so each pose
-    and joint bounds m in closed form. MoveTooFast if the arm's own torque already exceeds it."""
-    from ..model.dynamics import inverse_dynamics
-
-    fraction = finite_float("load_fraction", fraction, low=0.0, high=1.0)
-    t = np.array([trajectory.end_s]) if rest_only else np.linspace(0.0, trajectory.end_s, REFERENCE_SAMPLES)
-    poses = list(zip(*trajectory.sample(t)))
-    bare, unit = robot.with_payload(0.0), robot.with_payload(1.0)
-    own = np.array([inverse_dynamics(bare, *pose) for pose in poses])
-    per_kg = np.array([inverse_dynamics(unit, *pose) for pose in poses]) - own
-    limit = fraction * robot.torque_limits_Nm
-    over = np.abs(own) > limit
-    if over.any():
-        k, j = np.argwhere(over)[0]
-        raise MoveTooFast(f"the arm's own torque along the reference exceeds {fraction:g} of the limit of joint "
-                          f"{robot.joint_names[j]} at t = {t[k]:.3f} s "
-                          f"({own[k, j]:.3g} of {limit[j] / fraction:.3g} N m)")
-    loaded = np.abs(per_kg) > 0.0
-    if not loaded.any():
-        raise ConfigError("a tip payload exerts no torque on any joint along the reference")
-    return float(np.min((limit - np.sign(per_kg) * own)[loaded] / np.abs(per_kg[loaded])))
-
-
-def sized_payload(robot: Robot, trajectory: Trajectory, fraction: float, load_torque: str | None) -> PayloadSize:
-    """The payload of a scenario for `robot`: on the paper's arm by the paper's reading
-    (load_torque None: "total", at the goal pose, payload_for_load_fraction); on any other arm the
-    largest that keeps every joint within `fraction` of its limit along the reference
-    (payload_along_reference), capped by the arm's rated payload where it declares one."""
-    if load_torque is None:
-        load_torque = "total" if is_paper_arm(robot) else "reference"
-    if load_torque not in LOAD_TORQUES:
-        raise ConfigError(f"load_torque must be one of {list(LOAD_TORQUES)}, got {load_torque!r}")
-    if load_torque != "reference":
-        goal = np.array(trajectory.moves[-1].goal_rad) if trajectory.moves else trajectory.q0_rad
-        mass = payload_for_load_fraction(robot, np.asarray(goal), fraction, load_torque)
-        held = "the payload's and the arm's own" if load_torque == "total" else "the payload's own"
-        reading = ", the paper's reading" if is_paper_arm(robot) else ""
-        rule = (f"{held} gravity torque at the goal pose is {fraction:.0%} of the most loaded motor's maximal "
-                f"torque (load_torque = {load_torque!r}{reading})")
-    else:
-        try:
-            mass = payload_along_reference(robot, trajectory, fraction)
-            where = "along the reference (gravity plus the move, the arm's own included)"
-        except MoveTooFast as exc:     # a move as fast as the arm goes: the payload is sized at its rest
-            mass = payload_along_reference(robot, trajectory, fraction, rest_only=True)
-            where = f"at rest at the goal ({exc}, so the move is left out)"
-        rule = (f"the largest payload with which every joint's torque {where} stays within {fraction:.0%} of its "
-                f"limit (load_torque = 'reference')")
-    rated = robot.rated_payload_kg
-    if rated is not None and mass > rated:
-        return PayloadSize(rated, f"the arm's rated payload, {rated:g} kg (the rule, {rule}, gives {mass:.3g} kg)")
-    return PayloadSize(mass, rule)
-
-
-def _given_payload(robot: Robot, payload_kg: float) -> PayloadSize:
-    """A payload given as payload_kg: used as it is, with a warning if it exceeds the arm's rating."""
-    rated = robot.rated_payload_kg
-    if rated is not None and payload_kg > rated:
-        warnings.warn(f"payload_kg = {payload_kg:g} kg exceeds the arm's rated payload of {rated:g} kg",
-                      NnsmcWarning, stacklevel=3)
-    return PayloadSize(payload_kg, "payload_kg given")
-
-
-def payload_for_load_fraction(robot: Robot, q: np.ndarray, fraction: float, load_torque: str = "payload") -> float:
-    """Tip point mass (kg) that loads the most loaded joint at pose q to `fraction` of its motor's
-    maximal torque. load_torque "payload": the payload's own gravity torque is that fraction;
-    "total": the payload's plus the arm's own gravity torque is (the paper's "80 % of the maximal
-    torque on the robot tip" read either way, READING-NOTES 10)."""
-    from ..model.dynamics import gravity_torque
-
-    fraction = finite_float("load_fraction", fraction, low=0.0, high=1.0)
-    if load_torque not in LOAD_TORQUES:
-        raise ConfigError(f"load_torque must be one of {list(LOAD_TORQUES)}, got {load_torque!r}")
-    arm = gravity_torque(robot.with_payload(0.0), q)
-    per_kg = gravity_torque(robot.with_payload(1.0), q) - arm
-    loaded = np.abs(per_kg) > 0.0
-    if not np.any(loaded):
-        raise ConfigError(f"a tip payload exerts no gravity torque at q = {q.tolist()}")
-    own = np.sign(per_kg) * arm if load_torque == "total" else np.zeros(robot.n_joints)
-    # s_j (G_arm_j + m g_j) = fraction * limit_j, s_j = sign(g_j): the smallest m over the joints
-    masses = (fraction * robot.torque_limits_Nm - own)[loaded] / np.abs(per_kg[loaded])
-    mass = float(np.min(masses))
-    if mass < 0.0:
-        raise ConfigError(f"the arm's own gravity at q = {q.tolist()} already exceeds {fraction:g} of a motor's "
-                          f"maximal torque: no payload gives load_fraction = {fraction:g} with load_torque = 'total'")
-    return mass
 
 
 @register_scenario("ptp")
