@@ -31,6 +31,8 @@ Conventions (docs/ROBOT.md):
 - URDF: MuJoCo's fusing of static bodies is turned off (compiler fusestatic), so links behind fixed
   joints keep their names and can be the tip; all geometry (visual and collision meshes) is dropped
   before compiling: the dynamics need only the <inertial> elements, and missing meshes do not matter.
+- the code: reading the file by the engines in file_engines.py, the joints' limits and their
+  defaults in file_joints.py, the tree of bodies turned into a chain of links here.
 - the check: verification.verify_against_engines; Pinocchio is skipped (with an NnsmcWarning saying
   why) where its model lacks one of the joints (e.g. a body on several joints).
 """
@@ -38,28 +40,26 @@ Conventions (docs/ROBOT.md):
 from __future__ import annotations
 
 import hashlib
-import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-from .._engine_output import captured
 from .._validation import finite_float
-from ..errors import ConfigError, NnsmcWarning
-from .robot import MAX_JOINTS, PRISMATIC, REVOLUTE, Joint, RigidBody, Robot
+from ..errors import ConfigError
+from .file_engines import _KINDS, _body, _joint_name, _name, _source_path, compile_file
+from .file_engines import ROBOT_FILE_SUFFIXES as ROBOT_FILE_SUFFIXES
+from .file_engines import pinocchio_model as pinocchio_model
+from .file_joints import DEFAULT_POSITION_LIMITS as DEFAULT_POSITION_LIMITS
+from .file_joints import DEFAULT_SPEED_LIMIT as DEFAULT_SPEED_LIMIT
+from .file_joints import DEFAULT_TORQUE_LIMIT_NM as DEFAULT_TORQUE_LIMIT_NM
+from .file_joints import file_joints
+from .robot import MAX_JOINTS, PRISMATIC, RigidBody, Robot
 
-ROBOT_FILE_SUFFIXES = (".xml", ".urdf")     # MJCF, URDF: the files load_file reads
-DEFAULT_TORQUE_LIMIT_NM = 100.0
-DEFAULT_SPEED_LIMIT = {REVOLUTE: 2.0 * np.pi, PRISMATIC: 1.0}
-DEFAULT_POSITION_LIMITS = {REVOLUTE: (-np.pi, np.pi), PRISMATIC: (-1.0, 1.0)}
-SPEED_LIMIT_NUMERIC = "speed_limit_rad_s"
-
-_J = mujoco.mjtJoint
-_KINDS = {int(_J.mjJNT_HINGE): REVOLUTE, int(_J.mjJNT_SLIDE): PRISMATIC}
-_REFUSED = {int(_J.mjJNT_FREE): "a free joint (floating base)", int(_J.mjJNT_BALL): "a ball joint"}
+_REFUSED = {int(mujoco.mjtJoint.mjJNT_FREE): "a free joint (floating base)",
+            int(mujoco.mjtJoint.mjJNT_BALL): "a ball joint"}
 
 
 class _Pose(NamedTuple):
@@ -95,81 +95,6 @@ def _motion(kind: str, axis: np.ndarray, q: float) -> _Pose:
 
 def _shift(x: np.ndarray) -> _Pose:
     return _Pose(np.eye(3), np.asarray(x, dtype=float))
-
-
-# --- reading the file ------------------------------------------------------------------------------
-
-
-def _source_path(source: str | Path) -> Path:
-    path = Path(source)
-    if path.suffix.lower() not in ROBOT_FILE_SUFFIXES:
-        raise ConfigError(f"robot file {str(source)!r} is neither an MJCF (.xml) nor a URDF (.urdf) file")
-    if not path.is_file():
-        raise ConfigError(f"robot file {str(path)!r} does not exist")
-    try:
-        path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError as error:
-        raise ConfigError(f"{path.name}: not UTF-8 text (byte {error.start} is "
-                          f"{error.object[error.start]:#04x}); a robot file is UTF-8 XML") from None
-    return path
-
-
-def _engine_read(path: Path, engine: str, read: Callable[[], Any]) -> Any:
-    """read()'s model, the engine's printed output caught: ConfigError naming the file, with the
-    engine's message (or read()'s own ConfigError) and what the engine printed, if it is refused;
-    an NnsmcWarning with what the engine printed if it is read."""
-    with captured() as printed:
-        try:
-            model, failure = read(), None
-        except ConfigError as error:                    # read()'s own check of what the engine read
-            model, failure = None, str(error)
-        except (ValueError, RuntimeError) as error:     # MuJoCo's and Pinocchio's refusals
-            model, failure = None, f"{path.name}: {engine} cannot read it: {' '.join(str(error).split())}"
-    if failure is not None:
-        said = f" ({engine} printed: {printed.brief()})" if printed.text and printed.text not in failure else ""
-        raise ConfigError(failure + said)
-    if printed.text:
-        warnings.warn(NnsmcWarning(f"{path.name}: {engine} printed: {printed.brief()}"), stacklevel=4)
-    return model
-
-
-def compile_file(path: Path) -> mujoco.MjModel:
-    """MuJoCo's model of the file (URDF: static bodies kept apart, geometry dropped). A negative
-    mass or inertia is refused here: MuJoCo's compiler would set it to 0 on a body without a joint."""
-    def read() -> mujoco.MjModel:
-        spec = mujoco.MjSpec.from_file(str(path))
-        for body in spec.bodies:
-            for what, value in (("mass", body.mass), ("principal inertia", np.asarray(body.inertia).tolist())):
-                if not np.all(np.asarray(value) >= 0.0):
-                    raise ConfigError(f"{path.name}: body {body.name!r} has {what} {value}; it must be >= 0")
-        if path.suffix.lower() == ".urdf":
-            spec.compiler.fusestatic = False
-            for geom in list(spec.geoms):
-                spec.delete(geom)
-            for mesh in list(spec.meshes):
-                spec.delete(mesh)
-        return spec.compile()
-    return _engine_read(path, "MuJoCo", read)
-
-
-def pinocchio_model(path: Path):
-    """Pinocchio's model of the file, built by its own parser (urdfdom for a URDF)."""
-    import pinocchio as pin
-
-    build = pin.buildModelFromUrdf if path.suffix.lower() == ".urdf" else pin.buildModelFromMJCF
-    return _engine_read(path, "Pinocchio", lambda: build(str(path)))
-
-
-def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, i: int, fallback: str) -> str:
-    return mujoco.mj_id2name(model, obj, i) or f"{fallback}{i}"
-
-
-def _body(model: mujoco.MjModel, b: int) -> str:
-    return _name(model, mujoco.mjtObj.mjOBJ_BODY, b, "body")
-
-
-def _joint_name(model: mujoco.MjModel, j: int) -> str:
-    return _name(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
 
 
 def _refuse_unsupported(model: mujoco.MjModel, path: Path, freeze: Mapping[str, float]) -> None:
@@ -288,78 +213,6 @@ def _links(model: mujoco.MjModel, path: Path, chain: _Chain) -> tuple[RigidBody,
     return tuple(links)
 
 
-def _torque_limit(model: mujoco.MjModel, j: int) -> float | None:
-    """The tightest bound on the joint's actuator force: actuatorfrcrange, the forcerange of any
-    actuator on it, ctrlrange * gear * gain of a motor on it (None if nothing bounds it)."""
-    bounds = []
-    if model.jnt_actfrclimited[j]:
-        bounds.append(model.jnt_actfrcrange[j])
-    for a in range(model.nu):
-        if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT or model.actuator_trnid[a, 0] != j:
-            continue
-        if model.actuator_forcelimited[a]:
-            bounds.append(model.actuator_forcerange[a])
-        motor = (model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
-                 and model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE
-                 and model.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE)
-        if motor and model.actuator_ctrllimited[a]:
-            bounds.append(model.actuator_ctrlrange[a] * abs(model.actuator_gear[a, 0] * model.actuator_gainprm[a, 0]))
-    return min((float(min(-lo, hi)) for lo, hi in bounds), default=None)
-
-
-def _speed_limits(model: mujoco.MjModel, path: Path) -> dict[int, float]:
-    """Speed limit by joint id, from the MJCF's numeric or the URDF's <limit velocity>."""
-    n = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, SPEED_LIMIT_NUMERIC)
-    if n >= 0:
-        data = model.numeric_data[model.numeric_adr[n]:model.numeric_adr[n] + model.numeric_size[n]]
-        if len(data) != model.njnt:
-            raise ConfigError(f"{path.name}: numeric {SPEED_LIMIT_NUMERIC!r} has {len(data)} values; the "
-                              f"file has {model.njnt} joints (one value each, in file order)")
-        return {j: float(v) for j, v in enumerate(data)}
-    if path.suffix.lower() != ".urdf":
-        return {}
-    pin_model = pinocchio_model(path)
-    limits = {}
-    for j in range(model.njnt):
-        i = pin_model.getJointId(_joint_name(model, j))
-        if i < pin_model.njoints and pin_model.joints[i].nv == 1:
-            v = float(pin_model.velocityLimit[pin_model.joints[i].idx_v])
-            if np.isfinite(v) and v > 0.0:
-                limits[j] = v
-    return limits
-
-
-def _joints(model: mujoco.MjModel, path: Path, chain: _Chain) -> tuple[Joint, ...]:
-    speeds = _speed_limits(model, path)
-    joints, defaults = [], {"torque": [], "speed": [], "position": []}
-    for j, pose in zip(chain.joints, chain.placement):
-        name, kind, dof = _joint_name(model, j), _KINDS[int(model.jnt_type[j])], model.jnt_dofadr[j]
-        torque = _torque_limit(model, j)
-        if torque is None:
-            torque = DEFAULT_TORQUE_LIMIT_NM
-            defaults["torque"].append(name)
-        if j not in speeds:
-            defaults["speed"].append(name)
-        if not model.jnt_limited[j]:
-            defaults["position"].append(name)
-        try:
-            joints.append(Joint(
-                rotor_inertia_kgm2=model.dof_armature[dof], viscous_Nms=model.dof_damping[dof],
-                coulomb_Nm=model.dof_frictionloss[dof], torque_limit_Nm=torque,
-                speed_limit_rad_s=speeds.get(j, DEFAULT_SPEED_LIMIT[kind]),
-                position_limits_rad=tuple(model.jnt_range[j]) if model.jnt_limited[j]
-                else DEFAULT_POSITION_LIMITS[kind],
-                origin_m=tuple(pose.pos), axis=tuple(model.jnt_axis[j]), rotation=tuple(pose.rot.ravel()),
-                kind=kind, name=name))
-        except ConfigError as error:
-            raise ConfigError(f"{path.name}: joint {name!r}: {error}") from None
-    for what, names in defaults.items():
-        if names:
-            warnings.warn(NnsmcWarning(f"{path.name}: no {what} limit for joints {names}: the documented "
-                                       f"default is used (nnsmc.model.loading)"), stacklevel=4)
-    return tuple(joints)
-
-
 def _tip(model: mujoco.MjModel, path: Path, chain: _Chain, tip: str | None) -> np.ndarray:
     """The tip in the last link's frame: a site's or a body's origin (default: site "tip", else the
     last body of the last link)."""
@@ -417,7 +270,8 @@ def load_file(source: str | Path, *, tip: str | None = None, freeze: Mapping[str
     _refuse_unsupported(model, path, frozen)
     chain = _chain(model, path, frozen)
     tip_m = tuple(_tip(model, path, chain, tip))
-    links, joints, gravity = _links(model, path, chain), _joints(model, path, chain), _gravity(model, path)
+    links, joints = _links(model, path, chain), file_joints(model, path, chain.joints, chain.placement)
+    gravity = _gravity(model, path)
     try:
         return Robot(links=links, joints=joints, tip_m=tip_m, gravity_m_s2=gravity,
                      name=path.stem, source=hashlib.sha256(path.read_bytes()).hexdigest())

@@ -14,7 +14,8 @@ import numpy as np
 
 from ..errors import ConfigError, NnsmcWarning
 from .dynamics import bias_torque, gravity_torque, mass_matrix
-from .loading import _freeze_values, _source_path, compile_file, pinocchio_model
+from .file_engines import _source_path, compile_file, pinocchio_model
+from .loading import _freeze_values
 from .robot import Robot
 
 CHECK_RTOL = 1e-8          # relative to the norm of the quantity compared
