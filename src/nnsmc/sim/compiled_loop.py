@@ -1,7 +1,7 @@
 """The whole closed loop of simulation.py compiled into one kernel, for the analytic plant and the
 registered controllers that expose a compiled step (every built-in one: controllers/compiled.py).
 
-It performs, sample by sample, exactly the operations of the Python loop (simulation.py), which
+It performs, sample by sample, exactly the operations of the Python loop (sample_loop.py), which
 remains the reference and the path for any other plant or controller; a test runs both and compares.
 Events are resolved beforehand into arrays: the plant model in force at each sample, the external
 torque at each sample, and the encoder noise of each sample.

@@ -1,4 +1,4 @@
-"""What the Python engine (simulation.py) and the MuJoCo engine (_mujoco_loop.py) share, sample by
+"""What the Python engine (sample_loop.py) and the MuJoCo engine (_mujoco_loop.py) share, sample by
 sample: the prepared run and its record (Run, empty_record), and the kernels of one sample's stop
 rules and sensor (sense_sample) and motors (command_sample), with compiled_loop.py's status codes."""
 
