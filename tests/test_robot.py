@@ -153,3 +153,15 @@ def test_without_friction_only_removes_friction():
     np.testing.assert_array_equal(free.torque_limits_Nm, ROBOT.torque_limits_Nm)
     np.testing.assert_array_equal(free.arrays.rotor, ROBOT.arrays.rotor)
     np.testing.assert_array_equal(free.arrays.inertia, ROBOT.arrays.inertia)
+
+
+def test_checked_fields_hold_plain_values_and_errors_name_the_field_or_its_label():
+    """Fields set by _validation.checked hold the checked value (a NumPy number a float, a vector a
+    tuple of floats); a bad value's error names the field, or the label given (the payload's)."""
+    body = RigidBody(np.float32(2.0), np.array([0, 0, 1]), (1, 1, 1, 0, 0, 0))
+    assert type(body.mass_kg) is float and body.com_m == (0.0, 0.0, 1.0)
+    assert all(type(v) is float for v in (*body.com_m, *body.inertia_kgm2))
+    with pytest.raises(ConfigError, match=r"^mass_kg must be > 0.0, got 0.0$"):
+        RigidBody(0.0, (0, 0, 0), (1, 1, 1, 0, 0, 0))
+    with pytest.raises(ConfigError, match=r"^payload mass_kg must be >= 0.0, got -1.0$"):
+        Payload(-1.0)
