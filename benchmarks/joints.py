@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 import nnsmc
-from nnsmc.model.dynamics import arm_model
+from nnsmc.model.dynamics_kernels import arm_model
 from nnsmc.model.robots import random_chain
 from nnsmc.sim.integrators import _integrate
 from nnsmc.sim.scenarios import reference_poses

@@ -289,7 +289,7 @@ def test_zero_mass_payload_inertia_is_either_rejected_or_modelled():
 
 @given(q=joint_angles())
 def test_mass_matrix_equals_the_newton_euler_unit_acceleration_columns(q):
-    from nnsmc.model.dynamics import rnea
+    from nnsmc.model.dynamics_kernels import rnea
 
     robot = ROBOT.with_payload(nnsmc.Payload(4.0, (0.02, 0.025, 0.03, 0.001, 0.0, 0.002)))
     a = robot.arrays

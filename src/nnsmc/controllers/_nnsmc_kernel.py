@@ -32,7 +32,7 @@ import numpy as np
 
 from .._jit import inline_kernel, kernel
 from ..model import vecn as vn
-from ..model.dynamics import arm_model, link_frames, mass_frames
+from ..model.dynamics_kernels import arm_model, link_frames, mass_frames
 from ..model.robot import unpacked
 from ._screen import finite, hold, keep
 

@@ -15,7 +15,7 @@ import numpy as np
 from .._jit import kernel
 from .._validation import checked, positive_float
 from ..model import vecn as vn
-from ..model.dynamics import arm_model, inverse_dynamics_kernel
+from ..model.dynamics_kernels import arm_model, inverse_dynamics_kernel
 from . import gain_rule
 from ._screen import screened
 from .base import fill_per_joint, register_controller

@@ -8,7 +8,7 @@ import numpy as np
 
 from .._jit import kernel
 from ..model import vecn as vn
-from ..model.dynamics import rnea
+from ..model.dynamics_kernels import rnea
 from . import gain_rule
 from ._screen import screened
 from .base import fill_per_joint, register_controller

@@ -15,7 +15,7 @@ from .._jit import kernel
 from ..controllers.compiled import controller_step
 from ..model import vec3 as v3
 from ..model import vecn as vn
-from ..model.dynamics import arm_model
+from ..model.dynamics_kernels import arm_model
 from ..model.kinematics import tip_point
 from ..model.robot import RobotArrays
 from .integrators import _integrate

@@ -6,7 +6,7 @@ import numpy as np
 
 from .._jit import inline_kernel, kernel
 from ..model import vecn as vn
-from ..model.dynamics import ArmModel, accelerations, arm_model, forward_dynamics_kernel
+from ..model.dynamics_kernels import ArmModel, accelerations, arm_model, forward_dynamics_kernel
 from ..model.robot import RobotArrays
 
 

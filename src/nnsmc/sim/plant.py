@@ -14,7 +14,7 @@ import numpy as np
 from .._jit import kernel
 from .._validation import integer, state_vector
 from ..model import vecn as vn
-from ..model.dynamics import arm_model
+from ..model.dynamics_kernels import arm_model
 from ..model.robot import Payload, Robot, unpacked
 from .integrators import _integrate
 
@@ -83,7 +83,7 @@ def advance_state(model, x, like, tau, external, duration: float, substeps: int)
 
 
 class AnalyticPlant(Plant):
-    """The arm of model/robot.py / model/dynamics.py (Eq. (1)), integrated by RK4.
+    """The arm of model/robot.py / model/dynamics_kernels.py (Eq. (1)), integrated by RK4.
 
     For the kernels that advance it in place (advance_state): `x`, the true state (q, qd) (2 n,);
     `model`, the arm with its current payload packed (RobotArrays.packed()); `like`, a joint tuple.
