@@ -79,6 +79,7 @@ def result_members():
     return dict(arrays, meta=np.array(json.dumps({"format_version": 1, "status": "completed"})))
 
 
+@pytest.mark.slow
 def test_a_state_file_holding_a_deflated_gigabyte_is_refused_before_it_is_inflated(state_file, tmp_path):
     ctrl, members = state_file
     path = tmp_path / "bomb.npz"
@@ -89,6 +90,7 @@ def test_a_state_file_holding_a_deflated_gigabyte_is_refused_before_it_is_inflat
                      rf"shape \(1, 6, 8\)")
 
 
+@pytest.mark.slow
 def test_a_result_holding_a_deflated_gigabyte_is_refused_before_it_is_inflated(result_members, tmp_path):
     path = tmp_path / "bomb.npz"
     _write_npz(path, dict(result_members, tau=Declared(GIB_OF_FLOAT64)))

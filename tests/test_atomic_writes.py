@@ -91,6 +91,7 @@ def _refused_naming(result, path):
 
 
 @pytest.mark.parametrize("name", ["summary.md", "report.html", "pd_joints.png"])
+@pytest.mark.slow
 def test_a_command_on_a_full_disk_names_the_file_and_leaves_no_part_of_it(tmp_path, full_disk, name):
     out = tmp_path / "out"
     full_disk(name)
@@ -101,6 +102,7 @@ def test_a_command_on_a_full_disk_names_the_file_and_leaves_no_part_of_it(tmp_pa
     assert json.loads((out / "summary.json").read_text())["controllers"]["pd"]["diverged"] is False
 
 
+@pytest.mark.slow
 def test_a_summary_that_cannot_be_rewritten_stays_the_earlier_complete_one(tmp_path, full_disk):
     out = tmp_path / "out"
     full_disk("summary.json", after=1)       # the first controller's summary is written, the second's is not
@@ -131,6 +133,7 @@ def test_a_sweep_table_on_a_full_disk_keeps_the_rows_and_names_the_table(tmp_pat
     assert _leftovers(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_a_sweep_report_on_a_full_disk_names_it_and_leaves_no_empty_file(tmp_path, full_disk):
     pytest.importorskip("pyarrow")
     sweep_file = tmp_path / "sweep.toml"

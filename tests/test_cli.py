@@ -25,6 +25,7 @@ def demo_run(tmp_path_factory):
     return out, result
 
 
+@pytest.mark.slow
 def test_demo_writes_its_outputs(demo_run):
     out, result = demo_run
     assert result.exit_code == 0, result.output
@@ -104,6 +105,7 @@ def test_duration_just_past_the_payload_step_does_not_crash(tmp_path):
         assert result.stderr.startswith("error:")
 
 
+@pytest.mark.slow
 def test_figures_in_the_format_and_resolution_asked(tmp_path):
     out = tmp_path / "svg"
     result = CliRunner().invoke(main, ["demo", "--out", str(out), "--duration", "3.5", "--format", "svg"])
@@ -127,6 +129,7 @@ def test_usage_errors_are_one_error_line(args):
     assert "Usage:" not in result.output and "Traceback" not in result.output
 
 
+@pytest.mark.slow
 def test_a_run_that_compiles_kernels_first_says_so_once(tmp_path, monkeypatch):
     """The first run of a law, plant and joint count in a kernel cache names what it compiles and where
     the cache is (minutes of silence otherwise); a second run of the same says nothing of it."""

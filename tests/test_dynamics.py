@@ -209,6 +209,7 @@ def _dm_dq(robot, q, h=1e-6):
 
 
 @given(q=joint_angles(), qd=joint_speeds(), payload=payloads())
+@pytest.mark.slow
 def test_coriolis_from_lagrangian(q, qd, payload):
     """h_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) qd_j qd_k (Christoffel form) from M alone."""
     robot = _robot(payload)

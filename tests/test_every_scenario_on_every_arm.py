@@ -10,6 +10,8 @@ import pytest
 import nnsmc
 from nnsmc.sim.scenarios import reference_poses
 
+pytestmark = pytest.mark.slow  # every scenario run to its end on every arm
+
 
 def _short(name: str, robot: nnsmc.Robot) -> dict | None:
     """The options that make scenario `name` short on `robot`, every size left at its default (None

@@ -42,6 +42,7 @@ def test_bad_configuration_is_rejected_before_any_run(tmp_path, data, match):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_run_command_writes_every_output(tmp_path):
     config = tmp_path / "exp.toml"
     config.write_text('controller = "dnnsmc"\nseed = 2\n[scenario]\nname = "paper"\nn_changes = 1\n'
@@ -83,6 +84,7 @@ def test_reproduce_rejects_unknown_controllers_and_short_durations(tmp_path):
         assert "Traceback" not in short.output
 
 
+@pytest.mark.slow
 def test_a_diverging_run_is_marked_and_the_others_are_still_written(tmp_path):
     configs = [ExperimentConfig("cnnsmc", controller_options={"kv": 0.01}, scenario=SHORT),
                ExperimentConfig("pd", scenario=SHORT)]
@@ -96,6 +98,7 @@ def test_a_diverging_run_is_marked_and_the_others_are_still_written(tmp_path):
     assert (tmp_path / "all_tip_error.png").is_file()
 
 
+@pytest.mark.slow
 def test_the_robot_table_selects_the_arm_everything_is_built_for(tmp_path):
     summary = run_experiments([ExperimentConfig.from_dict({"controller": "pd", "robot": {"name": "puma560"},
                                                            "scenario": SHORT})], tmp_path)
@@ -110,6 +113,7 @@ def test_the_robot_table_selects_the_arm_everything_is_built_for(tmp_path):
     assert loaded.payload_kg.max() == pytest.approx(puma_payload)     # the puma560's payload was simulated
 
 
+@pytest.mark.slow
 def test_the_paper_column_appears_for_the_paper_experiment_alone_and_phases_are_named(tmp_path):
     from nnsmc.studies.summaries import is_paper_experiment, summary_markdown
 

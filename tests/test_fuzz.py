@@ -195,6 +195,7 @@ def bad_sweeps(draw) -> dict:
                                                      ("sweep", bad_sweeps, "sweep file")])
 @EXAMPLES
 @given(data=st.data())
+@pytest.mark.slow
 def test_every_bad_file_is_refused(command, contents, kind, data):
     """`nnsmc run` on a bad configuration file, `nnsmc sweep` on a bad sweep file."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -208,6 +209,7 @@ SHORT_SWEEP = {"base": {"controller": "pd", "scenario": {"name": "hold", "durati
 
 @EXAMPLES
 @given(st.binary(max_size=64) | st.text(max_size=40).map(str.encode))
+@pytest.mark.slow
 def test_sweep_refuses_a_folder_whose_plan_is_damaged(plan):
     with tempfile.TemporaryDirectory() as tmp:
         path, out = Path(tmp) / "sweep.toml", Path(tmp) / "out"
@@ -224,6 +226,7 @@ NOT_ROWS = st.one_of(st.binary(min_size=1, max_size=30).filter(lambda b: b"\n" n
 
 @EXAMPLES
 @given(st.lists(st.tuples(st.booleans(), NOT_ROWS), min_size=1, max_size=8))
+@pytest.mark.slow
 def test_rows_that_are_not_rows_of_the_plan_are_ignored_with_a_warning(lines):
     """rows.jsonl: every line not a row of this plan (damaged, not a row, a run the plan does not
     have) is ignored with a warning; the rows of the plan are kept."""
@@ -293,6 +296,7 @@ def bad_options(draw) -> list[str]:
 
 @EXAMPLES
 @given(bad_options())
+@pytest.mark.slow
 def test_every_command_refuses_bad_option_values(args):
     with tempfile.TemporaryDirectory() as tmp:
         extra = []

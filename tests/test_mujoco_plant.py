@@ -58,6 +58,7 @@ def test_payload_change_changes_mujoco_dynamics_by_the_expected_amount(payload):
     np.testing.assert_allclose(_bias(plant, q), before, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_reproduce_config_on_mujoco_writes_the_same_schema(tmp_path):
     config = ExperimentConfig("dnnsmc", scenario={"name": "paper", "n_changes": 1, "duration_s": 9.0},
                               plant={"name": "mujoco"})

@@ -64,6 +64,7 @@ def _hold_lock(folder, ready, release):
         release.wait(30)
 
 
+@pytest.mark.slow
 def test_a_locked_folder_is_refused_naming_its_holder(tmp_path):
     context = multiprocessing.get_context("spawn")
     ready, release = context.Event(), context.Event()

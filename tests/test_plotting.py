@@ -51,6 +51,7 @@ def test_plot_draws_into_the_given_axes_and_returns_its_figure(run):
     assert isinstance(run.plot(), Figure)
 
 
+@pytest.mark.slow
 def test_importing_plotting_chooses_no_backend_and_draws_without_pyplot():
     code = ("import matplotlib; matplotlib.use('svg'); "
             "import sys, nnsmc, nnsmc.analysis.plotting, nnsmc.studies.running; "
@@ -117,6 +118,7 @@ def test_to_xarray_has_named_dimensions_and_units(run):
     assert data["q"].attrs["units"] == "rad" and data["time"].attrs["units"] == "s"
 
 
+@pytest.mark.slow
 def test_figure_style_writes_the_format_asked(tmp_path, run):
     for fmt, magic in (("png", b"\x89PNG"), ("pdf", b"%PDF"), ("svg", b"<?xml")):
         style = plotting.FigureStyle(fmt, dpi=60)

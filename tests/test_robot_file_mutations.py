@@ -230,6 +230,7 @@ BROKEN = {
 
 @pytest.mark.parametrize("command", ["compare", "tune", "run"])
 @pytest.mark.parametrize("broken", sorted(BROKEN))
+@pytest.mark.slow
 def test_a_command_refuses_a_broken_robot_file_in_one_line_and_writes_nothing(tmp_path, command, broken):
     (tmp_path / "exp.toml").write_text('controller = "pd"\n')
     (tmp_path / f"{broken}.urdf").write_text(BROKEN[broken])

@@ -81,6 +81,7 @@ def test_descent_asks_for_at_most_its_budget():
     assert bowl.asked == 10 and score < initial
 
 
+@pytest.mark.slow
 def test_tune_improves_on_its_start_logs_every_candidate_and_resumes(tmp_path):
     procedure = tuning.Procedure(seeds=(0,), samples=1, starts=1, budget=2)
     log = tmp_path / "pd.jsonl"
