@@ -19,9 +19,6 @@ ROOT = Path(__file__).resolve().parents[1]
 # unknown parameter documented, a parameter without description, no Returns section (a function that
 # returns), a return without description.
 CODES = ("GL08", "PR01", "PR02", "PR07", "RT01", "RT03")
-# Defined in sim/scenarios.py and sim/simulation.py, which another branch is splitting: the lead writes
-# their docstrings after that merge, then empties this set. docs/API.md renders them as they are.
-PENDING = {"Scenario", "Disturbance", "PayloadChange", "scenario", "scenario_names", "register_scenario", "simulate"}
 
 
 def _api_script():
@@ -55,14 +52,10 @@ def problems(name: str) -> list[str]:
     return [f"{code} {message}" for code, message in found if code in CODES]
 
 
-@pytest.mark.parametrize("name", sorted(set(nnsmc.__all__) - PENDING))
+@pytest.mark.parametrize("name", sorted(nnsmc.__all__))
 def test_every_public_name_has_a_complete_numpy_docstring(name):
     found = problems(name)
     assert not found, f"nnsmc.{name}: " + "; ".join(found)
-
-
-def test_pending_names_are_public_names():
-    assert PENDING <= set(nnsmc.__all__)
 
 
 MASS_MATRIX = nnsmc.mass_matrix.__doc__

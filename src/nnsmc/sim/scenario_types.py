@@ -19,7 +19,20 @@ from .trajectory import JointSpline, TipCircle, TipPath, Trajectory
 
 @dataclass(frozen=True)
 class PayloadChange:
-    """At time_s the tip payload becomes `payload`."""
+    """A sudden change of the tip payload, the paper's load-change test (Section 2).
+
+    Parameters
+    ----------
+    time_s : float
+        When the payload changes, s, >= 0; it acts from the first control sample at or after it.
+    payload : Payload
+        The payload held at the tip from then on.
+
+    Raises
+    ------
+    ConfigError
+        If time_s is negative or not finite.
+    """
 
     time_s: float
     payload: Payload
@@ -30,7 +43,23 @@ class PayloadChange:
 
 @dataclass(frozen=True)
 class Disturbance:
-    """An external joint torque torque_Nm (n,) acting from start_s until end_s (not clipped)."""
+    """An external joint torque acting over an interval, on top of the motors' (not clipped by their
+    limits): the disturbance T_d of Eq. (1).
+
+    Parameters
+    ----------
+    start_s : float
+        When it begins, s, >= 0.
+    end_s : float
+        When it ends, s, >= start_s.
+    torque_Nm : array_like, shape (n,)
+        The torque on each joint, N m (N for a prismatic joint).
+
+    Raises
+    ------
+    ConfigError
+        If a time is negative, not finite or out of order, or a torque is not finite.
+    """
 
     start_s: float
     end_s: float
@@ -53,7 +82,36 @@ class Phase:
 
 @dataclass(frozen=True)
 class Scenario:
-    """Everything a run needs besides the robot, the controller and the plant."""
+    """Everything a run needs besides the robot, the controller and the plant: the reference, the
+    payloads and their changes, disturbances and the control period.
+
+    Usually built by `scenario(name, robot, **options)` from a registered factory.
+
+    Parameters
+    ----------
+    name : str
+        The scenario's name, as the summaries show it.
+    duration_s : float
+        Simulated time, s, > 0: a whole number of sample periods, longer than the last event.
+    trajectory : Trajectory, JointSpline, TipCircle or TipPath
+        The reference q_ref(t), qd_ref(t), qdd_ref(t) and its start pose.
+    initial_payload : Payload, default Payload()
+        The payload held at the tip from t = 0.
+    payload_changes : sequence of PayloadChange, default ()
+        Sudden payload changes, kept in time order.
+    disturbances : sequence of Disturbance, default ()
+        External joint torques over intervals.
+    sample_time_s : float, default DEFAULT_SAMPLE_TIME_S (0.002)
+        The control period Ts, s, > 0 (the paper's 2 ms).
+    payload_rule : str, default ""
+        How the payload was sized for the arm (PayloadSize.rule), for the summary.
+
+    Raises
+    ------
+    ConfigError
+        If the duration or period is not positive, is not a whole number of periods, or does not
+        outlast the last event.
+    """
 
     name: str
     duration_s: float

@@ -45,8 +45,21 @@ _REGISTRY: dict[str, ScenarioFactory] = {}
 
 
 def register_scenario(name: str) -> Callable[[ScenarioFactory], ScenarioFactory]:
-    """Decorator: register a factory `factory(robot, *, **options) -> Scenario` (the robot it is
-    built for, then keyword-only options)."""
+    """Register a scenario factory under `name` in this process (a decorator).
+
+    A factory is `factory(robot, *, **options) -> Scenario`: the robot it is built for, then
+    keyword-only options, which experiment files and `scenario(name, **options)` set.
+
+    Parameters
+    ----------
+    name : str
+        The name `scenario()`, `--scenario` and `[scenario] name` take.
+
+    Returns
+    -------
+    callable
+        The decorator: it registers the factory and returns it unchanged.
+    """
     def decorate(factory: ScenarioFactory) -> ScenarioFactory:
         _REGISTRY[name] = factory
         return factory
@@ -65,6 +78,13 @@ def _load_plugins() -> None:
 
 
 def scenario_names() -> list[str]:
+    """The registered scenarios' names, built-ins and plug-ins.
+
+    Returns
+    -------
+    list of str
+        The names, sorted.
+    """
     _load_plugins()
     return sorted(_REGISTRY)
 
@@ -78,7 +98,29 @@ def scenario_factory(name: str) -> ScenarioFactory:
 
 
 def scenario(name: str, robot: Robot | None = None, **options: object) -> Scenario:
-    """Build the registered scenario `name` for `robot` (default_robot() if None) with the options."""
+    """Build a registered scenario for an arm.
+
+    Parameters
+    ----------
+    name : str
+        A registered scenario (scenario_names()): e.g. "paper" (the paper's PTP move and payload
+        changes), "ptp", "hold", "circle", "waypoints".
+    robot : Robot, optional
+        The arm it is sized for (start and goal poses, payloads); default default_robot().
+    **options
+        The keyword-only parameters of the scenario's factory (docs/SIMULATION.md lists each
+        scenario's options and units).
+
+    Returns
+    -------
+    Scenario
+        The scenario, built for that arm.
+
+    Raises
+    ------
+    ConfigError
+        If the name is not registered or an option is unknown or invalid.
+    """
     factory = scenario_factory(name)
     allowed = [p for p in inspect.signature(factory).parameters if p != "robot"]
     reject_unknown("option", options, allowed, f" for scenario {name!r}")

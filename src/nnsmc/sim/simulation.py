@@ -105,12 +105,45 @@ def _run_mujoco(robot, controller, scenario, plant, sensor_config, seed, max_tip
 def simulate(robot: Robot, controller: Controller, scenario: Scenario, *, plant: Plant | None = None,
              sensor: SensorConfig | None = None, seed: int = 0, max_tip_error_m: float = MAX_TIP_ERROR_M,
              engine: str = "auto", progress: ProgressCallback | None = None) -> Result:
-    """Run `controller` on the plant (default: AnalyticPlant(robot)) through `scenario`.
+    """Run a controller on a plant through a scenario: the closed loop, sampled every Ts.
 
-    `robot` is the true arm; the controller only gets what the sensor measures. A run whose state
-    turns non-finite, leaves the joint limits, or whose tip error exceeds max_tip_error_m (the run
-    has diverged) stops there: the record is kept up to that sample and meta["status"] is "aborted"
-    with the reason in meta["message"]. engine: "auto", "python", "compiled" or "mujoco" (module docstring).
+    The controller only gets what the sensor measures. A run whose state turns non-finite, leaves
+    the joint limits, or whose tip error (Eq. 40) exceeds max_tip_error_m (the run has diverged)
+    stops there: the record is kept up to that sample and meta["status"] is "aborted" with the
+    reason in meta["message"]; otherwise it is "completed".
+
+    Parameters
+    ----------
+    robot : Robot
+        The true arm (the plant's, payload aside); the record's tip is computed on it.
+    controller : Controller
+        The controller, built for the scenario's sample time; it is reset first.
+    scenario : Scenario
+        The reference, payloads, disturbances and duration.
+    plant : Plant, optional
+        The simulated arm; default AnalyticPlant(robot) holding the scenario's initial payload.
+    sensor : SensorConfig, optional
+        What the controller measures; default SensorConfig() (the encoder and velocity filter).
+    seed : int, default 0
+        Seed of the sensor's noise, >= 0.
+    max_tip_error_m : float, default MAX_TIP_ERROR_M (0.25)
+        The tip error past which the run is stopped as diverged, m, > 0.
+    engine : {"auto", "python", "compiled", "mujoco"}, default "auto"
+        The loop that runs it (module docstring); "auto" takes the fastest the plant and controller
+        allow. All give the same record.
+    progress : callable, optional
+        Called as progress(done, total) with the samples run so far.
+
+    Returns
+    -------
+    Result
+        The record of the run, with its meta (status, message, configuration, step times).
+
+    Raises
+    ------
+    ConfigError
+        If an argument is not of its type, the controller's sample time differs from the scenario's,
+        the engine cannot run this plant and controller, or the record would not fit in memory.
     """
     typed("robot", robot, Robot, "an nnsmc.Robot")
     typed("controller", controller, Controller, "an nnsmc.Controller")
