@@ -2,7 +2,7 @@
 which stay as the NumPy reference that the tests compare this kernel with).
 
 Parameters and state live in one float64 array `mem` and the torque is written into a given array,
-so that a call from Python unboxes few arguments (each costs about 0.1 us) and boxes nothing; the
+so that a call from Python unboxes few arguments (each has its cost) and boxes nothing; the
 kernel allocates nothing. Layout of `mem` for B blocks, H hidden neurons, m joints per block
 (n = B m joints, I = 3 m inputs, O = 2 m outputs), its offsets computed by `mem_layout` from the
 header's B, H and m:
@@ -233,8 +233,7 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
 @kernel
 def configured_step(mem, packed, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
     """configuration_inertia, then nnsmc_step, in one call from Python; the nominal model comes as
-    RobotArrays.packed() (one array passes in a fraction of a microsecond, the RobotArrays tuple in
-    about 10 us)."""
+    RobotArrays.packed() (Numba types one array far faster than the RobotArrays tuple of fourteen)."""
     configuration_inertia(mem, unpacked(packed), like, q)
     nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
 

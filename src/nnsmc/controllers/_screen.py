@@ -47,8 +47,8 @@ def hold(held, tau) -> None:
 @inline_kernel
 def screened(law, held, par, packed, like, q, qd, q_ref, qd_ref, qdd_ref):
     """law(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref) -> tau (n,) behind the screen, the
-    nominal model given packed (RobotArrays.packed(): one array passes from Python in a fraction of a
-    microsecond, the RobotArrays tuple in about 10 us)."""
+    nominal model given packed (RobotArrays.packed(): Numba types one array from Python far faster
+    than the RobotArrays tuple of fourteen)."""
     if finite(q, qd, q_ref, qd_ref, qdd_ref):
         tau = law(par, unpacked(packed), like, q, qd, q_ref, qd_ref, qdd_ref)
         keep(held, tau)

@@ -37,7 +37,7 @@ from . import _screen, state_file
 
 INPUTS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
 _F8 = np.dtype(np.float64)
-_empty = np.empty       # read once a step from module globals, not through numpy's module: 0.1 us here
+_empty = np.empty       # read once a step from module globals, not looked up on numpy's module each time
 
 
 class Controller(ABC):

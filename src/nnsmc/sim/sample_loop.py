@@ -72,8 +72,8 @@ _TS, _MAX_TIP_ERROR, _IDEAL, _NOISY, _RESOLUTION, _GAIN = range(6)
 
 
 def _constants(robot: Robot, sensor: Sensor, sample_time_s: float, max_tip_error_m: float) -> np.ndarray:
-    """The loop's constants for _command, _sense and act_analytic in one array (an argument costs
-    about 0.3 us to pass from Python here, a scalar as much as an array): the torque limits, the lower
+    """The loop's constants for _command, _sense and act_analytic in one array (Numba types each argument
+    passed from Python, a scalar as dearly as an array): the torque limits, the lower
     and the upper position limits (n each), then the scalars at 3 n + _TS, ...: Ts, the largest tip
     error, the sensor's ideal and noisy flags (1 or 0), its resolution and velocity gain."""
     lower, upper = robot.position_limits_rad.T
@@ -107,7 +107,8 @@ def act_analytic(k, tau_cmd, model, x, like, substeps, external, record, tip_ref
     and the clipped torque (_command), advance the plant's state x over Ts, then _sense at k + 1;
     returns sense_sample's (status, joint, tip error), or (STATUS_NON_FINITE_TORQUE, -1, NaN) at k.
     The loop's series and constants come packed (empty_record, _constants): Numba types every
-    argument on each call from Python, about 0.3 us each on this project's machine."""
+    argument on each call from Python (its cost: benchmarks/HISTORY.md, "The kernels' machine code
+    called directly")."""
     if _command(k, tau_cmd, record, constants) != compiled_loop.STATUS_COMPLETED:
         return compiled_loop.STATUS_NON_FINITE_TORQUE, -1, np.nan
     n = len(like)

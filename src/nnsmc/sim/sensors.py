@@ -116,7 +116,7 @@ class Sensor:
         if seed is not None:
             self._seed = seed
         # the noise's generator is made at the first draw: the Gymnasium environment resets often, and
-        # a generator costs 25 us to make
+        # making a generator costs about as much as one of its steps
         self._rng: np.random.Generator | None = None
         self._state: np.ndarray | None = None
 
