@@ -84,7 +84,7 @@ def test_reproduce_runs_the_frozen_gripper_arm_short(gripper_arm, tmp_path):
 @pytest.mark.parametrize("args, changes", [(["--duration", "12"], [5.0, 10.0]), (["--duration", "2.5"], []),
                                            (["--n-changes", "1"], [5.0]), ([], [5.0, 10.0, 15.0, 20.0])])
 def test_a_shorter_paper_drops_the_payload_changes_past_its_end(args, changes):
-    from nnsmc.cli import _paper_table
+    from nnsmc.cli.options import _paper_table
 
     duration = float(args[1]) if args[:1] == ["--duration"] else None
     n_changes = int(args[1]) if args[:1] == ["--n-changes"] else None
@@ -135,7 +135,7 @@ def test_the_rehearsals_controller_process_is_given_the_same_arm(gripper_arm):
 
 
 def test_payload_kg_overrides_the_sized_payload_and_is_named_given():
-    from nnsmc.cli import _paper_table
+    from nnsmc.cli.options import _paper_table
 
     options = {k: v for k, v in _paper_table(None, None, 2.5).items() if k != "name"}
     scen = nnsmc.scenario("paper", nnsmc.builtin_robot("pelican"), **options)

@@ -58,7 +58,7 @@ def test_compare_bad_input_exits_2(tmp_path):
 
 
 def test_compare_progress_names_each_run_by_scenario_and_controller_and_reaches_the_total(tmp_path):
-    from nnsmc.cli import _ProgressBar
+    from nnsmc.cli.options import _ProgressBar
     from nnsmc.sim.scenarios import scenario
     from nnsmc.studies.running import COMPARE_SCENARIOS, run_comparison
 

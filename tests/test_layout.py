@@ -21,6 +21,7 @@ BELOW = {   # what each wing may import besides itself and the foundations
     "studies": {"envs", "sim", "controllers", "model", "analysis"},
     "realtime": {"_click_types", "studies", "sim", "controllers", "model", "analysis"},
     "_click_types": {"sim", "model"},
+    "cli": {"_click_types", "realtime", "studies", "envs", "sim", "controllers", "model", "analysis"},
 }
 
 
@@ -69,7 +70,7 @@ def _imports(path: Path) -> set[str]:
 
 
 MODULES = sorted(p for p in PACKAGE.rglob("*.py")
-                 if p.parent != PACKAGE or p.stem not in {"__init__", "__main__", "cli"})
+                 if p.parent != PACKAGE or p.stem not in {"__init__", "__main__"})
 
 
 def test_the_wings_are_the_documented_ones():

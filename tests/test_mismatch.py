@@ -40,7 +40,7 @@ def test_the_controller_keeps_the_nominal_model_while_the_plant_changes():
 
 
 def test_an_armature_the_model_does_not_know_is_a_mismatch_of_the_command_line():
-    from nnsmc.cli import _parse_mismatch
+    from nnsmc.cli.options import _parse_mismatch
 
     assert _parse_mismatch("mass=1.2,armature=0.3") == {"mass_scale": 1.2, "armature_ratio": 0.3}
     assert _parse_mismatch("armature=0") == {"armature_ratio": 0.0}     # a ratio: none is allowed

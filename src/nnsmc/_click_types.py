@@ -1,4 +1,4 @@
-"""Command-line parameter types shared by the package's commands (cli.py, realtime/controller_process.py)."""
+"""Command-line parameter types shared by the package's commands (cli/, realtime/controller_process.py)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,5 @@
+"""`python -m nnsmc.cli`: the command line."""
+
+from . import main
+
+main()

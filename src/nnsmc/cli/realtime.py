@@ -1,0 +1,77 @@
+"""The commands that run a controller beside a clock of its own: rehearse."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from .._click_types import robot_options
+from ..model.robots import DEFAULT_ROBOT
+from .options import _default_out
+
+
+@click.command()
+@robot_options(DEFAULT_ROBOT)
+@click.option("--controller", default="cnnsmc", show_default=True, help="A registered controller.")
+@click.option("--scenario", default="paper", show_default=True, help="A registered scenario.")
+@click.option("--rate", type=float, default=500.0, show_default=True,
+              help="The plant's clock and the controller's sample rate, Hz.")
+@click.option("--transport", default="udp", show_default=True, help="udp (loopback) or shm (shared memory).")
+@click.option("--duration", type=float, default=None, help="Seconds (default: the scenario's).")
+@click.option("--delay-us", type=float, default=0.0, show_default=True, help="Injected delay of every reply, us.")
+@click.option("--jitter-us", type=float, default=0.0, show_default=True,
+              help="Injected jitter: each reply's delay varies uniformly by up to this much, us.")
+@click.option("--loss", type=float, default=0.0, show_default=True,
+              help="Probability that a period's measurement is lost.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the controller, the sensor noise and the injected faults.")
+@click.option("--period", type=click.Choice(["measured", "nominal"]), default="measured", show_default=True,
+              help="The time step the controller's law uses.")
+@click.option("--watchdog-misses", type=click.IntRange(min=1), default=20, show_default=True,
+              help="Consecutive deadline misses that stop the run.")
+@click.option("--port", type=int, default=0, show_default=True, help="The controller's UDP port (0: any free one).")
+@click.option("--load", is_flag=True, help="Keep the CPUs the rehearsal does not use busy during the run.")
+@click.option("--idle-poll", is_flag=True, help="Keep the rehearsal's CPU from halting between periods "
+              "(a SCHED_IDLE spinner on it).")
+@click.option("--spin", is_flag=True, help="Both processes busy-wait instead of sleeping, each on a CPU of its own "
+              "(needs two; SCHED_FIFO is not asked).")
+@click.option("--no-rt", is_flag=True, help="Ask for no real-time setting (pinning, SCHED_FIFO, locked memory).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default: results/rehearse-TIMESTAMP).")
+def rehearse(robot: str, tip: str | None, freeze: dict[str, float] | None, controller: str, scenario: str, rate: float, transport: str, duration: float | None, delay_us: float,
+             jitter_us: float, loss: float, seed: int, period: str, watchdog_misses: int, port: int, load: bool,
+             idle_poll: bool, spin: bool, no_rt: bool, out: Path | None) -> None:
+    """The controller in its own process, at the plant's clock, over a real link (docs/REALTIME.md)."""
+    from tqdm import tqdm
+
+    from ..realtime.faults import Faults
+    from ..realtime.rehearsal import RehearsalConfig, format_report
+    from ..realtime.rehearsal import rehearse as run_rehearsal
+
+    config = RehearsalConfig(controller=controller, robot=robot, tip=tip, freeze=freeze or {}, scenario=scenario, duration_s=duration, rate_hz=rate,
+                             transport=transport, port=port, seed=seed, period=period,
+                             faults=Faults(delay_us=delay_us, jitter_us=jitter_us, loss=loss, seed=seed),
+                             watchdog_misses=watchdog_misses, realtime=not no_rt, load=load,
+                             idle_poll=idle_poll, spin=spin)
+    out = out if out is not None else _default_out("rehearse")
+    bars: list = []                  # the bar appears with the first period, after every check passed
+
+    def update(k: int, n: int) -> None:
+        if not bars:
+            click.echo(f"the clock runs: {n} periods at {rate:g} Hz; Ctrl-C ends the run with everything written",
+                       err=True)
+            bars.append(tqdm(total=n, unit="period", unit_scale=True, dynamic_ncols=True, mininterval=0.5))
+        if k % 250 == 0 or k == n - 1:
+            bars[0].update(k + 1 - bars[0].n)
+
+    try:
+        timing = run_rehearsal(config, out, on_period=update)
+    finally:
+        for bar in bars:
+            bar.close()
+    click.echo(format_report(timing))
+    click.echo(f"wrote {out}")
+    if timing["status"] == "interrupted":
+        sys.exit(130)
