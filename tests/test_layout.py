@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "nnsmc"
-FOUNDATIONS = {"errors", "_atomic", "_archive", "_engine_output", "_jit", "_validation", "schema", "sampling", "_plugins", "_extras", "interrupts"}
+FOUNDATIONS = {"errors", "_atomic", "_archive", "_engine_output", "_jit", "_validation", "schema", "sampling", "_plugins", "_extras", "interrupts",
+               "_gym_registration"}
 BELOW = {   # what each wing may import besides itself and the foundations
     "model": set(),
     "controllers": {"model"},

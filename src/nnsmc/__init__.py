@@ -1,6 +1,7 @@
 """nnsmc: neural-network sliding-mode control of any fixed-base serial robot arm, simulated (built-in
 arms, URDF or MJCF files, generated arms; the paper's direct-drive 3-DOF arm by default)."""
 
+from ._gym_registration import register_env
 from .analysis.result import Result
 from .controllers import Controller, controller_names, make_controller, register_controller
 from .errors import ConfigError, NnsmcError
@@ -24,6 +25,8 @@ from .sim.simulation import simulate
 from .sim.trajectory import PTPMove, Trajectory
 
 __version__ = "0.1.0"
+
+register_env()      # nnsmc/ArmPayload-v0 for gymnasium.make, when Gymnasium is installed (nnsmc.envs)
 
 
 def __getattr__(name: str):

@@ -22,6 +22,7 @@ from ..errors import ConfigError, NnsmcWarning
 from ..model.robot import Payload, Robot
 from ..model.robots import default_robot, is_paper_arm
 from ..sampling import DEFAULT_SAMPLE_TIME_S
+from ..schema import parameter_types
 from .trajectory import JointSpline, PTPMove, TipCircle, TipPath, Trajectory, ptp_duration
 
 JointValues = float | tuple[float, ...]    # one value for every joint, or one per joint
@@ -160,6 +161,11 @@ def scenario_factory(name: str) -> ScenarioFactory:
     if name not in _REGISTRY:
         raise ConfigError(f"unknown scenario {name!r}; known: {scenario_names()}")
     return _REGISTRY[name]
+
+
+def scenario_table_types(name: str) -> dict[str, object]:
+    """{key: type} of a [scenario] table of an experiment file naming scenario `name` (schema.check_table)."""
+    return {"name": str, **parameter_types(scenario_factory(name))}
 
 
 def scenario(name: str, robot: Robot | None = None, **options: object) -> Scenario:

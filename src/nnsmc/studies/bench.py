@@ -126,12 +126,13 @@ def _drive(env, actions) -> int:
 
 def gym_env_speed(steps: int = 20000, warmup_steps: int = 200) -> dict[str, float]:
     """Steps per wall second of nnsmc.envs (scenario `paper`) under uniformly random torques within
-    the motor limits, drawn beforehand; an episode that ends is reset (resets are timed too). The
+    the motor limits, drawn beforehand (torques in N m and the observation's rows, the layout of the
+    measurements in benchmarks/HISTORY.md); an episode that ends is reset (resets are timed too). The
     first `warmup_steps` of them run untimed first (the kernels' compilation or cache load, and an
     episode's end and reset), then the timed steps begin again from reset(seed=0)."""
     from ..envs import ArmPayloadEnv
 
-    env = ArmPayloadEnv()
+    env = ArmPayloadEnv(observation="rows", action="torque")
     env.action_space.seed(0)
     actions = [env.action_space.sample() for _ in range(steps)]
     env.reset(seed=0)

@@ -12,28 +12,24 @@ import functools
 import hashlib
 import json
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from .._validation import finite_float, integer, positive_float, read_toml, reject_unknown
 from ..analysis.result import Result
 from ..controllers import controller_names, controller_options, make_controller
 from ..errors import ConfigError
-from ..model.dynamics import mass_matrix
 from ..model.random_arms import GENERATORS, MAX_JOINTS, MIN_JOINTS, random_arm
 from ..model.robot import Robot
 from ..model.robots import DEFAULT_ROBOT, load_robot, robot_names
-from ..schema import check_table, option_types, parameter_types
+from ..schema import check_table, option_types
+from ..sim.mismatch import ARMATURE, MISMATCH, true_robot
 from ..sim.plant import AnalyticPlant, Plant
-from ..sim.scenarios import scenario, scenario_factory, with_payload_scale
+from ..sim.scenarios import scenario, scenario_table_types, with_payload_scale
 from ..sim.sensors import SensorConfig
 from ..sim.simulation import require_memory_for, simulate
 
-MISMATCH = ("mass_scale", "friction_scale", "payload_scale")
-ARMATURE = "armature_ratio"     # unmodelled armature, a share of each joint's own inertia (true_robot)
 PLANT_OPTIONS: dict[str, dict[str, Any]] = {
     "analytic": {"substeps": int, **dict.fromkeys((*MISMATCH, ARMATURE), float)},
     "mujoco": {"substeps": int, "coulomb": bool, **dict.fromkeys((*MISMATCH, ARMATURE), float)},
@@ -63,7 +59,7 @@ TABLES: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
     "robot": lambda data: {"name": str, "file": str, "tip": str, "freeze": dict[str, float],
                            "generator": str, "seed": int, "n_joints": int},
     "controller_options": lambda data: option_types(controller_options(data["controller"])),
-    "scenario": lambda data: {"name": str, **parameter_types(scenario_factory(_named(data, "scenario", "paper")))},
+    "scenario": lambda data: scenario_table_types(_named(data, "scenario", "paper")),
     "plant": lambda data: {"name": str, **plant_options(_named(data, "plant", "analytic"))},
     "sensor": lambda data: option_types(SensorConfig),
 }
@@ -172,20 +168,6 @@ def build_plant(robot: Robot, spec: dict[str, Any], sample_time_s: float) -> Pla
 
         return MuJoCoPlant(robot, sample_time_s=sample_time_s, **options)
     return AnalyticPlant(robot, **options)
-
-
-def true_robot(nominal: Robot, spec: dict[str, Any]) -> Robot:
-    """The plant's arm: the nominal one with the mismatch of the plant spec applied, masses and
-    friction scaled and, for armature_ratio r > 0, an armature the nominal model does not know added
-    to each joint: r times the joint's own inertia M_jj at q = 0 of the nominal arm without payload
-    (a geared drive's rotor; docs/SIMULATION.md)."""
-    scaled = nominal.scaled(mass=spec.get("mass_scale", 1.0), friction=spec.get("friction_scale", 1.0))
-    ratio = finite_float(ARMATURE, spec.get(ARMATURE, 0.0), low=0.0)
-    if ratio == 0.0:
-        return scaled
-    added = ratio * np.diag(mass_matrix(nominal.with_payload(0.0), np.zeros(nominal.n_joints)))
-    return replace(scaled, joints=tuple(replace(j, rotor_inertia_kgm2=j.rotor_inertia_kgm2 + float(a))
-                                        for j, a in zip(scaled.joints, added)))
 
 
 def build_sensor(spec: dict[str, Any]) -> SensorConfig:
