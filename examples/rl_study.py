@@ -34,7 +34,7 @@ from nnsmc.sim.mismatch import true_robot
 
 SENSOR = nnsmc.SensorConfig(noise_counts=2.0)
 SCENARIO = {"first_change_s": 3.0, "change_interval_s": 2.0, "n_changes": 2, "duration_s": 7.0}
-ENV_OPTIONS = {"scenario": "paper", "tip_error_observed": True, "stop_penalty": 1e4, "torque_penalty": 1.0}
+ENV_OPTIONS = {"scenario": "paper", "tip_error_observed": True, "stop_penalty": 1e5, "torque_penalty": 1.0}
 REWARD_SCALE = 0.01             # the learner's reward: this times the environment's (mm per step)
 VALIDATION_SEED = 7
 HELD_OUT_SEEDS = (101, 102, 103, 104, 105)

@@ -292,3 +292,19 @@ def test_a_nan_divergence_bound_is_refused_so_the_divergence_stop_always_fires()
     env.reset(seed=0)
     _, _, terminated, _, info = env.step(env.robot.torque_limits_Nm)
     assert terminated and "diverged" in info["message"] and env.torque_penalty == 0.5
+
+
+def test_a_fresh_interpreter_makes_the_environment_by_its_id_without_importing_nnsmc_itself():
+    """Gymnasium 1.x loads no plug-ins: `import nnsmc` registers the id, and the id with the module
+    prefix, "nnsmc:nnsmc/ArmPayload-v0", has Gymnasium import nnsmc first."""
+    import subprocess
+    import sys
+
+    code = ("import gymnasium as gym, sys\n"
+            "assert 'nnsmc' not in sys.modules\n"
+            "env = gym.make('nnsmc:nnsmc/ArmPayload-v0', scenario='hold', scenario_options={'duration_s': 0.1})\n"
+            "again = gym.make('nnsmc/ArmPayload-v0', robot='pelican', scenario='hold')\n"
+            "print(env.spec.id, env.observation_space.shape, again.action_space.shape)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["nnsmc/ArmPayload-v0", "(15,)", "(2,)"]

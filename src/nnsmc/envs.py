@@ -180,7 +180,8 @@ class ArmPayloadEnv(gym.Env):
         if self.observation == "vector":
             low, high = self._vector_bounds()
             self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
-            self._low, self._high = self.observation_space.low.astype(np.float64), self.observation_space.high
+            self._low = self.observation_space.low.astype(np.float64)
+            self._high = self.observation_space.high.astype(np.float64)
         # each sample's info["t"] and info["payload_kg"] as Python floats, read once a step
         self._t = prepared.t.tolist()
         payload_kg = [float(p.mass_kg) for p in prepared.payloads]
@@ -212,17 +213,27 @@ class ArmPayloadEnv(gym.Env):
             low, high = low + [[0.0]], high + [[1e3 * self.max_tip_error_m]]
         return np.concatenate(low), np.concatenate(high)
 
-    def _observation(self, rows: np.ndarray) -> np.ndarray:
-        """The observation of the rows (5, n) _observe wrote, in the layout of `observation` (a vector
-        clipped to its box: only a run that leaves its joint ranges, or moves faster than SPEED_BOUND
-        times its speed limits, or diverges, reaches the box's faces)."""
+    def _rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """(buffer, rows): a fresh float64 buffer of the observation and its (5, n) rows, a view of it
+        (for a vector with the tip error, the buffer holds one value more)."""
         if self.observation == "rows":
-            return rows
-        vector = rows.ravel()
+            rows = np.empty(self._observed)
+            return rows, rows
+        buffer = np.empty(self.observation_space.shape)
+        return buffer, buffer[:self._low.size - self.tip_error_observed].reshape(self._observed)
+
+    def _observation(self, buffer: np.ndarray) -> np.ndarray:
+        """The observation of the buffer whose rows _observe wrote, in the layout of `observation` (a
+        vector clipped to its box: only a run that leaves its joint ranges, or moves faster than
+        SPEED_BOUND times its speed limits, or diverges, reaches the box's faces)."""
+        if self.observation == "rows":
+            return buffer
         if self.tip_error_observed:
             error_mm = 1e3 * self._loop.tip_error_m
-            vector = np.append(vector, error_mm if math.isfinite(error_mm) else -self._worst)
-        return np.clip(vector, self._low, self._high).astype(np.float32)
+            buffer[-1] = error_mm if math.isfinite(error_mm) else -self._worst
+        np.maximum(buffer, self._low, out=buffer)
+        np.minimum(buffer, self._high, out=buffer)
+        return buffer.astype(np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -238,9 +249,9 @@ class ArmPayloadEnv(gym.Env):
             self._loop.restart(self._seed)
         if not self._loop.sense():
             raise ConfigError(f"the scenario cannot start: {self._loop.message}")
-        rows = np.empty(self._observed)
+        buffer, rows = self._rows()
         _observe(0, self._prepared.record, self._references, rows)
-        return self._observation(rows), self._info()
+        return self._observation(buffer), self._info()
 
     def step(self, action):
         loop = self._loop
@@ -252,17 +263,17 @@ class ArmPayloadEnv(gym.Env):
             action = action.reshape(self._shape)
         if self.action == "normalized":
             action = action * self._limits
-        rows = np.empty(self._observed)             # fresh: an agent may keep it
+        buffer, rows = self._rows()                 # fresh: an agent may keep it
         going = loop.acted(*self._act(k, action, rows, self._references, *loop.acting))
         if loop.k == k:                         # a non-finite torque: the run stops at this sample
-            return self._observation(rows), self._worst - self.stop_penalty, True, False, self._info()
+            return self._observation(buffer), self._worst - self.stop_penalty, True, False, self._info()
         penalty = (self.torque_penalty * float(np.sum((loop.run.rec["tau"][k] / self._limits) ** 2))
                    if self.torque_penalty else 0.0)
         error_mm = 1e3 * loop.tip_error_m
         reward = (-error_mm if math.isfinite(error_mm) else self._worst) - penalty - (0.0 if going else
                                                                                         self.stop_penalty)
         # a stop rule: terminated, and the observation is the last measurement (_act_observe)
-        return self._observation(rows), float(reward), not going, going and loop.at_end, self._info()
+        return self._observation(buffer), float(reward), not going, going and loop.at_end, self._info()
 
     def render(self) -> np.ndarray | None:
         """With render_mode="rgb_array", the arm at the current sample's true joint angles, an RGB frame
