@@ -30,6 +30,7 @@ import numpy as np
 
 import nnsmc
 from nnsmc.analysis.metrics import summary
+from nnsmc.sampling import DEFAULT_SAMPLE_TIME_S
 from nnsmc.sim.mismatch import true_robot
 
 SENSOR = nnsmc.SensorConfig(noise_counts=2.0)
@@ -175,7 +176,8 @@ def _markdown(rows: list[dict], seeds) -> str:
 
 
 def _curve(out: Path) -> None:
-    """curve.png: the validation episode's RMS tip error and the training episodes' return, by step."""
+    """curve.png: the validation episode's length and RMS tip error, and the training episodes' lengths,
+    against the environment steps trained."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -183,19 +185,18 @@ def _curve(out: Path) -> None:
 
     with open(out / "curve.csv") as f:
         curve = list(csv.DictReader(f))
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6, 4.5), sharex=True)
     steps = [int(r["steps"]) for r in curve]
-    top.semilogy(steps, [float(r["rms_error_mm"]) for r in curve], "o-", ms=3)
-    top.set_ylabel("validation RMS\ntip error (mm)")
-    for r, s in zip(curve, steps):
-        if r["outcome"] == "diverged":
-            top.annotate("x", (s, float(r["rms_error_mm"])), color="red", ha="center", va="center")
+    fig, (reach, error, lengths) = plt.subplots(3, 1, figsize=(6, 5.5), sharex=True)
+    reach.plot(steps, [float(r["episode_s"]) for r in curve], "o-", ms=3)
+    reach.axhline(SCENARIO["duration_s"], color="grey", lw=0.8, ls="--")
+    reach.set_ylabel("validation\nepisode (s)")
+    error.semilogy(steps, [float(r["rms_error_mm"]) for r in curve], "o-", ms=3)
+    error.set_ylabel("validation RMS\ntip error (mm)")
     monitor = np.genfromtxt(out / "monitor.csv", delimiter=",", skip_header=2, ndmin=2)
     if monitor.size:
-        bottom.plot(np.cumsum(monitor[:, 1]), monitor[:, 0] / REWARD_SCALE, ".", ms=3)
-    bottom.set_yscale("symlog")
-    bottom.set_ylabel("training episode\nreturn (env units)")
-    bottom.set_xlabel("environment steps")
+        lengths.plot(np.cumsum(monitor[:, 1]), monitor[:, 1] * DEFAULT_SAMPLE_TIME_S, ".", ms=2)
+    lengths.set_ylabel("training\nepisode (s)")
+    lengths.set_xlabel("environment steps")
     fig.tight_layout()
     fig.savefig(out / "curve.png", dpi=80)
     plt.close(fig)
