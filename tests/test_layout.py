@@ -11,7 +11,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "nnsmc"
 FOUNDATIONS = {"errors", "_atomic", "_archive", "_engine_output", "_jit", "_validation", "schema", "sampling",
-               "_plugins", "_extras", "interrupts"}
+               "_plugins", "_extras", "interrupts", "_gym_registration"}
 BELOW = {   # what each wing may import besides itself and the foundations
     "model": set(),
     "controllers": {"model"},

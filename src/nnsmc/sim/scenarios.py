@@ -21,6 +21,7 @@ from ..errors import ConfigError
 from ..model.robot import Payload, Robot
 from ..model.robots import default_robot, is_paper_arm
 from ..sampling import DEFAULT_SAMPLE_TIME_S
+from ..schema import parameter_types
 
 # the scenario's types and the payload sizing, importable from here as before they had modules of their own
 from .payload_sizing import LOAD_TORQUES as LOAD_TORQUES
@@ -95,6 +96,11 @@ def scenario_factory(name: str) -> ScenarioFactory:
     if name not in _REGISTRY:
         raise ConfigError(f"unknown scenario {name!r}; known: {scenario_names()}")
     return _REGISTRY[name]
+
+
+def scenario_table_types(name: str) -> dict[str, object]:
+    """{key: type} of a [scenario] table of an experiment file naming scenario `name` (schema.check_table)."""
+    return {"name": str, **parameter_types(scenario_factory(name))}
 
 
 def scenario(name: str, robot: Robot | None = None, **options: object) -> Scenario:
