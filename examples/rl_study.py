@@ -110,8 +110,8 @@ def train(out: Path, steps: int, checkpoint_every: int, scenario_options: dict, 
                         writer.writeheader()
                     writer.writerow(row)
                 _save(self.model, out, {"steps": n, "wall_s": wall})
-                print(f"{n} steps, {wall:.0f} s: validation {metrics['outcome']}, reached t = {row['episode_s']:.2f} s, "
-                      f"rms {row['rms_error_mm']:.1f} mm", flush=True)
+                print(f"{n} steps, {wall:.0f} s: validation {metrics['outcome']}, "
+                      f"reached t = {row['episode_s']:.2f} s, rms {row['rms_error_mm']:.1f} mm", flush=True)
             return True
 
     remaining = steps - model.num_timesteps

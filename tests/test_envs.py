@@ -189,7 +189,7 @@ def test_cnnsmc_driving_the_environment_gives_the_run_simulate_gives(sensor):
     robot = nnsmc.default_robot()
     env = envs.ArmPayloadEnv("paper", SHORT, sensor=sensor, **CONTROLLER_LAYOUT)
     controller = nnsmc.make_controller("cnnsmc", robot)
-    env.reset(seed=5)                                  # an episode before, stopped by a stop rule: nothing of it is left
+    env.reset(seed=5)                      # an episode before, stopped by a stop rule: nothing of it is left
     while not env.step(robot.torque_limits_Nm)[2]:
         pass
     terminated, truncated, infos = _drive(env, controller, seed=3)

@@ -139,3 +139,26 @@ def test_a_silent_scheduler_fails_within_its_timeout(tmp_path):
                                                 # and importing Dask on a machine that may be busy
     assert not (tmp_path / "out").exists()
     print(f"\nsilent scheduler: refused after {seconds:.1f} s")
+
+
+def test_a_stop_while_waiting_on_futures_is_raised_between_waits_not_inside_threadings_locks():
+    """A KeyboardInterrupt raised inside threading.Condition.wait can leave its lock released, and the
+    `with` around it then fails with "release unlocked lock" (exit status 1 instead of 130, seen on a
+    loaded machine): wait_stoppable holds the stop and raises it where no lock is half held."""
+    import threading
+    import traceback
+    from concurrent.futures import Future
+
+    from nnsmc.interrupts import stop_requests, wait_stoppable
+
+    never = Future()
+    timer = threading.Timer(0.25, os.kill, (os.getpid(), signal.SIGINT))
+    with stop_requests():
+        timer.start()
+        started = time.monotonic()
+        with pytest.raises(KeyboardInterrupt) as stopped:
+            wait_stoppable({never})
+    waited = time.monotonic() - started
+    innermost = traceback.extract_tb(stopped.value.__traceback__)[-1]
+    assert innermost.filename.endswith("interrupts.py") and innermost.name == "_stops_held", innermost
+    assert 0.2 < waited < 2.0, waited

@@ -6,6 +6,11 @@ the process has ended, so that a second Ctrl-C cannot cut that clean-up short (i
 time: `stop_workers`). Worker processes call `start_worker` first, and every other process nnsmc
 starts `die_with_parent`, so that they end with the process that started them, even when it is
 killed (SIGKILL) and cannot stop them itself.
+
+While the main thread blocks on futures (wait_stoppable), a stop is held and raised between two
+short waits rather than where the signal lands: a KeyboardInterrupt raised inside
+threading.Condition.wait can leave its lock released, and the `with` around it then fails with
+"release unlocked lock" instead of stopping.
 """
 
 from __future__ import annotations
@@ -17,13 +22,24 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _PR_SET_PDEATHSIG = 1
 _LIBC = ctypes.CDLL(None, use_errno=True) if sys.platform.startswith("linux") else None   # loaded before any fork
 TERMINATE_TIMEOUT_S = 3.0
+STOP_POLL_S = 0.1       # a stop held during wait_stoppable is raised within this
+
+
+class _Hold:
+    """Whether a stop request is being held (active) and whether one came meanwhile (requested)."""
+
+    active = False
+    requested = False
+
+
+_HOLD = _Hold()
 
 
 @contextmanager
@@ -38,7 +54,10 @@ def stop_requests() -> Iterator[None]:
         nonlocal stopping
         if not stopping:
             stopping = True
-            raise KeyboardInterrupt
+            if _HOLD.active:
+                _HOLD.requested = True
+            else:
+                raise KeyboardInterrupt
 
     previous = {s: signal.signal(s, request_stop) for s in STOP_SIGNALS}
     try:
@@ -46,6 +65,29 @@ def stop_requests() -> Iterator[None]:
     finally:
         for s, handler in previous.items():     # once stopping, stay deaf until the process has ended
             signal.signal(s, signal.SIG_IGN if stopping else handler)
+
+
+@contextmanager
+def _stops_held() -> Iterator[None]:
+    """Inside, stop_requests holds a stop instead of raising it; leaving raises the held one."""
+    _HOLD.active = True
+    try:
+        yield
+    finally:
+        _HOLD.active = False
+        if _HOLD.requested:
+            _HOLD.requested = False
+            raise KeyboardInterrupt
+
+
+def wait_stoppable(futures: set[Future], return_when: str = FIRST_COMPLETED) -> tuple[set[Future], set[Future]]:
+    """concurrent.futures.wait(futures, return_when=...) without a timeout, in waits of STOP_POLL_S
+    between which a stop request (stop_requests) is raised as KeyboardInterrupt, never inside one."""
+    while True:
+        with _stops_held():
+            done, pending = wait(futures, timeout=STOP_POLL_S, return_when=return_when)
+        if not pending or (return_when == FIRST_COMPLETED and done):
+            return done, pending
 
 
 @contextmanager

@@ -13,7 +13,7 @@ import multiprocessing
 import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import ALL_COMPLETED, Future, ProcessPoolExecutor
 from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +24,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from .._atomic import discard_partial, replacing
-from ..interrupts import signals_deferred, start_worker, stop_workers
+from ..interrupts import signals_deferred, start_worker, stop_workers, wait_stoppable
 from .result import Result
 
 
@@ -323,8 +323,10 @@ class FigureQueue:
     def __exit__(self, exc_type, *exc) -> None:
         finished = False
         try:
-            for future in self._pending if exc_type is None else ():
-                future.result()
+            if exc_type is None:
+                wait_stoppable(set(self._pending), return_when=ALL_COMPLETED)
+                for future in self._pending:
+                    future.result()
             finished = True
         finally:
             if self._pool is not None and finished:

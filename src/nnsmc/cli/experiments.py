@@ -76,7 +76,8 @@ def demo(out: Path | None, duration: float | None, figure_format: str, dpi: int,
               help="Output folder (default: results/reproduce-TIMESTAMP).")
 @_figure_options
 @click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
-def reproduce(controllers: str, duration: float | None, n_changes: int | None, payload_kg: float | None, preset: str, robot: str, tip: str | None,
+def reproduce(controllers: str, duration: float | None, n_changes: int | None, payload_kg: float | None, preset: str,
+              robot: str, tip: str | None,
               freeze: dict[str, float] | None, seed: int, plant: str, mismatch: str, out: Path | None,
               figure_format: str, dpi: int, force: bool) -> None:
     """Run the paper's experiment (scenario `paper`) with each controller and compare with the paper."""

@@ -40,7 +40,8 @@ from .options import _default_out
 @click.option("--no-rt", is_flag=True, help="Ask for no real-time setting (pinning, SCHED_FIFO, locked memory).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/rehearse-TIMESTAMP).")
-def rehearse(robot: str, tip: str | None, freeze: dict[str, float] | None, controller: str, scenario: str, rate: float, transport: str, duration: float | None, delay_us: float,
+def rehearse(robot: str, tip: str | None, freeze: dict[str, float] | None, controller: str, scenario: str,
+             rate: float, transport: str, duration: float | None, delay_us: float,
              jitter_us: float, loss: float, seed: int, period: str, watchdog_misses: int, port: int, load: bool,
              idle_poll: bool, spin: bool, no_rt: bool, out: Path | None) -> None:
     """The controller in its own process, at the plant's clock, over a real link (docs/REALTIME.md)."""
@@ -50,8 +51,9 @@ def rehearse(robot: str, tip: str | None, freeze: dict[str, float] | None, contr
     from ..realtime.rehearsal import RehearsalConfig, format_report
     from ..realtime.rehearsal import rehearse as run_rehearsal
 
-    config = RehearsalConfig(controller=controller, robot=robot, tip=tip, freeze=freeze or {}, scenario=scenario, duration_s=duration, rate_hz=rate,
-                             transport=transport, port=port, seed=seed, period=period,
+    config = RehearsalConfig(controller=controller, robot=robot, tip=tip, freeze=freeze or {}, scenario=scenario,
+                             duration_s=duration, rate_hz=rate, transport=transport, port=port, seed=seed,
+                             period=period,
                              faults=Faults(delay_us=delay_us, jitter_us=jitter_us, loss=loss, seed=seed),
                              watchdog_misses=watchdog_misses, realtime=not no_rt, load=load,
                              idle_poll=idle_poll, spin=spin)

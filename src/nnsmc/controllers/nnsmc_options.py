@@ -16,8 +16,6 @@ from .base import has_presets
 from .nn import OUTPUT_ACTIVATIONS
 
 GAIN_FIELDS = ("kp", "kv", "d", "eta")
-READING_FIELDS = ("output_activation", "output_scale", "input_scale", "learning_order", "acceleration",
-                  "accel_cutoff_hz", "nominal_inertia", "identity_inertia", "compute_delay_samples")
 COMPUTE_DELAYS = (0, 1)
 LEARNING_ORDERS = ("control_first", "learn_first")
 NOMINAL_INERTIAS = ("constant", "configuration")

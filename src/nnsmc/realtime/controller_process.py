@@ -149,8 +149,8 @@ def main(transport: str, address: str | None, robot: str, tip: str | None, freez
         opts = json.loads(options)
         if not isinstance(opts, dict):
             raise ConfigError(f"--options must be a JSON object, got {options!r}")
-        controller = make_controller(controller_name, build_robot(robot_table(robot, tip, freeze)), seed, sample_time_s=period_ns(rate) / 1e9,
-                                     **opts)
+        controller = make_controller(controller_name, build_robot(robot_table(robot, tip, freeze)), seed,
+                                     sample_time_s=period_ns(rate) / 1e9, **opts)
         warm_up(controller)
         link = open_link(transport, address, spin=spin)
     except (NnsmcError, json.JSONDecodeError) as exc:

@@ -289,7 +289,8 @@ def _compared(summary: dict[str, Any]) -> dict[str, Any]:
 def _difference(rehearsed: Result, in_process: Result) -> dict[str, float]:
     n = min(len(rehearsed.t), len(in_process.t))
     diff = {"samples_compared": n,
-            "max_tip_error_difference_mm": float(1e3 * np.max(np.abs(rehearsed.tip_error[:n] - in_process.tip_error[:n]))),
+            "max_tip_error_difference_mm": float(1e3 * np.max(np.abs(rehearsed.tip_error[:n]
+                                                                      - in_process.tip_error[:n]))),
             "max_joint_difference_rad": float(np.max(np.abs(rehearsed.q[:n] - in_process.q[:n])))}
     return {k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in diff.items()}
 
@@ -334,8 +335,9 @@ def format_report(timing: dict[str, Any]) -> str:
     """The printed summary of a rehearsal."""
     granted = [f"{side}: " + (", ".join(k for k, v in s.items() if v["granted"]) or "none")
                for side, s in timing["realtime_settings"].items()]
-    rows = [f"{timing['controller']} on {timing['robot']}, scenario {timing['scenario']}, over {timing['transport']} at {timing['rate_hz']:g} Hz: "
-            f"{timing['status']}" + (f" ({timing['message']})" if timing["message"] else ""),
+    rows = [f"{timing['controller']} on {timing['robot']}, scenario {timing['scenario']}, over {timing['transport']} "
+            f"at {timing['rate_hz']:g} Hz: {timing['status']}"
+            + (f" ({timing['message']})" if timing["message"] else ""),
             f"periods {timing['periods']}, deadline misses {timing['deadline_misses']} "
             f"(longest run {timing['max_consecutive_misses']}), lost packets {timing['lost_packets']}, "
             f"plant overruns {timing['plant_overruns']}",

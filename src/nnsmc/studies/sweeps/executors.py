@@ -17,7 +17,7 @@ import re
 import shutil
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
@@ -25,7 +25,7 @@ from typing import Any
 from ..._extras import require
 from ..._validation import require_memory
 from ...errors import ConfigError
-from ...interrupts import signals_deferred, start_worker, stop_workers
+from ...interrupts import signals_deferred, start_worker, stop_workers, wait_stoppable
 from .runner import identity_row
 from .spec import Run
 
@@ -99,7 +99,7 @@ class LocalPool:
         left = {run.index: run for run in runs}
         pending = set(futures)
         while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            done, pending = wait_stoppable(pending)
             broken = False
             for future in done:
                 try:
