@@ -120,13 +120,17 @@ def train(out: Path, steps: int, checkpoint_every: int, scenario_options: dict, 
     return json.loads(state_file.read_text())
 
 
-def _row(metrics: dict) -> dict:
-    """The columns of the table, from one run's summary (errors in mm, torque in N m)."""
+def _row(result: nnsmc.Result, torque_limits_Nm: np.ndarray) -> dict:
+    """The columns of the table, from one run's summary (errors in mm, torque in N m; a stopped run
+    has no steady state, and its PTP peak is the error it stopped at)."""
+    metrics = summary(result, torque_limits_Nm)
+    completed = metrics["outcome"] != "diverged"
     loads = [x for x in metrics["load_peak_error_mm"] if x is not None]
-    return {"completed": metrics["outcome"] != "diverged", "ptp_peak_mm": metrics["ptp_peak_error_mm"],
+    steady = metrics["steady_state_error_mm"]
+    return {"completed": completed, "reached_s": float(result.t[-1]), "ptp_peak_mm": metrics["ptp_peak_error_mm"],
             "load_peak_mm": max(loads) if loads else math.nan,
-            "steady_mm": metrics["steady_state_error_mm"] if metrics["steady_state_error_mm"] is not None
-            else math.nan, "rms_mm": metrics["rms_error_mm"], "torque_rms_Nm": float(np.mean(metrics["torque_rms_Nm"]))}
+            "steady_mm": steady if completed and steady is not None else math.nan,
+            "rms_mm": metrics["rms_error_mm"], "torque_rms_Nm": float(np.mean(metrics["torque_rms_Nm"]))}
 
 
 def evaluate(out: Path, scenario_options: dict, seeds=HELD_OUT_SEEDS, controllers=CONTROLLERS) -> list[dict]:
@@ -150,9 +154,9 @@ def evaluate(out: Path, scenario_options: dict, seeds=HELD_OUT_SEEDS, controller
                     controller = nnsmc.make_controller(name, env.unwrapped.robot, seed=seed)
                     result = nnsmc.simulate(plant_robot, controller, env.unwrapped.scenario, sensor=SENSOR, seed=seed)
                 wall += time.perf_counter() - t0
-                runs.append(_row(summary(result, plant_robot.torque_limits_Nm)))
+                runs.append(_row(result, plant_robot.torque_limits_Nm))
             row = {"controller": name, "arm": arm, "runs": len(runs), "completed": sum(r["completed"] for r in runs)}
-            for key in ("ptp_peak_mm", "load_peak_mm", "steady_mm", "rms_mm", "torque_rms_Nm"):
+            for key in ("reached_s", "ptp_peak_mm", "load_peak_mm", "steady_mm", "rms_mm", "torque_rms_Nm"):
                 row[key] = float(np.nanmedian([r[key] for r in runs])) if any(
                     r[key] is not None and not math.isnan(r[key]) for r in runs) else math.nan
             row["run_wall_s"] = wall / len(runs)
@@ -167,12 +171,14 @@ def evaluate(out: Path, scenario_options: dict, seeds=HELD_OUT_SEEDS, controller
 
 
 def _markdown(rows: list[dict], seeds) -> str:
-    head = ("| controller | arm | completed | PTP peak mm | load-change peak mm | steady state mm | RMS mm | "
-            "torque RMS N m | s a run | training steps | training wall s |\n" + "|---" * 11 + "|\n")
-    body = "".join(f"| {r['controller']} | {r['arm']} | {r['completed']}/{r['runs']} | {r['ptp_peak_mm']:.3g} | "
+    head = ("| controller | arm | completed | reached s | PTP peak mm | load-change peak mm | steady state mm | "
+            "RMS mm | torque RMS N m | s a run | training steps | training wall s |\n" + "|---" * 12 + "|\n")
+    body = "".join(f"| {r['controller']} | {r['arm']} | {r['completed']}/{r['runs']} | {r['reached_s']:.2f} | "
+                   f"{r['ptp_peak_mm']:.3g} | "
                    f"{r['load_peak_mm']:.3g} | {r['steady_mm']:.3g} | {r['rms_mm']:.3g} | {r['torque_rms_Nm']:.3g} | "
                    f"{r['run_wall_s']:.2f} | {r['training_steps']} | {r['training_wall_s']:.0f} |\n" for r in rows)
-    return head + body + f"\nMedians over the held-out seeds {list(seeds)}.\n"
+    return head + body + (f"\nMedians over the held-out seeds {list(seeds)} (steady state and load-change "
+                          f"peaks of the runs that reached them; nan: none did).\n")
 
 
 def _curve(out: Path) -> None:
