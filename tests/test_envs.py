@@ -308,3 +308,13 @@ def test_a_fresh_interpreter_makes_the_environment_by_its_id_without_importing_n
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["nnsmc/ArmPayload-v0", "(15,)", "(2,)"]
+
+
+@pytest.mark.parametrize("mismatch, message", [({"mass_scale": "x"}, "mass_scale must be a number"),
+                                               ({"mass_scale": -1.0}, "mass_scale must be > 0"),
+                                               ({"payload_scale": 0.0}, "payload_scale must be > 0"),
+                                               ({"armature_ratio": float("nan")}, "armature_ratio must be finite"),
+                                               ({"friction_scale": True}, "friction_scale must be a number")])
+def test_a_bad_mismatch_value_is_refused_naming_its_key(mismatch, message):
+    with pytest.raises(nnsmc.ConfigError, match=message):
+        envs.ArmPayloadEnv("hold", mismatch=mismatch)
