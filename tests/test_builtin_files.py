@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from _helpers import close_rel
 
-FILES = ("pelican", "panda", "ur5")
+FILES = ("pelican", "panda", "ur5", "fr3")
 G = 9.81
 
 

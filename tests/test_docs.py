@@ -8,6 +8,7 @@ import shlex
 import tomllib
 from pathlib import Path
 
+import click
 import numpy as np
 import pytest
 
@@ -118,6 +119,8 @@ def test_the_readme_command_table_lists_every_command_and_option():
     documented = _table_options((ROOT / "README.md").read_text())
     assert set(documented) == set(main.commands)
     for name, command in main.commands.items():
+        if isinstance(command, click.Group):         # `nnsmc drive franka`: the row gives its one subcommand's
+            (command,) = command.commands.values()
         options = {opt for param in command.params for opt in param.opts if opt.startswith("--")} - {"--help"}
         assert documented[name] == options, name
 

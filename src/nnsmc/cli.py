@@ -13,7 +13,7 @@ from typing import NoReturn
 import click
 
 from ._click_types import robot_options
-from .errors import NnsmcError
+from .errors import ConfigError, NnsmcError
 from .interrupts import stop_requests
 from .model.robots import DEFAULT_ROBOT
 
@@ -545,6 +545,69 @@ def rehearse(robot: str, tip: str | None, freeze: dict[str, float] | None, contr
 
     try:
         timing = run_rehearsal(config, out, on_period=update)
+    finally:
+        for bar in bars:
+            bar.close()
+    click.echo(format_report(timing))
+    click.echo(f"wrote {out}")
+    if timing["status"] == "interrupted":
+        sys.exit(130)
+
+
+@main.group()
+def drive() -> None:
+    """Drive a real robot's interface (docs/FRANKA.md)."""
+
+
+@drive.command()
+@click.option("--host", required=True, help="The robot's address (a loopback address: a simulated FR3).")
+@click.option("--controller", default="cnnsmc", show_default=True, help="Any registered controller.")
+@click.option("--scenario", default="paper", show_default=True, help="Any registered scenario, on the fr3.")
+@click.option("--options", "scenario_options", default="{}", help="The scenario's options as a JSON object.")
+@click.option("--duration", type=float, default=None, help="Seconds of the scenario (default: its own).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="The controller's seed.")
+@click.option("--torque-rate", type=float, default=1000.0, show_default=True,
+              help="Limit of the torque's rate of change, N m/s (the FR3's); 0: none.")
+@click.option("--recover", is_flag=True, help="Call libfranka's automatic_error_recovery before starting.")
+@click.option("--realtime", is_flag=True, help="libfranka's enforcing real-time mode (a real-time kernel).")
+@click.option("--sim-record", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="A real robot only: the folder of the same drive completed against the simulated FR3.")
+@click.option("--yes", is_flag=True, help="A real robot only: move it without asking.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default: results/franka-TIMESTAMP).")
+@click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
+def franka(host: str, controller: str, scenario: str, scenario_options: str, duration: float | None, seed: int,
+           torque_rate: float, recover: bool, realtime: bool, sim_record: Path | None, yes: bool, out: Path | None,
+           force: bool) -> None:
+    """A Franka FR3 through libfranka: any controller in its 1 kHz torque loop (docs/FRANKA.md)."""
+    import json
+
+    from tqdm import tqdm
+
+    from .realtime.franka import DriveConfig, check_real_robot, confirm_real_robot, format_report
+    from .realtime.franka import drive as run_drive
+
+    try:
+        options = json.loads(scenario_options)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"--options is not JSON: {exc}") from None
+    if not isinstance(options, dict):
+        raise ConfigError(f"--options must be a JSON object, got {scenario_options!r}")
+    config = DriveConfig(host, controller, scenario, duration, options, seed=seed, recover=recover,
+                         realtime=realtime, torque_rate_Nm_s=torque_rate or None)
+    check_real_robot(config, sim_record)
+    confirm_real_robot(config, yes, lambda question: click.confirm(question, default=False, err=True))
+    out = out if out is not None else _default_out("franka")
+    bars: list = []
+
+    def update(k: int, n: int) -> None:
+        if not bars:
+            bars.append(tqdm(total=n, unit="period", unit_scale=True, dynamic_ncols=True, mininterval=0.5))
+        if k % 250 == 0 or k == n:
+            bars[0].update(k - bars[0].n)
+
+    try:
+        timing = run_drive(config, out, force=force, on_period=update)
     finally:
         for bar in bars:
             bar.close()

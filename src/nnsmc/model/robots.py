@@ -203,7 +203,8 @@ def _robot_file(name: str, rated_payload_kg: float | None = None) -> Callable[[]
 _BUILTIN: dict[str, Callable[[], Robot]] = {"direct-drive": direct_drive_arm, "puma560": puma560_arm,
                                             "pelican": _robot_file("pelican"),
                                             "panda": _robot_file("panda", rated_payload_kg=3.0),  # the makers'
-                                            "ur5": _robot_file("ur5", rated_payload_kg=5.0)}      # datasheets
+                                            "ur5": _robot_file("ur5", rated_payload_kg=5.0),       # datasheets
+                                            "fr3": _robot_file("fr3", rated_payload_kg=2.24)}   # 3 kg less its hand
 DEFAULT_ROBOT = "direct-drive"
 PAPER_ARM = "direct-drive"      # the arm of the paper's experiment: its scenarios keep the paper's reading
 

@@ -54,20 +54,7 @@ class MuJoCoPlant(Plant):
         """Edit the payload body (mass, principal inertia and its orientation), then recompute the
         model's derived constants so that MuJoCo's dynamics change from this instant on."""
         self._robot = self._robot.with_payload(payload)
-        inertia = inertia_tensor("payload inertia_kgm2", payload.inertia_kgm2)
-        moments, axes = np.linalg.eigh(inertia)
-        if np.linalg.det(axes) < 0:
-            axes[:, 0] = -axes[:, 0]
-        quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, axes.ravel())
-        b = self._payload_body
-        self.model.body_mass[b] = payload.mass_kg
-        self.model.body_inertia[b] = np.maximum(moments, 0.0)
-        self.model.body_iquat[b] = quat
-        qpos, qvel = self.data.qpos.copy(), self.data.qvel.copy()
-        mujoco.mj_setConst(self.model, self.data)
-        self.data.qpos[:], self.data.qvel[:] = qpos, qvel
-        mujoco.mj_forward(self.model, self.data)
+        write_payload(self.model, self.data, self._payload_body, payload)
 
     def steps_in(self, duration_s: float) -> int:
         """The number of MuJoCo steps that make up duration_s."""
@@ -85,3 +72,22 @@ class MuJoCoPlant(Plant):
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.data.qpos.copy(), self.data.qvel.copy()
+
+
+def write_payload(model: mujoco.MjModel, data: mujoco.MjData, body: int, payload: Payload) -> None:
+    """Make `body` of a compiled model the payload (mass, principal inertia and its orientation), then
+    recompute the model's derived constants, keeping the state: MuJoCo's dynamics change from this
+    instant on (also the FR3 simulator's payload, realtime/franka_sim.py)."""
+    inertia = inertia_tensor("payload inertia_kgm2", payload.inertia_kgm2)
+    moments, axes = np.linalg.eigh(inertia)
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] = -axes[:, 0]
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, axes.ravel())
+    model.body_mass[body] = payload.mass_kg
+    model.body_inertia[body] = np.maximum(moments, 0.0)
+    model.body_iquat[body] = quat
+    qpos, qvel = data.qpos.copy(), data.qvel.copy()
+    mujoco.mj_setConst(model, data)
+    data.qpos[:], data.qvel[:] = qpos, qvel
+    mujoco.mj_forward(model, data)

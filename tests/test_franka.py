@@ -1,0 +1,155 @@
+"""The Franka driver (realtime/franka.py) against franky-sim's simulated FR3 (realtime/franka_sim.py),
+each test on a loopback address of its own: a drive completes and writes the record of any run, the
+payload changes reach the simulator's physics, the simulator dying mid-run ends the run with a status,
+bad hosts are one error line, nothing is left running; the gravity-compensated nominal model; the
+built-in fr3 against franky-sim's own MJCF."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import nnsmc
+from nnsmc.analysis.result import Result
+from nnsmc.errors import ConfigError
+
+franky_sim = pytest.importorskip("franky_sim")
+pytest.importorskip("pylibfranka")
+
+from nnsmc.model.dynamics import gravity_torque, mass_matrix  # noqa: E402
+from nnsmc.realtime.franka import DriveConfig, check_real_robot, compensated_arm, confirm_real_robot, drive  # noqa: E402
+from nnsmc.realtime.franka_sim import Simulator  # noqa: E402
+
+SHORT = {"first_change_s": 1.5, "change_interval_s": 0.75, "n_changes": 2}    # 3 s: a move, two payload changes
+_HOSTS = iter(range(1, 250))
+
+
+def _host() -> str:
+    """A loopback address of this test process's own (parallel runs do not collide)."""
+    return f"127.{os.getpid() % 250 + 1}.{os.getpid() // 250 % 250}.{next(_HOSTS)}"
+
+
+def _gone(proc: subprocess.Popen) -> bool:
+    return proc.poll() is not None
+
+
+def test_a_drive_completes_writes_the_record_and_moves_the_payload(tmp_path):
+    host = _host()
+    with Simulator(host, "paper", duration_s=3.0, scenario_options=SHORT) as sim:
+        timing = drive(DriveConfig(host, "pd", "paper", 3.0, SHORT), tmp_path)
+    assert _gone(sim.proc)
+    assert timing["status"] == "completed", timing["message"]
+    assert timing["periods"] + timing["lost_periods"] == 3000 + 1
+    assert timing["control_command_success_rate"]["min"] >= 0.99
+    assert {p["t_s"] for p in sim.payloads} == {1.5, 2.25}
+    assert [p["mass_kg"] for p in sim.payloads] == [nnsmc.builtin_robot("fr3").rated_payload_kg, 0.0]
+    for name in ("pd.npz", "summary.json", "summary.md", "timing.json", "report.html", "pd_tip_error.png"):
+        assert (tmp_path / name).is_file(), name
+    result = Result.load(tmp_path / "pd.npz")
+    assert result.meta["engine"] == "libfranka" and result.meta["status"] == "completed"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["controllers"]["pd"]["status"] == "completed"
+    # the payload's weight is not compensated by the robot (it was not told): the PD rests lower while it is on
+    rest = timing["rest_errors_mm"]
+    assert len(rest) == 3 and rest[1] > 3 * max(rest[0], rest[2])
+
+
+def test_the_simulator_dying_mid_run_ends_the_run_with_a_status(tmp_path):
+    host = _host()
+    with Simulator(host, "paper", duration_s=3.0, scenario_options=SHORT) as sim:
+        def kill(k, n):
+            if k == 300:
+                os.killpg(sim.pid, signal.SIGKILL)
+        timing = drive(DriveConfig(host, "pd", "paper", 3.0, SHORT), tmp_path, on_period=kill)
+    assert timing["status"] == "communication_error", timing
+    assert "libfranka" in timing["message"]
+    assert Result.load(tmp_path / "pd.npz").meta["status"] == "communication_error"
+    assert _gone(sim.proc)
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "nnsmc", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_a_refused_port_is_one_error_line(tmp_path):
+    done = _cli("drive", "franka", "--host", _host(), "--out", str(tmp_path / "out"))
+    assert done.returncode == 2 and done.stderr.startswith("error: cannot use the robot at")
+    assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_server_that_is_not_a_franka_is_one_error_line(tmp_path):
+    host = _host()
+    listener = socket.create_server((host, 1337))
+
+    def answer():
+        conn, _ = listener.accept()
+        conn.sendall(b"HTTP/1.0 200 OK\r\n\r\nhello")
+        conn.close()
+    threading.Thread(target=answer, daemon=True).start()
+    try:
+        done = _cli("drive", "franka", "--host", host, "--out", str(tmp_path / "out"))
+    finally:
+        listener.close()
+    assert done.returncode == 2 and done.stderr.startswith("error: cannot use the robot at"), done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_real_robot_needs_a_simulated_drive_and_a_confirmation(tmp_path):
+    config = DriveConfig("192.0.2.10", "cnnsmc", "paper")
+    with pytest.raises(ConfigError, match="not a loopback address: a real robot"):
+        check_real_robot(config, None)
+    with pytest.raises(ConfigError, match="holds no drive's record"):
+        check_real_robot(config, tmp_path)
+    asked = []
+    with pytest.raises(ConfigError, match="not confirmed"):
+        confirm_real_robot(config, False, lambda q: asked.append(q) or False)
+    assert "REAL robot" in asked[0] and "stop" in asked[0]
+    confirm_real_robot(config, True, lambda q: pytest.fail("--yes asks nothing"))
+    confirm_real_robot(DriveConfig("127.0.0.1"), False, lambda q: pytest.fail("a simulator asks nothing"))
+
+
+def test_the_controllers_model_has_no_gravity_and_the_same_gains():
+    arm = nnsmc.builtin_robot("fr3")
+    bare = compensated_arm(arm)
+    q = nnsmc.scenario("paper", robot=arm).q0_rad
+    assert np.abs(gravity_torque(arm, q)).max() > 1.0
+    np.testing.assert_array_equal(gravity_torque(bare, q), 0.0)
+    np.testing.assert_array_equal(mass_matrix(bare, q), mass_matrix(arm, q))
+    for name in ("cnnsmc", "dnnsmc", "pd"):
+        assert nnsmc.make_controller(name, bare, sample_time_s=0.001).describe()["options"] == \
+            nnsmc.make_controller(name, arm, sample_time_s=0.001).describe()["options"]
+    pd = nnsmc.make_controller("pd", bare, sample_time_s=0.001)       # at rest on its reference: no torque
+    zeros = np.zeros(7)
+    np.testing.assert_array_equal(pd.step(q, zeros, q, zeros, zeros), 0.0)
+
+
+def test_the_builtin_fr3_is_the_arm_franky_sim_simulates():
+    import mujoco
+    src = Path(franky_sim.__file__).parent / "assets" / "fr3.xml"
+    text = src.read_text().replace('meshdir="assets"', f'meshdir="{src.parent / "meshes"}"')
+    theirs = mujoco.MjModel.from_xml_string(text)
+    data = mujoco.MjData(theirs)
+    arm = nnsmc.builtin_robot("fr3")
+    dofs = [theirs.joint(f"fr3_joint{i}").dofadr[0] for i in range(1, 8)]
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q = rng.uniform(*arm.position_limits_rad.T)
+        data.qpos[:] = 0.0
+        data.qpos[dofs] = q
+        for finger in ("finger_joint1", "finger_joint2"):
+            data.qpos[theirs.joint(finger).qposadr[0]] = 0.02
+        data.qvel[:] = 0.0
+        mujoco.mj_forward(theirs, data)
+        full = np.zeros((theirs.nv, theirs.nv))
+        mujoco.mj_fullM(theirs, data, full)
+        np.testing.assert_allclose(mass_matrix(arm, q), full[np.ix_(dofs, dofs)], rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(gravity_torque(arm, q), data.qfrc_bias[dofs], rtol=1e-4, atol=1e-4)
