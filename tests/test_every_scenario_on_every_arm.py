@@ -44,6 +44,6 @@ def test_every_scenario_runs_to_completion_on_every_built_in_arm(arm, name):
 def test_the_default_circle_is_the_largest_of_its_radii_the_arm_reaches():
     radii = {arm: nnsmc.scenario("circle", nnsmc.builtin_robot(arm)).trajectory.radius_m
              for arm in nnsmc.robot_names()}
-    assert radii == {"direct-drive": 0.1, "puma560": 0.1, "panda": 0.1, "ur5": 0.1, "pelican": 0.05}
+    assert radii == {"direct-drive": 0.1, "puma560": 0.1, "panda": 0.1, "ur5": 0.1, "fr3": 0.1, "pelican": 0.05}
     with pytest.raises(nnsmc.ConfigError, match="unreachable"):       # a radius asked for is not shrunk
         nnsmc.scenario("circle", nnsmc.builtin_robot("pelican"), radius_m=0.1)

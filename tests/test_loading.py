@@ -287,7 +287,7 @@ def test_a_file_the_loader_cannot_represent_is_refused_naming_the_element(tmp_pa
 def test_a_missing_file_or_an_unknown_name_is_refused(tmp_path):
     with pytest.raises(ConfigError, match=r"robot file '.*nowhere.urdf' does not exist"):
         load_robot(tmp_path / "nowhere.urdf")
-    with pytest.raises(ConfigError, match=r"unknown robot 'ur10'.*built-in arm \['direct-drive', 'puma560', 'pelican', 'panda', 'ur5'\]"):
+    with pytest.raises(ConfigError, match=r"unknown robot 'ur10'.*built-in arm \['direct-drive', 'puma560', 'pelican', 'panda', 'ur5', 'fr3'\]"):
         load_robot("ur10")
 
 
