@@ -52,7 +52,8 @@ def test_a_drive_completes_writes_the_record_and_moves_the_payload(tmp_path):
     assert timing["control_command_success_rate"]["min"] >= 0.99
     assert {p["t_s"] for p in sim.payloads} == {1.5, 2.25}
     assert [p["mass_kg"] for p in sim.payloads] == [nnsmc.builtin_robot("fr3").rated_payload_kg, 0.0]
-    for name in ("pd.npz", "summary.json", "summary.md", "timing.json", "report.html", "pd_tip_error.png"):
+    for name in ("pd.npz", "pd_simulated.npz", "summary.json", "summary.md", "timing.json", "report.html",
+                 "pd_tip_error.png", "pd_sim_to_sim.png"):
         assert (tmp_path / name).is_file(), name
     result = Result.load(tmp_path / "pd.npz")
     assert result.meta["engine"] == "libfranka" and result.meta["status"] == "completed"
@@ -61,6 +62,10 @@ def test_a_drive_completes_writes_the_record_and_moves_the_payload(tmp_path):
     # the payload's weight is not compensated by the robot (it was not told): the PD rests lower while it is on
     rest = timing["rest_errors_mm"]
     assert len(rest) == 3 and rest[1] > 3 * max(rest[0], rest[2])
+    # nnsmc's own simulation of the FR3 as the driver commands it rests where franky-sim's does
+    simulated = timing["simulated"]
+    assert simulated["status"] == "completed" and simulated["samples_compared"] == 3001
+    np.testing.assert_allclose(simulated["rest_errors_mm"], rest, rtol=0.5)
 
 
 def test_the_simulator_dying_mid_run_ends_the_run_with_a_status(tmp_path):
@@ -69,7 +74,7 @@ def test_the_simulator_dying_mid_run_ends_the_run_with_a_status(tmp_path):
         def kill(k, n):
             if k == 300:
                 os.killpg(sim.pid, signal.SIGKILL)
-        timing = drive(DriveConfig(host, "pd", "paper", 3.0, SHORT), tmp_path, on_period=kill)
+        timing = drive(DriveConfig(host, "pd", "paper", 3.0, SHORT, compare=False), tmp_path, on_period=kill)
     assert timing["status"] == "communication_error", timing
     assert "libfranka" in timing["message"]
     assert Result.load(tmp_path / "pd.npz").meta["status"] == "communication_error"
@@ -107,6 +112,8 @@ def test_a_real_robot_needs_a_simulated_drive_and_a_confirmation(tmp_path):
     config = DriveConfig("192.0.2.10", "cnnsmc", "paper")
     with pytest.raises(ConfigError, match="not a loopback address: a real robot"):
         check_real_robot(config, None)
+    with pytest.raises(ConfigError, match="torque rate limit of at most 1000"):
+        check_real_robot(DriveConfig("192.0.2.10", torque_rate_Nm_s=None), tmp_path)
     with pytest.raises(ConfigError, match="holds no drive's record"):
         check_real_robot(config, tmp_path)
     asked = []

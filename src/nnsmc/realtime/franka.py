@@ -37,19 +37,22 @@ import numpy as np
 
 from .._atomic import write_file
 from ..analysis import metrics
-from ..analysis.plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_error
+from ..analysis.plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_error, plot_tip_error_multiples
 from ..analysis.report_page import write_report_page
 from ..analysis.result import Result
 from ..controllers import make_controller
 from ..errors import ConfigError
 from ..model.robot import Robot
 from ..model.robots import builtin_robot
+from ..sim.mujoco_plant import MuJoCoPlant
 from ..sim.sensors import Sensor, SensorConfig
-from ..sim.simulation import MAX_TIP_ERROR_M, StopRules, prepare, run_result
+from ..sim.simulation import MAX_TIP_ERROR_M, StopRules, prepare, run_result, simulate
 from ..studies.outputs import claim_folder
 from ..studies.running import write_json
 from ..studies.summaries import payload_line, summary_markdown
+from .franka_plant import CompensatedPlant
 from .franka_sim import PERIOD_S, fr3_scenario
+from .rehearsal import run_difference
 from .timing import percentiles_us
 
 ROBOT = "fr3"
@@ -73,7 +76,8 @@ class DriveConfig:
     seed: int = 0
     recover: bool = False
     realtime: bool = False
-    torque_rate_Nm_s: float | None = TORQUE_RATE_NM_S     # None: no rate limit (the simulator does not need one)
+    torque_rate_Nm_s: float | None = TORQUE_RATE_NM_S     # None: no rate limit
+    compare: bool = True          # also run the same drive on nnsmc's own simulation (franka_plant.py)
 
     @property
     def loopback(self) -> bool:
@@ -123,12 +127,15 @@ def _signals_noted() -> Iterator[Callable[[], str | None]]:
 
 @dataclass
 class _Periods:
-    """Per period: the robot's time, the wall-clock cost of readOnce, of the controller's step and of
-    writeOnce (ns), and the robot's control_command_success_rate."""
+    """Per period: the robot's time, the wall-clock cost (ns) of readOnce, of this process's compute
+    (the sensor model, the guards, the controller's step and the limits, from readOnce's return to
+    writeOnce's call), of the controller's step alone and of writeOnce, and the robot's
+    control_command_success_rate."""
 
     robot_ns: list[int] = field(default_factory=list)
     read_ns: list[int] = field(default_factory=list)
     compute_ns: list[int] = field(default_factory=list)
+    step_ns: list[int] = field(default_factory=list)
     write_ns: list[int] = field(default_factory=list)
     success: list[float] = field(default_factory=list)
 
@@ -143,9 +150,12 @@ class _Periods:
                 "robot_period_us": percentiles_us(np.diff(robot)),
                 "lost_periods": int(np.sum(np.maximum(steps - 1, 0))),
                 "late_periods": int(np.sum(steps > 1)),
-                "controller_compute_us": percentiles_us(np.asarray(self.compute_ns)),
+                "compute_us": percentiles_us(np.asarray(self.compute_ns)),
+                "controller_step_us": percentiles_us(np.asarray(self.step_ns)),
                 "libfranka_read_us": percentiles_us(np.asarray(self.read_ns)),
                 "libfranka_write_us": percentiles_us(np.asarray(self.write_ns)),
+                "commanded_fraction": len(robot) / (len(robot) + int(np.sum(np.maximum(steps - 1, 0))))
+                if len(robot) else None,
                 "control_command_success_rate": {"min": min(self.success, default=None),
                                                   "last": self.success[-1] if self.success else None}}
 
@@ -178,6 +188,16 @@ def drive(config: DriveConfig, out: Path, *, force: bool = False,
     outcome = _loop(franka, robot, controller, nominal, scen, run, sensor_config, config.seed,
                     config.torque_rate_Nm_s, on_period)
     return _write(config, out, scen, true_arm, controller, run, sensor_config, outcome)
+
+
+def simulated_drive(config: DriveConfig, scen, true_arm: Robot, sensor_config: SensorConfig) -> Result:
+    """The same controller, seed and scenario on nnsmc's own simulation of the FR3 as the driver
+    commands it (MuJoCo, gravity compensated by the arm's model, the driver's rate limit)."""
+    twin = make_controller(config.controller, compensated_arm(true_arm), seed=config.seed, sample_time_s=PERIOD_S,
+                           **config.controller_options)
+    plant = CompensatedPlant(MuJoCoPlant(true_arm.with_payload(scen.initial_payload), sample_time_s=PERIOD_S),
+                             true_arm, config.torque_rate_Nm_s)
+    return simulate(true_arm, twin, scen, plant=plant, sensor=sensor_config, seed=config.seed, engine="python")
 
 
 @dataclass
@@ -236,9 +256,11 @@ def _loop(franka, robot, controller, nominal: Robot, scen, run, sensor_config: S
                 if previous_ns is not None:
                     controller.set_period(max(robot_ns - previous_ns, 1_000_000) / 1e9)
                 previous_ns = robot_ns
+                s = time.perf_counter_ns()
                 tau_cmd = controller.step(q_meas, qd_meas, run.q_ref[k], run.qd_ref[k], run.qdd_ref[k])
-                c = time.perf_counter_ns()
+                periods.step_ns.append(time.perf_counter_ns() - s)
                 tau = np.clip(np.clip(tau_cmd, last_tau - rate, last_tau + rate), -limits, limits)
+                c = time.perf_counter_ns()
                 if not np.all(np.isfinite(tau)):
                     status, message = "aborted", f"stopped at t = {run.t[k]:.3f} s: the controller returned a " \
                                                  f"non-finite torque"
@@ -308,11 +330,20 @@ def _write(config: DriveConfig, out: Path, scen, true_arm: Robot, controller, ru
                                                 ("status", "ptp_peak_error_mm", "steady_state_error_mm",
                                                  "rms_error_mm")}}
     timing["rest_errors_mm"] = rest_errors_mm(result)
+    results = {"through libfranka (franky-sim)": result}
+    if config.compare:
+        twin = simulated_drive(config, scen, true_arm, sensor_config)
+        twin.save(out / f"{config.controller}_simulated.npz")
+        results["nnsmc's simulation of the FR3"] = twin
+        timing["simulated"] = {"status": twin.meta["status"], "message": twin.meta["message"],
+                               "rest_errors_mm": rest_errors_mm(twin), **run_difference(result, twin)}
     write_json(out / "timing.json", timing)
     write_file(out / "summary.md", summary_markdown(summary))
     with FigureQueue(FigureStyle()) as figures:
         figures.write(out, f"{config.controller}_tip_error", plot_tip_error, result)
         figures.write(out, f"{config.controller}_joints", plot_joints, result, torque_limits_Nm=limits)
+        if len(results) > 1:
+            figures.write(out, f"{config.controller}_sim_to_sim", plot_tip_error_multiples, results, columns=1)
     write_report_page(out, title=f"nnsmc: {config.controller} on the FR3 at {config.host}, scenario {scen.name}",
                       reports=[out / "summary.md"], figures=figures.written,
                       configuration={config.controller: entry["config"]})
@@ -332,6 +363,9 @@ def check_real_robot(config: DriveConfig, sim_record: Path | None) -> None:
     the same controller, options, seed and scenario completed against a simulated FR3."""
     if config.loopback:
         return
+    if config.torque_rate_Nm_s is None or config.torque_rate_Nm_s > TORQUE_RATE_NM_S:
+        raise ConfigError(f"a real robot takes a torque rate limit of at most {TORQUE_RATE_NM_S:g} N m/s (the FR3's), "
+                          f"got {config.torque_rate_Nm_s or 'none'}")
     if sim_record is None:
         raise ConfigError(f"{config.host} is not a loopback address: a real robot. Drive the simulated FR3 first "
                           f"(docs/FRANKA.md) and pass its output folder with --sim-record")
@@ -374,7 +408,16 @@ def format_report(timing: dict[str, Any]) -> str:
         + (f" ({timing['message']})" if timing["message"] else ""),
         f"periods {timing['periods']} over {timing['robot_time_s']:.3f} s of robot time in {timing['wall_time_s']:.2f} s, "
         f"lost {timing['lost_periods']}, control_command_success_rate min {rate['min']}",
-        f"controller compute [us] p50 / p99 / max: {us(timing['controller_compute_us'])}; libfranka readOnce "
-        f"{us(timing['libfranka_read_us'])}, writeOnce {us(timing['libfranka_write_us'])}",
+        f"[us] p50 / p99 / max: controller step {us(timing['controller_step_us'])}, compute in all "
+        f"{us(timing['compute_us'])}; libfranka readOnce {us(timing['libfranka_read_us'])}, writeOnce "
+        f"{us(timing['libfranka_write_us'])}",
         f"PTP peak tip error {m['ptp_peak_error_mm']:.4g} mm, steady-state {m['steady_state_error_mm']:.4g} mm, "
-        f"rest per phase [mm]: {', '.join(f'{e:.4g}' for e in timing['rest_errors_mm'])}"])
+        f"rest per phase [mm]: {_mm(timing['rest_errors_mm'])}",
+        *([] if "simulated" not in timing else [
+            f"nnsmc's simulation of the FR3: {timing['simulated']['status']}, rest per phase [mm]: "
+            f"{_mm(timing['simulated']['rest_errors_mm'])}; tip errors differ by at most "
+            f"{_mm([timing['simulated']['max_tip_error_difference_mm']])} mm"])])
+
+
+def _mm(values: list[float]) -> str:
+    return ", ".join("n/a" if e is None else f"{e:.4g}" for e in values)

@@ -286,7 +286,8 @@ def _compared(summary: dict[str, Any]) -> dict[str, Any]:
     return {key: summary[key] for key in COMPARED}
 
 
-def _difference(rehearsed: Result, in_process: Result) -> dict[str, float]:
+def run_difference(rehearsed: Result, in_process: Result) -> dict[str, float]:
+    """How far two runs of the same scenario are apart, over the samples both have."""
     n = min(len(rehearsed.t), len(in_process.t))
     diff = {"samples_compared": n,
             "max_tip_error_difference_mm": float(1e3 * np.max(np.abs(rehearsed.tip_error[:n] - in_process.tip_error[:n]))),
@@ -318,7 +319,7 @@ def _write(config: RehearsalConfig, prepared: Prepared, plant, outcome: PlantRun
                                      "rejected_samples": controller_proc.ended.get("rejected_samples")},
               "metrics": {"rehearsed": _compared(metrics.summary(rehearsed, limits)),
                           "in_process": _compared(metrics.summary(in_process, limits)),
-                          "difference": _difference(rehearsed, in_process)}}
+                          "difference": run_difference(rehearsed, in_process)}}
     write_json(out / "timing.json", timing)
     plot_timing(outcome.log, config.period_ns, int(round(config.deadline_fraction * config.period_ns)),
                 out / "timing.png", title=f"{config.controller} over {config.transport} at {config.rate_hz:g} Hz: "
