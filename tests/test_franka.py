@@ -160,3 +160,56 @@ def test_the_builtin_fr3_is_the_arm_franky_sim_simulates():
         mujoco.mj_fullM(theirs, data, full)
         np.testing.assert_allclose(mass_matrix(arm, q), full[np.ix_(dofs, dofs)], rtol=1e-4, atol=1e-5)
         np.testing.assert_allclose(gravity_torque(arm, q), data.qfrc_bias[dofs], rtol=1e-4, atol=1e-4)
+
+
+def test_a_robot_of_another_libfranka_version_is_one_error_line(tmp_path):
+    from franky_sim.franka_server import Command, ConnectStatus, MessageHeader
+    host = _host()
+    listener = socket.create_server((host, 1337))
+
+    def refuse():                  # a Franka whose protocol version is not this libfranka's
+        conn, _ = listener.accept()
+        request = conn.recv(64)
+        command_id = int.from_bytes(request[4:8], "little")
+        header = MessageHeader(Command.kConnect, command_id, 8).to_bytes()
+        conn.sendall(header + ConnectStatus.kIncompatibleLibraryVersion.to_bytes(2, "little")
+                     + (3).to_bytes(2, "little") + bytes(4))
+        conn.recv(64)
+        conn.close()
+    threading.Thread(target=refuse, daemon=True).start()
+    try:
+        done = _cli("drive", "franka", "--host", host, "--out", str(tmp_path / "out"))
+    finally:
+        listener.close()
+    assert done.returncode == 2 and "cannot use the robot at" in done.stderr, done.stderr
+    assert "version" in done.stderr.lower()
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_ctrl_c_mid_run_ends_the_motion_and_writes_the_record(tmp_path):
+    import selectors
+
+    import pylibfranka
+    host, out = _host(), tmp_path / "out"
+    with Simulator(host, "paper", duration_s=3.0, scenario_options=SHORT) as sim:
+        proc = subprocess.Popen([sys.executable, "-m", "nnsmc", "drive", "franka", "--host", host, "--duration", "3",
+                                 "--options", json.dumps(SHORT), "--controller", "pd", "--out", str(out)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        try:
+            with selectors.DefaultSelector() as sel:       # the progress bar: the torque loop runs
+                sel.register(proc.stderr, selectors.EVENT_READ)
+                assert sel.select(120), "no progress within 120 s"
+            proc.send_signal(signal.SIGINT)
+            _, stderr = proc.communicate(timeout=120)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        assert proc.returncode == 130, stderr.decode()
+        timing = json.loads((out / "timing.json").read_text())
+        assert timing["status"] == "interrupted" and "SIGINT" in timing["message"]
+        state = pylibfranka.Robot(host, pylibfranka.RealtimeConfig.kIgnore).read_once()
+        assert state.robot_mode == pylibfranka.RobotMode.Idle      # the motion ended: the robot holds its pose
+        assert np.abs(state.dq).max() < 0.05
+    assert _gone(sim.proc)
