@@ -68,6 +68,22 @@ def test_a_drive_completes_writes_the_record_and_moves_the_payload(tmp_path):
     np.testing.assert_allclose(simulated["rest_errors_mm"], rest, rtol=0.5)
 
 
+def test_a_warm_start_lets_cnnsmc_complete_with_the_fr3s_torque_rate_limit(tmp_path):
+    cold, warm = tmp_path / "cold", tmp_path / "warm"
+    host = _host()
+    with Simulator(host, "paper", duration_s=3.0, scenario_options=SHORT):
+        timing = drive(DriveConfig(host, "cnnsmc", "paper", 3.0, SHORT, torque_rate_Nm_s=None, compare=False), cold)
+    assert timing["status"] == "completed", timing["message"]
+    host = _host()
+    with Simulator(host, "paper", duration_s=3.0, scenario_options=SHORT):
+        timing = drive(DriveConfig(host, "cnnsmc", "paper", 3.0, SHORT, compare=False,
+                                   state=cold / "cnnsmc_state.npz"), warm)
+    assert timing["status"] == "completed", timing["message"]
+    assert max(timing["rest_errors_mm"]) < 0.5
+    result = Result.load(warm / "cnnsmc.npz")
+    assert np.abs(np.diff(result.tau, axis=0)).max() <= 1.0 + 1e-9       # 1000 N m/s at 1 ms
+
+
 def test_the_simulator_dying_mid_run_ends_the_run_with_a_status(tmp_path):
     host = _host()
     with Simulator(host, "paper", duration_s=3.0, scenario_options=SHORT) as sim:

@@ -568,6 +568,8 @@ def drive() -> None:
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="The controller's seed.")
 @click.option("--torque-rate", type=float, default=1000.0, show_default=True,
               help="Limit of the torque's rate of change, N m/s (the FR3's); 0: none.")
+@click.option("--state", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="A learned controller's state file to start from (a drive writes CONTROLLER_state.npz).")
 @click.option("--recover", is_flag=True, help="Call libfranka's automatic_error_recovery before starting.")
 @click.option("--realtime", is_flag=True, help="libfranka's enforcing real-time mode (a real-time kernel).")
 @click.option("--sim-record", type=click.Path(file_okay=False, path_type=Path), default=None,
@@ -577,7 +579,7 @@ def drive() -> None:
               help="Output folder (default: results/franka-TIMESTAMP).")
 @click.option("--force", is_flag=True, help="Replace an earlier nnsmc output in a non-empty --out.")
 def franka(host: str, controller: str, scenario: str, scenario_options: str, duration: float | None, seed: int,
-           torque_rate: float, recover: bool, realtime: bool, sim_record: Path | None, yes: bool, out: Path | None,
+           torque_rate: float, state: Path | None, recover: bool, realtime: bool, sim_record: Path | None, yes: bool, out: Path | None,
            force: bool) -> None:
     """A Franka FR3 through libfranka: any controller in its 1 kHz torque loop (docs/FRANKA.md)."""
     import json
@@ -594,7 +596,7 @@ def franka(host: str, controller: str, scenario: str, scenario_options: str, dur
     if not isinstance(options, dict):
         raise ConfigError(f"--options must be a JSON object, got {scenario_options!r}")
     config = DriveConfig(host, controller, scenario, duration, options, seed=seed, recover=recover,
-                         realtime=realtime, torque_rate_Nm_s=torque_rate or None)
+                         realtime=realtime, torque_rate_Nm_s=torque_rate or None, state=state)
     check_real_robot(config, sim_record)
     confirm_real_robot(config, yes, lambda question: click.confirm(question, default=False, err=True))
     out = out if out is not None else _default_out("franka")

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from .._atomic import write_file
+from .._validation import positive_float
 from ..analysis import metrics
 from ..analysis.plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_error, plot_tip_error_multiples
 from ..analysis.report_page import write_report_page
@@ -78,6 +79,11 @@ class DriveConfig:
     realtime: bool = False
     torque_rate_Nm_s: float | None = TORQUE_RATE_NM_S     # None: no rate limit
     compare: bool = True          # also run the same drive on nnsmc's own simulation (franka_plant.py)
+    state: Path | None = None     # a learned controller's state file to start from (a warm start)
+
+    def __post_init__(self) -> None:
+        if self.torque_rate_Nm_s is not None:
+            object.__setattr__(self, "torque_rate_Nm_s", positive_float("torque rate", self.torque_rate_Nm_s))
 
     @property
     def loopback(self) -> bool:
@@ -168,8 +174,7 @@ def drive(config: DriveConfig, out: Path, *, force: bool = False,
     scen = fr3_scenario(config.scenario, config.duration_s, **config.scenario_options)
     true_arm = builtin_robot(ROBOT)
     nominal = compensated_arm(true_arm)
-    controller = make_controller(config.controller, nominal, seed=config.seed, sample_time_s=PERIOD_S,
-                                 **config.controller_options)
+    controller = _controller(config, nominal)
     sensor_config = SensorConfig()
     try:
         robot = franka.Robot(config.host, franka.RealtimeConfig.kEnforce if config.realtime
@@ -190,11 +195,19 @@ def drive(config: DriveConfig, out: Path, *, force: bool = False,
     return _write(config, out, scen, true_arm, controller, run, sensor_config, outcome)
 
 
+def _controller(config: DriveConfig, nominal: Robot):
+    """The drive's controller on the nominal model, from config.state if given (load_state)."""
+    controller = make_controller(config.controller, nominal, seed=config.seed, sample_time_s=PERIOD_S,
+                                 **config.controller_options)
+    if config.state is not None:
+        controller.load_state(config.state)
+    return controller
+
+
 def simulated_drive(config: DriveConfig, scen, true_arm: Robot, sensor_config: SensorConfig) -> Result:
     """The same controller, seed and scenario on nnsmc's own simulation of the FR3 as the driver
     commands it (MuJoCo, gravity compensated by the arm's model, the driver's rate limit)."""
-    twin = make_controller(config.controller, compensated_arm(true_arm), seed=config.seed, sample_time_s=PERIOD_S,
-                           **config.controller_options)
+    twin = _controller(config, compensated_arm(true_arm))
     plant = CompensatedPlant(MuJoCoPlant(true_arm.with_payload(scen.initial_payload), sample_time_s=PERIOD_S),
                              true_arm, config.torque_rate_Nm_s)
     return simulate(true_arm, twin, scen, plant=plant, sensor=sensor_config, seed=config.seed, engine="python")
@@ -239,8 +252,11 @@ def _loop(franka, robot, controller, nominal: Robot, scen, run, sensor_config: S
                 t0_ns = robot_ns if t0_ns is None else t0_ns
                 k_new = min(int(round((robot_ns - t0_ns) / 1e6)), n - 1)
                 q, qd = np.array(state.q), np.array(state.dq)
-                for j in range(k + 1, k_new + 1):            # periods the robot skipped keep this state
+                for j in range(k + 1, k_new):     # periods the robot's clock skipped: it held the last command
                     rec["q"][j], rec["qd"][j] = q, qd
+                    for name in ("q_meas", "qd_meas", "tau_cmd", "tau"):
+                        rec[name][j] = rec[name][k]
+                rec["q"][k_new], rec["qd"][k_new] = q, qd
                 k = k_new
                 reason, _ = rules.check(q, qd, run.tip_ref[k])
                 if reason is None and np.any(np.abs(qd) > speed):
@@ -316,6 +332,8 @@ def _write(config: DriveConfig, out: Path, scen, true_arm: Robot, controller, ru
     result.meta["franka"] = {"host": config.host, "loopback": config.loopback, "realtime": config.realtime,
                              "gravity": "compensated by the robot; the controller's nominal model has none"}
     result.save(out / f"{config.controller}.npz")
+    if controller.learned:               # what it learned: the next drive's warm start (--state)
+        controller.save_state(out / f"{config.controller}_state.npz")
     limits = true_arm.torque_limits_Nm
     entry = metrics.summary(result, limits)
     entry["config"] = {"seed": config.seed, "robot": ROBOT, "host": config.host, "controller": controller.describe(),
