@@ -3,11 +3,12 @@ scenario on the simulated FR3 (payload changes in its physics), beside the same 
 simulation of the FR3; the rest error per phase, the robot's lost periods, the controller's step per
 period apart from the driver's own compute and from libfranka's readOnce / writeOnce.
 
-    python benchmarks/franka.py [--controllers cnnsmc,dnnsmc] [--torque-rate NM_S] [--out FILE.json]
+    python benchmarks/franka.py [--controllers cnnsmc,dnnsmc] [--out FILE.json]
 
-About 2 minutes a controller on this project's 2-core machine (franky-sim runs slower than real time
-there). --torque-rate 0 (the default here) drives without the rate limit: with the FR3's 1000 N m/s
-CNNSMC diverges in its first 0.5 s (docs/FRANKA.md).
+Each controller is driven twice: cold without the rate limit (a cold CNNSMC diverges in its first
+0.5 s under the FR3's 1000 N m/s), then warm, from the state the first drive learned, with the FR3's
+limit (docs/FRANKA.md, "The torque-rate limit and the warm start"). About 4 minutes a controller on
+this project's 2-core machine (franky-sim runs slower than real time there).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import tempfile
 from datetime import date
 from pathlib import Path
 
-from nnsmc.realtime.franka import DriveConfig, drive
+from nnsmc.realtime.franka import TORQUE_RATE_NM_S, DriveConfig, drive
 from nnsmc.realtime.franka_sim import Simulator
 
 REST_MM, SUCCESS, STEP_FRACTION = 0.5, 0.99, 0.10     # the issue's aims: rest error, commanded periods, step p99
@@ -29,31 +30,36 @@ REST_MM, SUCCESS, STEP_FRACTION = 0.5, 0.99, 0.10     # the issue's aims: rest e
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--controllers", default="cnnsmc,dnnsmc")
-    parser.add_argument("--torque-rate", type=float, default=0.0, help="N m/s; 0: no rate limit")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("franka.json"))
     args = parser.parse_args()
     cases = []
-    for i, name in enumerate(args.controllers.split(",")):
-        host = f"127.0.{os.getpid() % 250 + 1}.{i + 1}"
-        with tempfile.TemporaryDirectory() as folder, Simulator(host, "paper") as sim:
-            timing = drive(DriveConfig(host, name, "paper", torque_rate_Nm_s=args.torque_rate or None),
-                           Path(folder) / "out")
-        sim_to_sim = timing.get("simulated", {})
-        case = {"controller": name, "payloads_applied": sim.payloads, **timing,
-                "aims": {"completed": timing["status"] == "completed",
-                         "rest_below_mm": max(timing["rest_errors_mm"]) < REST_MM,
-                         "commanded_fraction": timing["commanded_fraction"] >= SUCCESS,
-                         "step_p99_fraction": timing["controller_step_us"]["p99"] <= STEP_FRACTION * 1e3}}
-        print(f"{name}: {timing['status']}, rest [mm] {[round(e, 4) for e in timing['rest_errors_mm']]}, "
-              f"commanded {timing['commanded_fraction']:.4f}, step p50/p99 {timing['controller_step_us']['p50']:.0f}/"
-              f"{timing['controller_step_us']['p99']:.0f} us, compute p99 {timing['compute_us']['p99']:.0f} us, "
-              f"readOnce p50 {timing['libfranka_read_us']['p50']:.0f} us; sim-to-sim max "
-              f"{sim_to_sim.get('max_tip_error_difference_mm')} mm")
-        cases.append(case)
+    with tempfile.TemporaryDirectory() as folder:
+        for i, name in enumerate(args.controllers.split(",")):
+            cold = Path(folder) / f"{name}-cold"
+            cases.append(_case(name, f"127.0.{os.getpid() % 250 + 1}.{2 * i + 1}", cold, None, None))
+            cases.append(_case(name, f"127.0.{os.getpid() % 250 + 1}.{2 * i + 2}", Path(folder) / f"{name}-warm",
+                               TORQUE_RATE_NM_S, cold / f"{name}_state.npz"))
     args.out.write_text(json.dumps({"date": date.today().isoformat(), "machine": platform.platform(),
-                                    "cpus": os.cpu_count(), "torque_rate_Nm_s": args.torque_rate or None,
-                                    "cases": cases}, indent=1) + "\n")
+                                    "cpus": os.cpu_count(), "cases": cases}, indent=1) + "\n")
     print(f"wrote {args.out}")
+
+
+def _case(name: str, host: str, out: Path, torque_rate: float | None, state: Path | None) -> dict:
+    with Simulator(host, "paper") as sim:
+        timing = drive(DriveConfig(host, name, "paper", torque_rate_Nm_s=torque_rate, state=state), out)
+    sim_to_sim = timing.get("simulated", {})
+    case = {"controller": name, "torque_rate_Nm_s": torque_rate, "warm": state is not None,
+            "payloads_applied": sim.payloads, **timing,
+                    "aims": {"completed": timing["status"] == "completed",
+                     "rest_below_mm": max(timing["rest_errors_mm"]) < REST_MM,
+                     "commanded_fraction": timing["commanded_fraction"] >= SUCCESS,
+                     "step_p99_fraction": timing["controller_step_us"]["p99"] <= STEP_FRACTION * 1e3}}
+    print(f"{name} ({'warm, ' if state else 'cold, '}torque rate {torque_rate or 'none'}): {timing['status']}, "
+          f"rest [mm] {[round(e, 4) for e in timing['rest_errors_mm']]}, commanded {timing['commanded_fraction']:.4f}, "
+          f"step p50/p99 {timing['controller_step_us']['p50']:.0f}/{timing['controller_step_us']['p99']:.0f} us, "
+          f"compute p99 {timing['compute_us']['p99']:.0f} us, readOnce p50 {timing['libfranka_read_us']['p50']:.0f} us; "
+          f"sim-to-sim max {sim_to_sim.get('max_tip_error_difference_mm')} mm", flush=True)
+    return case
 
 
 if __name__ == "__main__":

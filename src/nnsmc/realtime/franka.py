@@ -337,6 +337,7 @@ def _write(config: DriveConfig, out: Path, scen, true_arm: Robot, controller, ru
     limits = true_arm.torque_limits_Nm
     entry = metrics.summary(result, limits)
     entry["config"] = {"seed": config.seed, "robot": ROBOT, "host": config.host, "controller": controller.describe(),
+                       "torque_rate_Nm_s": config.torque_rate_Nm_s,
                        "scenario": {"name": config.scenario, "duration_s": config.duration_s,
                                     **config.scenario_options}, "sensor": vars(sensor_config)}
     summary = {"scenario": scen.name, "robot": ROBOT, "plant": "franka", "phases": [vars(p) for p in scen.phases],
@@ -394,11 +395,13 @@ def check_real_robot(config: DriveConfig, sim_record: Path | None) -> None:
         raise ConfigError(f"--sim-record {sim_record} holds no drive's record: {exc}") from None
     entry = summary["controllers"].get(config.controller, {})
     wanted = {"name": config.scenario, "duration_s": config.duration_s, **config.scenario_options}
-    same = (entry.get("config", {}).get("scenario") == wanted and entry["config"].get("seed") == config.seed
-            and is_loopback(timing.get("host", "")))
+    done = entry.get("config", {})
+    same = (done.get("scenario") == wanted and done.get("seed") == config.seed and is_loopback(timing.get("host", ""))
+            and done.get("torque_rate_Nm_s") == config.torque_rate_Nm_s)
     if not same or timing.get("status") != "completed":
         raise ConfigError(f"--sim-record {sim_record} is not a completed simulated drive of {config.controller} "
-                          f"through {wanted} with seed {config.seed}")
+                          f"through {wanted} with seed {config.seed} and a torque rate limit of "
+                          f"{config.torque_rate_Nm_s:g} N m/s")
 
 
 STOP_BUTTON = ("the external enabling / emergency stop device wired to the robot's X4 socket: keep your hand on "
