@@ -213,11 +213,17 @@ def test_ctrl_c_mid_run_ends_the_motion_and_writes_the_record(tmp_path):
                                  "--options", json.dumps(SHORT), "--controller", "pd", "--out", str(out)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         try:
-            with selectors.DefaultSelector() as sel:       # the progress bar: the torque loop runs
+            seen = b""
+            with selectors.DefaultSelector() as sel:       # the progress bar's periods: the torque loop runs
                 sel.register(proc.stderr, selectors.EVENT_READ)
-                assert sel.select(120), "no progress within 120 s"
+                while b"period" not in seen:
+                    assert sel.select(120), f"no progress within 120 s: {seen!r}"
+                    chunk = os.read(proc.stderr.fileno(), 4096)
+                    assert chunk, f"the drive ended before its loop: {seen!r}"
+                    seen += chunk
             proc.send_signal(signal.SIGINT)
             _, stderr = proc.communicate(timeout=120)
+            stderr = seen + stderr
         finally:
             if proc.poll() is None:
                 proc.kill()

@@ -162,7 +162,14 @@ def test_on_other_arms_the_payload_keeps_every_joint_within_its_share_along_the_
     its limit, and at some pose one joint is at the 80 %; a tenth of a gram more breaks it."""
     robot = nnsmc.builtin_robot(name)
     scen = nnsmc.scenario("paper", robot=robot, load_torque="reference")
-    mass = nnsmc.sim.scenarios.payload_along_reference(robot, scen.trajectory, 0.8)
+    rated = robot.rated_payload_kg
+    try:
+        mass = nnsmc.sim.scenarios.payload_along_reference(robot, scen.trajectory, 0.8)
+    except nnsmc.sim.scenarios.MoveTooFast:     # the fr3's own move takes 80 % of joint 2's limit: sized at rest
+        at_rest = nnsmc.sim.scenarios.payload_along_reference(robot, scen.trajectory, 0.8, rest_only=True)
+        assert "so the move is left out" in scen.payload_rule
+        assert scen.payload_changes[0].payload.mass_kg == pytest.approx(at_rest if rated is None else min(at_rest, rated))
+        return
     t = np.linspace(0.0, scen.trajectory.end_s, 400)
 
     def load(m):
@@ -171,7 +178,6 @@ def test_on_other_arms_the_payload_keeps_every_joint_within_its_share_along_the_
 
     assert load(mass) == pytest.approx(0.8, rel=1e-9)
     assert load(mass + 1e-4) > 0.8
-    rated = robot.rated_payload_kg
     assert scen.payload_changes[0].payload.mass_kg == pytest.approx(mass if rated is None else min(mass, rated))
 
 

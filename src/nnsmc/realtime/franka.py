@@ -59,7 +59,7 @@ from .timing import percentiles_us
 ROBOT = "fr3"
 TORQUE_RATE_NM_S = 1000.0        # libfranka's kMaxTorqueRate (rate_limiting.h)
 START_TOLERANCE_RAD = 0.05       # the robot must stand this close to the scenario's first pose
-STATUSES = ("completed", "aborted", "interrupted", "robot_error", "communication_error")
+RECOVER = "the robot stays in its error state until recovered: the next drive with --recover does that"
 
 
 @dataclass(frozen=True)
@@ -299,11 +299,11 @@ def _loop(franka, robot, controller, nominal: Robot, scen, run, sensor_config: S
                     active = None
                     break
         except franka.ControlException as exc:       # a reflex or the robot's own limits
-            status, message, active = "robot_error", f"libfranka: {exc}", None
+            status, message, active = "robot_error", f"libfranka: {exc} ({RECOVER})", None
         except franka.NetworkException as exc:       # the robot stopped answering
             status, message, active = "communication_error", f"libfranka: {exc}", None
         except _errors(franka) as exc:
-            status, message, active = "robot_error", f"libfranka: {type(exc).__name__}: {exc}", None
+            status, message, active = "robot_error", f"libfranka: {type(exc).__name__}: {exc} ({RECOVER})", None
         finally:
             if active is not None:
                 _finish(franka, active, nominal.n_joints)
