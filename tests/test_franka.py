@@ -26,8 +26,16 @@ franky_sim = pytest.importorskip("franky_sim")
 pytest.importorskip("pylibfranka")
 
 from nnsmc.model.dynamics import gravity_torque, mass_matrix  # noqa: E402
-from nnsmc.realtime.franka import DriveConfig, check_real_robot, compensated_arm, confirm_real_robot, drive  # noqa: E402
-from nnsmc.realtime.franka_sim import Simulator  # noqa: E402
+from nnsmc.realtime.franka import (  # noqa: E402
+    DriveConfig,
+    check_real_robot,
+    compensated_arm,
+    confirm_real_robot,
+    drive,
+    simulated_drive,
+)
+from nnsmc.realtime.franka_sim import Simulator, fr3_scenario  # noqa: E402
+from nnsmc.sim.sensors import SensorConfig  # noqa: E402
 
 SHORT = {"first_change_s": 1.5, "change_interval_s": 0.75, "n_changes": 2}    # 3 s: a move, two payload changes
 _HOSTS = iter(range(1, 250))
@@ -69,15 +77,15 @@ def test_a_drive_completes_writes_the_record_and_moves_the_payload(tmp_path):
 
 
 def test_a_warm_start_lets_cnnsmc_complete_with_the_fr3s_torque_rate_limit(tmp_path):
-    cold, warm = tmp_path / "cold", tmp_path / "warm"
-    host = _host()
+    """The state learned on nnsmc's simulation of the FR3 without the limit starts the drive with it."""
+    arm = nnsmc.builtin_robot("fr3")
+    cold, learned = simulated_drive(DriveConfig("127.0.0.1", "cnnsmc", "paper", 3.0, SHORT, torque_rate_Nm_s=None),
+                                    fr3_scenario("paper", 3.0, **SHORT), arm, SensorConfig())
+    assert cold.meta["status"] == "completed", cold.meta["message"]
+    state = learned.save_state(tmp_path / "cnnsmc_state.npz")
+    host, warm = _host(), tmp_path / "warm"
     with Simulator(host, "paper", duration_s=3.0, scenario_options=SHORT):
-        timing = drive(DriveConfig(host, "cnnsmc", "paper", 3.0, SHORT, torque_rate_Nm_s=None, compare=False), cold)
-    assert timing["status"] == "completed", timing["message"]
-    host = _host()
-    with Simulator(host, "paper", duration_s=3.0, scenario_options=SHORT):
-        timing = drive(DriveConfig(host, "cnnsmc", "paper", 3.0, SHORT, compare=False,
-                                   state=cold / "cnnsmc_state.npz"), warm)
+        timing = drive(DriveConfig(host, "cnnsmc", "paper", 3.0, SHORT, compare=False, state=state), warm)
     assert timing["status"] == "completed", timing["message"]
     assert max(timing["rest_errors_mm"]) < 0.5
     result = Result.load(warm / "cnnsmc.npz")

@@ -204,13 +204,14 @@ def _controller(config: DriveConfig, nominal: Robot):
     return controller
 
 
-def simulated_drive(config: DriveConfig, scen, true_arm: Robot, sensor_config: SensorConfig) -> Result:
+def simulated_drive(config: DriveConfig, scen, true_arm: Robot, sensor_config: SensorConfig) -> tuple[Result, Any]:
     """The same controller, seed and scenario on nnsmc's own simulation of the FR3 as the driver
-    commands it (MuJoCo, gravity compensated by the arm's model, the driver's rate limit)."""
+    commands it (MuJoCo, gravity compensated by the arm's model, the driver's rate limit): the run and
+    the controller as it left it (its learned state: a warm start for a drive)."""
     twin = _controller(config, compensated_arm(true_arm))
     plant = CompensatedPlant(MuJoCoPlant(true_arm.with_payload(scen.initial_payload), sample_time_s=PERIOD_S),
                              true_arm, config.torque_rate_Nm_s)
-    return simulate(true_arm, twin, scen, plant=plant, sensor=sensor_config, seed=config.seed, engine="python")
+    return simulate(true_arm, twin, scen, plant=plant, sensor=sensor_config, seed=config.seed, engine="python"), twin
 
 
 @dataclass
@@ -351,7 +352,7 @@ def _write(config: DriveConfig, out: Path, scen, true_arm: Robot, controller, ru
     timing["rest_errors_mm"] = rest_errors_mm(result)
     results = {"through libfranka (franky-sim)": result}
     if config.compare:
-        twin = simulated_drive(config, scen, true_arm, sensor_config)
+        twin, _ = simulated_drive(config, scen, true_arm, sensor_config)
         twin.save(out / f"{config.controller}_simulated.npz")
         results["nnsmc's simulation of the FR3"] = twin
         timing["simulated"] = {"status": twin.meta["status"], "message": twin.meta["message"],
