@@ -55,9 +55,11 @@ def _case(name: str, host: str, out: Path, torque_rate: float | None, state: Pat
                      "commanded_fraction": timing["commanded_fraction"] >= SUCCESS,
                      "step_p99_fraction": timing["controller_step_us"]["p99"] <= STEP_FRACTION * 1e3}}
     print(f"{name} ({'warm, ' if state else 'cold, '}torque rate {torque_rate or 'none'}): {timing['status']}, "
-          f"rest [mm] {[round(e, 4) for e in timing['rest_errors_mm']]}, commanded {timing['commanded_fraction']:.4f}, "
+          f"rest [mm] {[round(e, 4) for e in timing['rest_errors_mm']]}, "
+          f"commanded {timing['commanded_fraction']:.4f}, "
           f"step p50/p99 {timing['controller_step_us']['p50']:.0f}/{timing['controller_step_us']['p99']:.0f} us, "
-          f"compute p99 {timing['compute_us']['p99']:.0f} us, readOnce p50 {timing['libfranka_read_us']['p50']:.0f} us; "
+          f"compute p99 {timing['compute_us']['p99']:.0f} us, "
+          f"readOnce p50 {timing['libfranka_read_us']['p50']:.0f} us; "
           f"sim-to-sim max {sim_to_sim.get('max_tip_error_difference_mm')} mm", flush=True)
     return case
 

@@ -11,6 +11,8 @@ from click.testing import CliRunner
 import nnsmc
 from nnsmc.cli import main
 
+pytestmark = pytest.mark.slow  # every controller on two scenarios, figures
+
 
 def test_circle_reference_is_a_smooth_circle_at_the_tip():
     scen = nnsmc.scenario("circle", radius_m=0.08, laps=1.0, duration_s=4.0)
@@ -56,7 +58,7 @@ def test_compare_bad_input_exits_2(tmp_path):
 
 
 def test_compare_progress_names_each_run_by_scenario_and_controller_and_reaches_the_total(tmp_path):
-    from nnsmc.cli import _ProgressBar
+    from nnsmc.cli.options import _ProgressBar
     from nnsmc.sim.scenarios import scenario
     from nnsmc.studies.running import COMPARE_SCENARIOS, run_comparison
 

@@ -16,6 +16,8 @@ from nnsmc.controllers import gain_rule
 from nnsmc.controllers.pd import TUNED_3
 from nnsmc.model.robots import random_chain
 
+pytestmark = pytest.mark.slow  # every controller on arms of 1 to 7 joints, compiled loops for each
+
 ROBOTS = {2: planar_arm(), 7: seven_joint_chain()}
 LOOP_ROBOTS = {1: random_chain(1), **ROBOTS, 4: random_chain(4)}   # the joint counts of test_chains.py too
 BUILT_IN = ("pd", "cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc", "ctc", "smc", "adaptive")
@@ -97,7 +99,8 @@ def test_options_of_the_wrong_length_are_refused_by_name(name):
 
 
 def test_paper_presets_on_another_arm_need_the_gains():
-    with pytest.raises(nnsmc.ConfigError, match=r"preset 'paper' holds the paper's gains of a 3-joint arm.*preset 'tuned'"):
+    with pytest.raises(nnsmc.ConfigError,
+                       match=r"preset 'paper' holds the paper's gains of a 3-joint arm.*preset 'tuned'"):
         nnsmc.make_controller("cnnsmc", ROBOTS[7], preset="paper")
     gains = {"kp": 5.0, "kv": 1.0, "d": 20.0, "eta": 1e-6}
     ctrl = nnsmc.make_controller("cnnsmc", ROBOTS[7], preset="paper", **gains)

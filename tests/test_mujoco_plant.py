@@ -58,6 +58,7 @@ def test_payload_change_changes_mujoco_dynamics_by_the_expected_amount(payload):
     np.testing.assert_allclose(_bias(plant, q), before, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_reproduce_config_on_mujoco_writes_the_same_schema(tmp_path):
     config = ExperimentConfig("dnnsmc", scenario={"name": "paper", "n_changes": 1, "duration_s": 9.0},
                               plant={"name": "mujoco"})
@@ -160,5 +161,5 @@ def test_mujoco_engine_stops_where_the_python_loop_stops_for_any_number_of_joint
 
 
 def test_mujoco_engine_is_refused_for_another_plant():
-    with pytest.raises(nnsmc.ConfigError, match="mujoco engine needs the MuJoCo plant"):
+    with pytest.raises(nnsmc.ConfigError, match="mujoco engine needs a plant that declares it"):
         nnsmc.simulate(ROBOT, nnsmc.make_controller("pd", ROBOT), nnsmc.scenario("hold"), engine="mujoco")

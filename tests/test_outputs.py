@@ -64,6 +64,7 @@ def _hold_lock(folder, ready, release):
         release.wait(30)
 
 
+@pytest.mark.slow
 def test_a_locked_folder_is_refused_naming_its_holder(tmp_path):
     context = multiprocessing.get_context("spawn")
     ready, release = context.Event(), context.Event()
@@ -86,7 +87,8 @@ SWEEP_FILE = '[base]\ncontroller = "pd"\n[base.scenario]\nname = "ptp"\nduration
 EVERY_COMMAND = {"demo": ["demo"], "reproduce": ["reproduce", "--controllers", "pd"],
                  "compare": ["compare", "--controllers", "pd"], "run": ["run", "{dir}/run.toml"],
                  "sweep": ["sweep", "{dir}/sweep.toml"], "tune": ["tune", "--controllers", "pd"],
-                 "bench": ["bench", "--no-startup"], "rehearse": ["rehearse", "--controller", "pd", "--scenario", "ptp"]}
+                 "bench": ["bench", "--no-startup"],
+                 "rehearse": ["rehearse", "--controller", "pd", "--scenario", "ptp"]}
 
 
 @pytest.fixture

@@ -168,7 +168,8 @@ def test_on_other_arms_the_payload_keeps_every_joint_within_its_share_along_the_
     except nnsmc.sim.scenarios.MoveTooFast:     # the fr3's own move takes 80 % of joint 2's limit: sized at rest
         at_rest = nnsmc.sim.scenarios.payload_along_reference(robot, scen.trajectory, 0.8, rest_only=True)
         assert "so the move is left out" in scen.payload_rule
-        assert scen.payload_changes[0].payload.mass_kg == pytest.approx(at_rest if rated is None else min(at_rest, rated))
+        expected = at_rest if rated is None else min(at_rest, rated)
+        assert scen.payload_changes[0].payload.mass_kg == pytest.approx(expected)
         return
     t = np.linspace(0.0, scen.trajectory.end_s, 400)
 

@@ -21,6 +21,8 @@ from nnsmc.studies.sweeps.run import run_sweep
 from nnsmc.studies.sweeps.runner import run_one
 from nnsmc.studies.sweeps.spec import Sweep
 
+pytestmark = pytest.mark.slow  # sweeps on worker pools and Dask clusters
+
 SMOKE = Path(__file__).resolve().parent.parent / "examples" / "sweep-smoke.toml"
 SHORT = {"controller": "dnnsmc", "scenario": {"name": "ptp", "duration_s": 1.6, "payload_time_s": 1.2}}
 
@@ -199,7 +201,8 @@ def test_dask_records_a_run_that_kills_its_worker_and_goes_on(tmp_path):
 
     sweep = _short({"seed": [0, 1, 2]})
     # no retry, and one task per worker thread at a time: only the run on the dying worker is lost
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}), \
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                          "distributed.scheduler.worker-saturation": 1.0}), \
             LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         executor = DaskCluster(cluster.scheduler_address)
         try:

@@ -1,4 +1,4 @@
-"""An nnsmc plug-in: a controller and a scenario defined outside nnsmc, on its public API only."""
+"""An nnsmc plug-in: a controller, a scenario and a plant defined outside nnsmc, on its public API only."""
 
 from __future__ import annotations
 
@@ -47,11 +47,28 @@ class PIDController(nnsmc.Controller):
                 + nnsmc.gravity_torque(self.robot, q))
 
 
-def there_and_back(robot: nnsmc.Robot, *, goal_rad: float = 0.5, move_s: float = 1.0, pause_s: float = 1.0, duration_s: float = 4.0,
-                   sample_time_s: float = 0.002) -> nnsmc.Scenario:
+def there_and_back(robot: nnsmc.Robot, *, goal_rad: float = 0.5, move_s: float = 1.0, pause_s: float = 1.0,
+                   duration_s: float = 4.0, sample_time_s: float = 0.002) -> nnsmc.Scenario:
     """All joints to goal_rad and back to 0 (two quintic moves with a pause), no payload; the same for
     every robot it is built for."""
     goal = (goal_rad,) * 3
     moves = (nnsmc.PTPMove(0.0, move_s, goal), nnsmc.PTPMove(move_s + pause_s, move_s, (0.0, 0.0, 0.0)))
     return nnsmc.Scenario(name="there_and_back", duration_s=duration_s,
                           trajectory=nnsmc.Trajectory((0.0, 0.0, 0.0), moves), sample_time_s=sample_time_s)
+
+
+class DelayedTorquePlant(nnsmc.AnalyticPlant):
+    """The analytic plant behind a drive that applies each torque one sample late (a transport delay
+    of one period): over the sample after k it applies the torque commanded at k - 1 (zero at first).
+    It declares no compiled engine, so the loop runs it in Python."""
+
+    name = "delayed"
+    options = {"substeps": int}
+
+    def reset(self, q0, qd0) -> None:
+        super().reset(q0, qd0)
+        self.held = np.zeros(self.robot.n_joints)
+
+    def advance(self, tau_Nm, duration_s, external_Nm=None) -> None:
+        applied, self.held = self.held, np.array(tau_Nm, dtype=float)
+        super().advance(applied, duration_s, external_Nm)

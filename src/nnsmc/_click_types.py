@@ -1,4 +1,4 @@
-"""Command-line parameter types shared by the package's commands (cli.py, realtime/controller_process.py)."""
+"""Command-line parameter types shared by the package's commands (cli/, realtime/controller_process.py)."""
 
 from __future__ import annotations
 
@@ -31,6 +31,22 @@ class RobotSource(click.ParamType):
 
 
 ROBOT_SOURCE = RobotSource()
+
+
+class PlantName(click.ParamType):
+    """--plant NAME: a registered plant (sim/plants.py: "analytic", "mujoco" and plug-ins)."""
+
+    name = "NAME"
+
+    def convert(self, value, param, ctx) -> str:
+        from .sim.plants import plant_names
+
+        if value not in plant_names():
+            self.fail(f"unknown plant {value!r}; known: {', '.join(plant_names())}", param, ctx)
+        return value
+
+
+PLANT_NAME = PlantName()
 
 
 class JointValues(click.ParamType):

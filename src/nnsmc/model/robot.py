@@ -6,7 +6,7 @@ frame and its axes are the parent's turned by the joint's `rotation`; the joint 
 or slides (prismatic) the link about or along `axis`, a unit vector in the link's own frame, through
 its origin. The tip is a point of link n; a payload held there is merged into link n. Base frame z
 up, SI units throughout. The built-in arms (robots.py) and the loaded ones (loading.py) are all this
-one type; docs/ROBOT.md.
+one type; docs/ROBOT.md. Its parts (RigidBody, Payload, Joint, Geometry) are parts.py's.
 """
 
 from __future__ import annotations
@@ -18,174 +18,24 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import kernel
-from .._validation import as_tuple, finite_float, positive_float, vector
+from .._validation import checked, finite_float, positive_float, set_fields, tupled, vector
 from ..errors import ConfigError
+from .parts import (  # noqa: F401  (the parts of a Robot, imported from here too)
+    IDENTITY_ROTATION,
+    JOINT_KINDS,
+    PRISMATIC,
+    PUMA_AXES,
+    PUMA_JOINT_NAMES,
+    REVOLUTE,
+    Geometry,
+    Joint,
+    Payload,
+    RigidBody,
+    inertia_tensor,
+)
 
 GRAVITY_M_S2 = 9.81
-REVOLUTE, PRISMATIC = "revolute", "prismatic"
-JOINT_KINDS = (REVOLUTE, PRISMATIC)
 MAX_JOINTS = 12
-IDENTITY_ROTATION = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-
-
-def inertia_tensor(name: str, values: object) -> np.ndarray:
-    """(ixx, iyy, izz, ixy, ixz, iyz) -> symmetric (3, 3), checked to be a physical inertia tensor."""
-    v = vector(name, values, 6)
-    inertia = np.array([[v[0], v[3], v[4]], [v[3], v[1], v[5]], [v[4], v[5], v[2]]])
-    eig = np.linalg.eigvalsh(inertia)
-    if np.any(eig < 0):
-        raise ConfigError(f"{name} must be positive semi-definite, got eigenvalues {eig.tolist()}")
-    a, b, c = eig
-    tol = 1e-12 * max(1.0, float(c))
-    if a + b < c - tol:
-        raise ConfigError(f"{name} violates the triangle inequality of principal moments "
-                          f"({a:.4g} + {b:.4g} < {c:.4g}): not a physical rigid body")
-    return inertia
-
-
-@dataclass(frozen=True)
-class RigidBody:
-    """Inertial properties of one link, in that link's frame.
-
-    mass_kg > 0; com_m (3,) the centre of mass; inertia_kgm2 = (ixx, iyy, izz, ixy, ixz, iyz) about
-    the centre of mass, positive definite and satisfying the triangle inequality.
-    """
-
-    mass_kg: float
-    com_m: tuple[float, float, float]
-    inertia_kgm2: tuple[float, float, float, float, float, float]
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "mass_kg", positive_float("mass_kg", self.mass_kg))
-        object.__setattr__(self, "com_m", as_tuple(vector("com_m", self.com_m, 3)))
-        inertia = inertia_tensor("inertia_kgm2", self.inertia_kgm2)
-        if np.any(np.linalg.eigvalsh(inertia) <= 0):
-            raise ConfigError("inertia_kgm2 of a link must be positive definite")
-        object.__setattr__(self, "inertia_kgm2", as_tuple(vector("inertia_kgm2", self.inertia_kgm2, 6)))
-
-    @property
-    def inertia_matrix(self) -> np.ndarray:
-        """(3, 3) inertia tensor about the centre of mass, kg m^2."""
-        return inertia_tensor("inertia_kgm2", self.inertia_kgm2)
-
-
-@dataclass(frozen=True)
-class Payload:
-    """A load held at the tip: mass_kg >= 0, optional inertia about its own centre (at the tip),
-    axes of the last link's frame, (ixx, iyy, izz, ixy, ixz, iyz) in kg m^2."""
-
-    mass_kg: float = 0.0
-    inertia_kgm2: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "mass_kg", finite_float("payload mass_kg", self.mass_kg, low=0.0))
-        inertia = inertia_tensor("payload inertia_kgm2", self.inertia_kgm2)
-        if self.mass_kg == 0.0 and np.any(inertia != 0.0):
-            raise ConfigError("payload inertia_kgm2 must be zero when mass_kg is 0 (a massless body has "
-                              "no inertia)")
-        object.__setattr__(self, "inertia_kgm2",
-                           as_tuple(vector("payload inertia_kgm2", self.inertia_kgm2, 6)))
-
-
-@dataclass(frozen=True)
-class Joint:
-    """One joint: its motor and friction, its limits, and where it sits in the chain.
-
-    Friction torque, Eq. (1) term F: viscous_Nms * qd + coulomb_Nm * tanh(qd / coulomb_smoothing_rad_s).
-    rotor_inertia_kgm2 is an armature term on the joint's own acceleration (a geared motor's
-    reflected rotor; zero for a direct drive whose rotor is part of the link). For a prismatic joint
-    read m for rad, N for N m and kg for kg m^2. origin_m (3,) and rotation (9 values, row-major 3x3,
-    a proper rotation) place the link frame in the parent's at q = 0; axis (3,) is a unit vector in
-    the link frame.
-    """
-
-    rotor_inertia_kgm2: float
-    viscous_Nms: float
-    coulomb_Nm: float
-    torque_limit_Nm: float
-    speed_limit_rad_s: float
-    position_limits_rad: tuple[float, float]
-    origin_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    rotation: tuple[float, ...] = IDENTITY_ROTATION
-    kind: str = REVOLUTE
-    name: str = ""
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "rotor_inertia_kgm2",
-                           finite_float("rotor_inertia_kgm2", self.rotor_inertia_kgm2, low=0.0))
-        object.__setattr__(self, "viscous_Nms", finite_float("viscous_Nms", self.viscous_Nms, low=0.0))
-        object.__setattr__(self, "coulomb_Nm", finite_float("coulomb_Nm", self.coulomb_Nm, low=0.0))
-        object.__setattr__(self, "torque_limit_Nm", positive_float("torque_limit_Nm", self.torque_limit_Nm))
-        object.__setattr__(self, "speed_limit_rad_s",
-                           positive_float("speed_limit_rad_s", self.speed_limit_rad_s))
-        lo, hi = vector("position_limits_rad", self.position_limits_rad, 2)
-        if not lo < hi:
-            raise ConfigError(f"position_limits_rad must satisfy low < high, got ({lo}, {hi})")
-        object.__setattr__(self, "position_limits_rad", (float(lo), float(hi)))
-        object.__setattr__(self, "origin_m", as_tuple(vector("origin_m", self.origin_m, 3)))
-        axis = vector("axis", self.axis, 3)
-        norm = float(np.linalg.norm(axis))
-        if abs(norm - 1.0) > 1e-9:
-            raise ConfigError(f"axis must be a unit vector, got {axis.tolist()} (norm {norm:.6g})")
-        object.__setattr__(self, "axis", as_tuple(axis / norm))
-        rot = vector("rotation", np.ravel(np.asarray(self.rotation, dtype=object)).tolist(), 9).reshape(3, 3)
-        if not (np.allclose(rot @ rot.T, np.eye(3), atol=1e-9) and np.linalg.det(rot) > 0.0):
-            raise ConfigError(f"rotation must be a proper rotation matrix (orthonormal, det +1), got "
-                              f"{rot.tolist()}")
-        object.__setattr__(self, "rotation", as_tuple(rot.ravel()))
-        if self.kind not in JOINT_KINDS:
-            raise ConfigError(f"kind must be one of {list(JOINT_KINDS)}, got {self.kind!r}")
-        if not isinstance(self.name, str):
-            raise ConfigError(f"name must be a string, got {self.name!r}")
-
-    @property
-    def rotation_matrix(self) -> np.ndarray:
-        """(3, 3) orientation of the link frame in the parent's at q = 0."""
-        return np.array(self.rotation).reshape(3, 3)
-
-
-@dataclass(frozen=True)
-class Geometry:
-    """PUMA-like link geometry in metres (the names follow the Puma560 DH parameters), for the
-    3-joint arms of robots.py, which it places (puma_like) and gives a closed-form inverse kinematics.
-
-    shoulder_height_m: shoulder axis above the base origin (on the waist axis);
-    upper_arm_m (a2): shoulder to elbow along the upper arm;
-    shoulder_offset_m (d3): lateral (y) offset of the elbow from the shoulder;
-    forearm_m (d4): elbow to tip along the forearm;
-    forearm_offset_m (a3): tip offset perpendicular to the forearm, in the arm's plane.
-    """
-
-    shoulder_height_m: float = 0.6604
-    upper_arm_m: float = 0.4318
-    shoulder_offset_m: float = 0.15005
-    forearm_m: float = 0.4318
-    forearm_offset_m: float = 0.0203
-
-    def __post_init__(self) -> None:
-        for name in ("shoulder_height_m", "shoulder_offset_m", "forearm_offset_m"):
-            object.__setattr__(self, name, finite_float(name, getattr(self, name)))
-        for name in ("upper_arm_m", "forearm_m"):
-            object.__setattr__(self, name, positive_float(name, getattr(self, name)))
-
-    @property
-    def joint_origins_m(self) -> tuple[tuple[float, float, float], ...]:
-        """Waist at the base origin, shoulder on the waist axis, elbow at the end of the upper arm."""
-        return ((0.0, 0.0, 0.0), (0.0, 0.0, self.shoulder_height_m),
-                (self.upper_arm_m, self.shoulder_offset_m, 0.0))
-
-    @property
-    def tip_m(self) -> tuple[float, float, float]:
-        """The tip in the forearm frame."""
-        return (self.forearm_m, 0.0, self.forearm_offset_m)
-
-
-# PUMA-like axes: the waist about +z, the shoulder about -y (positive lifts the upper arm), the
-# elbow about +y (positive lowers the forearm); every link frame parallel to the base at q = 0, where
-# the arm is stretched horizontally along +x.
-PUMA_AXES = ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (0.0, 1.0, 0.0))
-PUMA_JOINT_NAMES = ("waist", "shoulder", "elbow")
 
 
 class RobotArrays(NamedTuple):
@@ -208,7 +58,7 @@ class RobotArrays(NamedTuple):
 
     def packed(self) -> np.ndarray:
         """The fields in order, flattened into one array (33 n + 7,), for kernels called once a sample
-        from Python: passing one array costs a fraction of a microsecond, this namedtuple about 10 us."""
+        from Python: Numba types one array far faster than this namedtuple of fourteen."""
         return np.concatenate([np.ravel(field) for field in self])
 
 
@@ -226,10 +76,38 @@ def unpacked(flat) -> RobotArrays:
 
 @dataclass(frozen=True)
 class Robot:
-    """The whole arm: n links and n joints, the tip point (in link n's frame), the current tip
-    payload and gravity. `geometry` (PUMA-like arms only) gives a closed-form inverse kinematics;
-    `name` and `source` (a file's SHA-256 for a loaded arm) say which arm this is; `rated_payload_kg`
-    is the payload its maker rates it for, where one is declared (it caps the scenarios' sized payloads)."""
+    """The whole arm: n links and n joints, the tip point, the current tip payload and gravity.
+
+    Parameters
+    ----------
+    links : sequence of RigidBody
+        One body per joint, link i moved by joint i (1 to MAX_JOINTS = 12 of them).
+    joints : sequence of Joint
+        The joints from the base outwards, as many as links.
+    tip_m : array_like, shape (3,)
+        The tip point in link n's frame, m.
+    payload : Payload, default Payload()
+        The load held at the tip now (with_payload gives the arm with another).
+    gravity_m_s2 : float, default 9.81
+        Gravity's magnitude, m/s^2, >= 0, along -z of the base frame.
+    coulomb_smoothing_rad_s : float, default 0.02
+        The velocity of the Coulomb friction's tanh smoothing (Joint), rad/s, > 0.
+    geometry : Geometry or None, default None
+        PUMA-like arms only (3 joints): gives a closed-form inverse kinematics.
+    name : str, default "custom"
+        Which arm this is (a built-in name, or a loaded file's stem).
+    source : str, default ""
+        A loaded arm's file SHA-256; "" for an arm built in code.
+    rated_payload_kg : float or None, default None
+        The payload its maker rates it for, kg, > 0, where one is declared (it caps the scenarios'
+        sized payloads).
+
+    Raises
+    ------
+    ConfigError
+        If the joints or links are not 1 to 12 Joint and RigidBody values of equal number, a value
+        is out of its range, or geometry is given for an arm that is not 3-joint.
+    """
 
     links: tuple[RigidBody, ...]
     joints: tuple[Joint, ...]
@@ -252,14 +130,12 @@ class Robot:
             raise ConfigError("payload must be a Payload")
         if self.geometry is not None and (not isinstance(self.geometry, Geometry) or len(joints) != 3):
             raise ConfigError("geometry must be a Geometry, and only a 3-joint PUMA-like arm has one")
-        object.__setattr__(self, "links", links)
-        object.__setattr__(self, "joints", joints)
-        object.__setattr__(self, "tip_m", as_tuple(vector("tip_m", self.tip_m, 3)))
-        object.__setattr__(self, "gravity_m_s2", finite_float("gravity_m_s2", self.gravity_m_s2, low=0.0))
-        object.__setattr__(self, "coulomb_smoothing_rad_s",
-                           positive_float("coulomb_smoothing_rad_s", self.coulomb_smoothing_rad_s))
+        set_fields(self, links=links, joints=joints)
+        checked(self, "tip_m", tupled(vector), 3)
+        checked(self, "gravity_m_s2", finite_float, low=0.0)
+        checked(self, "coulomb_smoothing_rad_s", positive_float)
         if self.rated_payload_kg is not None:
-            object.__setattr__(self, "rated_payload_kg", positive_float("rated_payload_kg", self.rated_payload_kg))
+            checked(self, "rated_payload_kg", positive_float)
 
     def __repr__(self) -> str:
         """One line: name, joints (their kinds, R or P, unless all revolute), tip, torque limits, and the
@@ -278,6 +154,7 @@ class Robot:
 
     @property
     def n_joints(self) -> int:
+        """The number of joints n."""
         return len(self.joints)
 
     @property

@@ -428,7 +428,8 @@ def format_report(timing: dict[str, Any]) -> str:
     return "\n".join([
         f"{timing['controller']} on the FR3 at {timing['host']}, scenario {timing['scenario']}: {timing['status']}"
         + (f" ({timing['message']})" if timing["message"] else ""),
-        f"periods {timing['periods']} over {timing['robot_time_s']:.3f} s of robot time in {timing['wall_time_s']:.2f} s, "
+        f"periods {timing['periods']} over {timing['robot_time_s']:.3f} s of robot time in "
+        f"{timing['wall_time_s']:.2f} s, "
         f"lost {timing['lost_periods']}, control_command_success_rate min {rate['min']}",
         f"[us] p50 / p99 / max: controller step {us(timing['controller_step_us'])}, compute in all "
         f"{us(timing['compute_us'])}; libfranka readOnce {us(timing['libfranka_read_us'])}, writeOnce "

@@ -17,6 +17,8 @@ class CompensatedPlant(Plant):
     """`inner` driven through the driver's rate limit (torque_rate_Nm_s, None: none) and the robot's
     gravity compensation from `model` (the arm without payload)."""
 
+    name = "fr3-compensated"
+
     def __init__(self, inner: Plant, model: Robot, torque_rate_Nm_s: float | None) -> None:
         self.inner, self.model, self.torque_rate_Nm_s = inner, model, torque_rate_Nm_s
         self._last = np.zeros(model.n_joints)

@@ -1,7 +1,7 @@
 """The whole closed loop of simulation.py compiled into one kernel, for the analytic plant and the
 registered controllers that expose a compiled step (every built-in one: controllers/compiled.py).
 
-It performs, sample by sample, exactly the operations of the Python loop (simulation.py), which
+It performs, sample by sample, exactly the operations of the Python loop (sample_loop.py), which
 remains the reference and the path for any other plant or controller; a test runs both and compares.
 Events are resolved beforehand into arrays: the plant model in force at each sample, the external
 torque at each sample, and the encoder noise of each sample.
@@ -15,7 +15,7 @@ from .._jit import kernel
 from ..controllers.compiled import controller_step
 from ..model import vec3 as v3
 from ..model import vecn as vn
-from ..model.dynamics import arm_model
+from ..model.dynamics_kernels import arm_model
 from ..model.kinematics import tip_point
 from ..model.robot import RobotArrays
 from .integrators import _integrate
@@ -93,9 +93,9 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
             break
         i = plant_index[k]
         if i != model_index:
-            arm = arm_model(RobotArrays(plant.joint_pos, plant.joint_rot, plant.rotated, plant.joint_axis, plant.prismatic,
-                                     masses[i], coms[i], inertias[i], plant.rotor, plant.viscous, plant.coulomb,
-                                     plant.coulomb_eps, plant.gravity, plant.tip), q)
+            arm = arm_model(RobotArrays(plant.joint_pos, plant.joint_rot, plant.rotated, plant.joint_axis,
+                                        plant.prismatic, masses[i], coms[i], inertias[i], plant.rotor, plant.viscous,
+                                        plant.coulomb, plant.coulomb_eps, plant.gravity, plant.tip), q)
             model_index = i
         for j in range(len(q)):
             tau = vn.put(tau, j, tau[j] + external[k, j])

@@ -7,19 +7,40 @@ torque, to change its payload, and to report its true state for recording and se
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Any, ClassVar
 
 import numpy as np
 
 from .._jit import kernel
 from .._validation import integer, state_vector
 from ..model import vecn as vn
-from ..model.dynamics import arm_model
+from ..model.dynamics_kernels import arm_model
 from ..model.robot import Payload, Robot, unpacked
 from .integrators import _integrate
 
 
 class Plant(ABC):
-    """A simulated arm the loop can drive."""
+    """A simulated arm the loop can drive.
+
+    A plant class declares its registry `name`, the `options` its experiment table may set ({key:
+    type}, build's keywords) and the compiled `engine` of simulation.py that can step it ("compiled",
+    "mujoco"; None: the Python loop). The engine is the class's own word, never inherited: a subclass
+    that changes how the arm advances runs in the Python loop unless it declares an engine again.
+    """
+
+    name: ClassVar[str]
+    options: ClassVar[dict[str, type]] = {}
+    engine: ClassVar[str | None] = None
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "engine" not in cls.__dict__:
+            cls.engine = None
+
+    @classmethod
+    def build(cls, robot: Robot, sample_time_s: float, **options: Any) -> Plant:
+        """The plant on the true arm `robot` for a loop sampled every sample_time_s, with `options`."""
+        return cls(robot, **options)
 
     @property
     @abstractmethod
@@ -62,12 +83,27 @@ def advance_state(model, x, like, tau, external, duration: float, substeps: int)
 
 
 class AnalyticPlant(Plant):
-    """The arm of model/robot.py / model/dynamics.py, integrated with `substeps` RK4 steps per advance.
+    """The arm of model/robot.py / model/dynamics_kernels.py (Eq. (1)), integrated by RK4.
 
     For the kernels that advance it in place (advance_state): `x`, the true state (q, qd) (2 n,);
-    `model`, the arm with its current payload packed (RobotArrays.packed()); `like`, a joint tuple."""
+    `model`, the arm with its current payload packed (RobotArrays.packed()); `like`, a joint tuple.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true arm, its payload included (the plant's parameters, not the controller's model).
+    substeps : int, default 2
+        RK4 steps per advance (per control sample in the loop), >= 1.
+
+    Raises
+    ------
+    ConfigError
+        If substeps is not an integer >= 1.
+    """
 
     name = "analytic"
+    options = {"substeps": int}
+    engine = "compiled"
 
     def __init__(self, robot: Robot, *, substeps: int = 2) -> None:
         self.substeps = integer("substeps", substeps, low=1)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import kernel
-from .._validation import finite_float, positive_float
+from .._validation import checked, finite_float, positive_float
 from ..errors import ConfigError
 from ..sampling import lowpass_gain
 
@@ -21,9 +21,25 @@ SENSOR_MODES = ("encoder", "ideal")
 
 @dataclass(frozen=True)
 class SensorConfig:
-    """mode "encoder" (default) or "ideal"; counts_per_rev: encoder resolution; noise_counts: standard
-    deviation of Gaussian noise added before quantization, in counts; velocity_cutoff_hz: low-pass
-    cutoff of the velocity estimator (None: raw backward difference)."""
+    """What the controller sees: encoder angles and the velocity estimated from them.
+
+    Parameters
+    ----------
+    mode : {"encoder", "ideal"}, default "encoder"
+        "encoder": quantized (and optionally noisy) angles and a filtered difference of them;
+        "ideal": the true state passed through, for debugging only.
+    counts_per_rev : float, default 655360.0
+        Encoder resolution, counts per revolution (2 pi rad), > 0.
+    noise_counts : float, default 0.0
+        Standard deviation of the Gaussian noise added before quantization, counts, >= 0.
+    velocity_cutoff_hz : float or None, default 200.0
+        Low-pass cutoff of the velocity estimator, Hz, > 0 (None: raw backward difference).
+
+    Raises
+    ------
+    ConfigError
+        If the mode is unknown or a number is out of its range.
+    """
 
     mode: str = "encoder"
     counts_per_rev: float = 655360.0
@@ -33,11 +49,10 @@ class SensorConfig:
     def __post_init__(self) -> None:
         if self.mode not in SENSOR_MODES:
             raise ConfigError(f"sensor mode must be one of {list(SENSOR_MODES)}, got {self.mode!r}")
-        object.__setattr__(self, "counts_per_rev", positive_float("counts_per_rev", self.counts_per_rev))
-        object.__setattr__(self, "noise_counts", finite_float("noise_counts", self.noise_counts, low=0.0))
+        checked(self, "counts_per_rev", positive_float)
+        checked(self, "noise_counts", finite_float, low=0.0)
         if self.velocity_cutoff_hz is not None:
-            object.__setattr__(self, "velocity_cutoff_hz",
-                               positive_float("velocity_cutoff_hz", self.velocity_cutoff_hz))
+            checked(self, "velocity_cutoff_hz", positive_float)
 
     @property
     def resolution_rad(self) -> float:
@@ -101,7 +116,7 @@ class Sensor:
         if seed is not None:
             self._seed = seed
         # the noise's generator is made at the first draw: the Gymnasium environment resets often, and
-        # a generator costs 25 us to make
+        # making a generator costs about as much as one of its steps
         self._rng: np.random.Generator | None = None
         self._state: np.ndarray | None = None
 
