@@ -292,7 +292,7 @@ def test_a_missing_file_or_an_unknown_name_is_refused(tmp_path):
     with pytest.raises(ConfigError, match=r"robot file '.*nowhere.urdf' does not exist"):
         load_robot(tmp_path / "nowhere.urdf")
     with pytest.raises(ConfigError, match=r"unknown robot 'ur10'.*built-in arm "
-                                          r"\['direct-drive', 'puma560', 'pelican', 'panda', 'ur5'\]"):
+                                          r"\['direct-drive', 'puma560', 'pelican', 'panda', 'ur5', 'fr3'\]"):
         load_robot("ur10")
 
 

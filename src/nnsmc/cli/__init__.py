@@ -17,7 +17,7 @@ import click
 from ..errors import NnsmcError
 from ..interrupts import stop_requests
 from .experiments import compare, demo, reproduce, run
-from .realtime import rehearse
+from .realtime import drive, rehearse
 from .studies import bench, sweep, tune
 
 
@@ -68,5 +68,5 @@ def main() -> None:
     URDF or MJCF files, generated arms; the paper's direct-drive 3-DOF arm by default."""
 
 
-for _command in (demo, reproduce, compare, run, sweep, tune, rehearse, bench):
+for _command in (demo, reproduce, compare, run, sweep, tune, rehearse, drive, bench):
     main.add_command(_command)
