@@ -21,7 +21,8 @@ import tempfile
 from datetime import date
 from pathlib import Path
 
-from nnsmc.realtime.franka import TORQUE_RATE_NM_S, DriveConfig, drive
+from nnsmc.realtime.franka import DriveConfig, drive
+from nnsmc.realtime.franka_safety import TORQUE_RATE_NM_S
 from nnsmc.realtime.franka_sim import Simulator
 
 REST_MM, SUCCESS, STEP_FRACTION = 0.5, 0.99, 0.10     # the aims: rest error, commanded periods, step p99

@@ -114,8 +114,9 @@ def franka(host: str, controller: str, scenario: str, scenario_options: str, dur
 
     from tqdm import tqdm
 
-    from ..realtime.franka import DriveConfig, check_real_robot, confirm_real_robot, format_report
+    from ..realtime.franka import DriveConfig, format_report
     from ..realtime.franka import drive as run_drive
+    from ..realtime.franka_safety import check_real_robot, confirm_real_robot
 
     try:
         options = json.loads(scenario_options)

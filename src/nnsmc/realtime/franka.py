@@ -23,8 +23,6 @@ motion_finished, so the robot is left holding still; libfranka's errors end the 
 
 from __future__ import annotations
 
-import ipaddress
-import json
 import signal
 import time
 from collections.abc import Callable, Iterator
@@ -52,12 +50,12 @@ from ..studies.outputs import claim_folder
 from ..studies.running import write_json
 from ..studies.summaries import payload_line, summary_markdown
 from .franka_plant import CompensatedPlant
+from .franka_safety import TORQUE_RATE_NM_S, is_loopback
 from .franka_sim import PERIOD_S, fr3_scenario
 from .rehearsal import run_difference
 from .timing import percentiles_us
 
 ROBOT = "fr3"
-TORQUE_RATE_NM_S = 1000.0        # libfranka's kMaxTorqueRate (rate_limiting.h)
 START_TOLERANCE_RAD = 0.05       # the robot must stand this close to the scenario's first pose
 RECOVER = "the robot stays in its error state until recovered: the next drive with --recover does that"
 
@@ -88,13 +86,6 @@ class DriveConfig:
     @property
     def loopback(self) -> bool:
         return is_loopback(self.host)
-
-
-def is_loopback(host: str) -> bool:
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return host == "localhost"
 
 
 def compensated_arm(robot: Robot) -> Robot:
@@ -376,48 +367,6 @@ def rest_errors_mm(result: Result) -> list[float]:
     t = result.t
     ends = [c["time_s"] for c in result.meta["scenario"]["payload_changes"]] + [t[-1] + result.meta["sample_time_s"]]
     return [float(1e3 * result.tip_error[max(np.searchsorted(t, e - 1e-9) - 1, 0)]) for e in ends if e <= t[-1] + 1e-3]
-
-
-def check_real_robot(config: DriveConfig, sim_record: Path | None) -> None:
-    """A host that is not loopback is a real robot: refuse unless `sim_record` (a drive's folder) shows
-    the same controller, options, seed and scenario completed against a simulated FR3."""
-    if config.loopback:
-        return
-    if config.torque_rate_Nm_s is None or config.torque_rate_Nm_s > TORQUE_RATE_NM_S:
-        raise ConfigError(f"a real robot takes a torque rate limit of at most {TORQUE_RATE_NM_S:g} N m/s (the FR3's), "
-                          f"got {config.torque_rate_Nm_s or 'none'}")
-    if sim_record is None:
-        raise ConfigError(f"{config.host} is not a loopback address: a real robot. Drive the simulated FR3 first "
-                          f"(docs/FRANKA.md) and pass its output folder with --sim-record")
-    try:
-        timing = json.loads((sim_record / "timing.json").read_text())
-        summary = json.loads((sim_record / "summary.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"--sim-record {sim_record} holds no drive's record: {exc}") from None
-    entry = summary["controllers"].get(config.controller, {})
-    wanted = {"name": config.scenario, "duration_s": config.duration_s, **config.scenario_options}
-    done = entry.get("config", {})
-    same = (done.get("scenario") == wanted and done.get("seed") == config.seed and is_loopback(timing.get("host", ""))
-            and done.get("torque_rate_Nm_s") == config.torque_rate_Nm_s)
-    if not same or timing.get("status") != "completed":
-        raise ConfigError(f"--sim-record {sim_record} is not a completed simulated drive of {config.controller} "
-                          f"through {wanted} with seed {config.seed} and a torque rate limit of "
-                          f"{config.torque_rate_Nm_s:g} N m/s")
-
-
-STOP_BUTTON = ("the external enabling / emergency stop device wired to the robot's X4 socket: keep your hand on "
-               "it for the whole run; pressing it stops the arm")
-
-
-def confirm_real_robot(config: DriveConfig, yes: bool, ask: Callable[[str], bool]) -> None:
-    """Before a real robot moves: say so, name the stop button, and wait for ask(question) to be true
-    unless `yes`; ConfigError if it is not."""
-    if config.loopback:
-        return
-    question = (f"{config.host} is not a loopback address: this drives a REAL robot ({config.controller}, scenario "
-                f"{config.scenario}). Clear its workspace; the stop button is {STOP_BUTTON}. Move the robot?")
-    if not yes and not ask(question):
-        raise ConfigError("not confirmed: the robot did not move")
 
 
 def format_report(timing: dict[str, Any]) -> str:
