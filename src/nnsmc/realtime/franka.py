@@ -34,7 +34,6 @@ from typing import Any
 import numpy as np
 
 from .._atomic import write_file
-from .._validation import positive_float
 from ..analysis import metrics
 from ..analysis.plotting import FigureQueue, FigureStyle, plot_joints, plot_tip_error, plot_tip_error_multiples
 from ..analysis.report_page import write_report_page
@@ -49,8 +48,8 @@ from ..sim.simulation import MAX_TIP_ERROR_M, StopRules, prepare, run_result, si
 from ..studies.outputs import claim_folder
 from ..studies.running import write_json
 from ..studies.summaries import payload_line, summary_markdown
+from .franka_config import DriveConfig
 from .franka_plant import CompensatedPlant
-from .franka_safety import TORQUE_RATE_NM_S, is_loopback
 from .franka_sim import PERIOD_S, fr3_scenario
 from .rehearsal import run_difference
 from .timing import percentiles_us
@@ -58,34 +57,6 @@ from .timing import percentiles_us
 ROBOT = "fr3"
 START_TOLERANCE_RAD = 0.05       # the robot must stand this close to the scenario's first pose
 RECOVER = "the robot stays in its error state until recovered: the next drive with --recover does that"
-
-
-@dataclass(frozen=True)
-class DriveConfig:
-    """One drive: `controller` (registered, with its options) through `scenario` on the robot at `host`.
-    recover: call libfranka's automatic_error_recovery before starting; realtime: libfranka's
-    enforcing real-time mode (a real robot on a real-time kernel) instead of kIgnore."""
-
-    host: str
-    controller: str = "cnnsmc"
-    scenario: str = "paper"
-    duration_s: float | None = None
-    scenario_options: dict[str, Any] = field(default_factory=dict)
-    controller_options: dict[str, Any] = field(default_factory=dict)
-    seed: int = 0
-    recover: bool = False
-    realtime: bool = False
-    torque_rate_Nm_s: float | None = TORQUE_RATE_NM_S     # None: no rate limit
-    compare: bool = True          # also run the same drive on nnsmc's own simulation (franka_plant.py)
-    state: Path | None = None     # a learned controller's state file to start from (a warm start)
-
-    def __post_init__(self) -> None:
-        if self.torque_rate_Nm_s is not None:
-            object.__setattr__(self, "torque_rate_Nm_s", positive_float("torque rate", self.torque_rate_Nm_s))
-
-    @property
-    def loopback(self) -> bool:
-        return is_loopback(self.host)
 
 
 def compensated_arm(robot: Robot) -> Robot:

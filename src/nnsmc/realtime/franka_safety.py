@@ -5,25 +5,12 @@ the stop button named (confirm_real_robot); docs/FRANKA.md, "Safety".
 
 from __future__ import annotations
 
-import ipaddress
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from ..errors import ConfigError
-
-if TYPE_CHECKING:
-    from .franka import DriveConfig
-
-TORQUE_RATE_NM_S = 1000.0        # libfranka's kMaxTorqueRate (rate_limiting.h)
-
-
-def is_loopback(host: str) -> bool:
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return host == "localhost"
+from .franka_config import TORQUE_RATE_NM_S, DriveConfig, is_loopback
 
 
 def check_real_robot(config: DriveConfig, sim_record: Path | None) -> None:
