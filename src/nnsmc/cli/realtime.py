@@ -14,6 +14,33 @@ from ..model.robots import DEFAULT_ROBOT
 from .options import _default_out
 
 
+def _run_on_the_clock(run, out: Path, format_report, announce=None) -> None:
+    """run(periods) under a bar of periods, told periods(done, total), that appears with the first period
+    (after every check passed; announce(total) is printed first); then the report, and exit status 130
+    if the run was interrupted."""
+    bars: list = []
+
+    def periods(done: int, total: int) -> None:
+        if not bars:
+            from tqdm import tqdm
+
+            if announce is not None:
+                click.echo(announce(total), err=True)
+            bars.append(tqdm(total=total, unit="period", unit_scale=True, dynamic_ncols=True, mininterval=0.5))
+        if done % 250 == 1 or done == total:
+            bars[0].update(done - bars[0].n)
+
+    try:
+        timing = run(periods)
+    finally:
+        for bar in bars:
+            bar.close()
+    click.echo(format_report(timing))
+    click.echo(f"wrote {out}")
+    if timing["status"] == "interrupted":
+        sys.exit(130)
+
+
 @click.command()
 @robot_options(DEFAULT_ROBOT)
 @click.option("--controller", default="cnnsmc", show_default=True, help="A registered controller.")
@@ -47,7 +74,6 @@ def rehearse(robot: str, tip: str | None, freeze: dict[str, float] | None, contr
              jitter_us: float, loss: float, seed: int, period: str, watchdog_misses: int, port: int, load: bool,
              idle_poll: bool, spin: bool, no_rt: bool, out: Path | None) -> None:
     """The controller in its own process, at the plant's clock, over a real link (docs/REALTIME.md)."""
-    from tqdm import tqdm
 
     from ..realtime.faults import Faults
     from ..realtime.rehearsal import RehearsalConfig, format_report
@@ -60,25 +86,10 @@ def rehearse(robot: str, tip: str | None, freeze: dict[str, float] | None, contr
                              watchdog_misses=watchdog_misses, realtime=not no_rt, load=load,
                              idle_poll=idle_poll, spin=spin)
     out = out if out is not None else _default_out("rehearse")
-    bars: list = []                  # the bar appears with the first period, after every check passed
-
-    def update(k: int, n: int) -> None:
-        if not bars:
-            click.echo(f"the clock runs: {n} periods at {rate:g} Hz; Ctrl-C ends the run with everything written",
-                       err=True)
-            bars.append(tqdm(total=n, unit="period", unit_scale=True, dynamic_ncols=True, mininterval=0.5))
-        if k % 250 == 0 or k == n - 1:
-            bars[0].update(k + 1 - bars[0].n)
-
-    try:
-        timing = run_rehearsal(config, out, on_period=update)
-    finally:
-        for bar in bars:
-            bar.close()
-    click.echo(format_report(timing))
-    click.echo(f"wrote {out}")
-    if timing["status"] == "interrupted":
-        sys.exit(130)
+    _run_on_the_clock(lambda periods: run_rehearsal(config, out, on_period=lambda k, n: periods(k + 1, n)),
+                      out, format_report,
+                      announce=lambda n: f"the clock runs: {n} periods at {rate:g} Hz; Ctrl-C ends the run with "
+                                         f"everything written")
 
 
 @click.group()
@@ -112,8 +123,6 @@ def franka(host: str, controller: str, scenario: str, scenario_options: str, dur
     """A Franka FR3 through libfranka: any controller in its 1 kHz torque loop (docs/FRANKA.md)."""
     import json
 
-    from tqdm import tqdm
-
     from ..realtime.franka import DriveConfig, format_report
     from ..realtime.franka import drive as run_drive
     from ..realtime.franka_safety import check_real_robot, confirm_real_robot
@@ -129,20 +138,4 @@ def franka(host: str, controller: str, scenario: str, scenario_options: str, dur
     check_real_robot(config, sim_record)
     confirm_real_robot(config, yes, lambda question: click.confirm(question, default=False, err=True))
     out = out if out is not None else _default_out("franka")
-    bars: list = []
-
-    def update(k: int, n: int) -> None:
-        if not bars:
-            bars.append(tqdm(total=n, unit="period", unit_scale=True, dynamic_ncols=True, mininterval=0.5))
-        if k % 250 == 0 or k == n:
-            bars[0].update(k - bars[0].n)
-
-    try:
-        timing = run_drive(config, out, force=force, on_period=update)
-    finally:
-        for bar in bars:
-            bar.close()
-    click.echo(format_report(timing))
-    click.echo(f"wrote {out}")
-    if timing["status"] == "interrupted":
-        sys.exit(130)
+    _run_on_the_clock(lambda periods: run_drive(config, out, force=force, on_period=periods), out, format_report)
