@@ -9,15 +9,24 @@ alternating, on the same arm (docs/PERFORMANCE.md, "Against the anchors"):
 2. the compiled closed loop (CNNSMC on `paper`, learning and all, the RK4 analytic plant) against a
    Python loop over `mujoco.mj_step` with a joint PD at the same 2 ms sample (two 1 ms steps a sample,
    `implicitfast`, no contacts), and against `mujoco.rollout` (MuJoCo's C loop) replaying the torques
-   of the nnsmc run open loop: real-time factors and their ratios.
+   of the nnsmc run open loop: real-time factors and their ratios;
+3. one NNSMC step (learn + law) from Python against the same network and update written in PyTorch on
+   the CPU (benchmarks/anchor_torch.py), with the largest torque difference over the steps;
+4. the Gymnasium environment's step against Gymnasium's own MuJoCo environments `Reacher-v5` and
+   `Pusher-v5`, random actions (benchmarks/anchor_gym.py).
 
 Each call is timed in blocks of CALLS calls, the two sides alternated ROUNDS times; the median block
 gives a call's time, and the ratio is nnsmc's time over the anchor's (above 1: nnsmc is slower). The
 largest difference of the two sides' results is given beside each call (the same arm, the same state).
 
-    python benchmarks/anchors.py [--robots direct-drive,panda,ur5] [--rounds 7] [--out FILE.json]
+    python benchmarks/anchors.py [--robots direct-drive,panda,ur5] [--rounds 7] [--sections LIST]
+                                 [--out FILE.json] [--baseline FILE.json]
 
-writes FILE.json and beside it FILE.md, the tables (default benchmarks/anchors.json, .md).
+writes FILE.json and beside it FILE.md, the tables (default, when every section runs: benchmarks/anchors.json
+and .md; a subset is only printed unless --out is given), and says
+which ratio became worse by more than 10 % than in the baseline (default: the committed anchors.json,
+read before it is overwritten). Sections 3 and 4 need the `bench` extra (torch, Gymnasium's MuJoCo
+environments): `pip install -e ".[bench]"`.
 """
 
 from __future__ import annotations
@@ -37,6 +46,8 @@ import pinocchio as pin
 import nnsmc
 
 CALLS = 2000
+TORCH_STEPS = 1000           # the steps over which the PyTorch step's torques are compared
+GYM_STEPS = 2000
 HERE = Path(__file__).resolve().parent
 
 
@@ -171,26 +182,83 @@ def markdown(report: dict) -> str:
         f = row["realtime_factor"]
         lines.append(f"| {row['arm']} | {f['nnsmc']:.0f} | {f['mujoco_loop']:.0f} | {f['rollout']:.0f} | "
                      f"{row['nnsmc_over_mujoco_loop']:.2f}x | {row['nnsmc_over_rollout']:.2f}x |")
+    if report.get("torch"):
+        lines += ["", "| arm | controller | nnsmc step [µs] | PyTorch step [µs] | PyTorch / nnsmc | largest torque "
+                  "difference [N m] (of a largest torque) |", "|---|---|---|---|---|---|"]
+        for row in report["torch"]:
+            lines.append(f"| {row['arm']} | {row['controller']} | {row['nnsmc_us']:.2f} | {row['torch_us']:.1f} | "
+                         f"{row['torch_over_nnsmc']:.0f}x | {row['max_torque_difference_Nm']:.1e} "
+                         f"({row['max_torque_Nm']:.0f}) |")
+    if report.get("gym"):
+        lines += ["", "| environment | step [µs] | simulated time a step [s] | x real time | step / nnsmc's |",
+                  "|---|---|---|---|---|"]
+        for row in report["gym"]["envs"]:
+            lines.append(f"| {row['env']} | {row['step_us']:.1f} | {row['dt_s']:g} | {row['realtime_factor']:.0f} | "
+                         f"{row['step_over_nnsmc']:.2f}x |")
     return "\n".join(lines)
+
+
+def ratios(report: dict) -> dict[str, float]:
+    """Every ratio of a report by a name, each read so that above 1 is worse for nnsmc."""
+    out = {f"{r['arm']} {r['call']}": r["ratio"] for r in report.get("calls", [])}
+    out |= {f"{r['arm']} closed loop / mj_step loop": 1 / r["nnsmc_over_mujoco_loop"]
+            for r in report.get("closed_loop", [])}
+    out |= {f"{r['arm']} {r['controller']} step / PyTorch's": 1 / r["torch_over_nnsmc"]
+            for r in report.get("torch", [])}
+    if report.get("gym"):
+        out |= {f"gym step / {r['env']}'s": 1 / r["step_over_nnsmc"] for r in report["gym"]["envs"][1:]}
+    return out
+
+
+def worse(report: dict, baseline: dict, by: float = 0.10) -> list[str]:
+    """The ratios of `report` worse than the same ratio of `baseline` by more than `by`."""
+    before = ratios(baseline)
+    return [f"{name}: {now:.3g} against {before[name]:.3g} before ({now / before[name] - 1:+.0%})"
+            for name, now in ratios(report).items() if name in before and now > (1 + by) * before[name]]
+
+
+SECTIONS = ("calls", "loop", "torch", "gym")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="direct-drive,panda,ur5")
     parser.add_argument("--rounds", type=int, default=7)
-    parser.add_argument("--out", type=Path, default=HERE / "anchors.json")
+    parser.add_argument("--sections", default=",".join(SECTIONS), help=f"some of {','.join(SECTIONS)}")
+    parser.add_argument("--out", type=Path, help="default: anchors.json here, when every section runs")
+    parser.add_argument("--baseline", type=Path, default=HERE / "anchors.json")
     args = parser.parse_args()
+    sections = args.sections.split(",")
+    if unknown := sorted(set(sections) - set(SECTIONS)):
+        parser.error(f"unknown sections {unknown}: choose from {', '.join(SECTIONS)}")
+    baseline = json.loads(args.baseline.read_text()) if args.baseline.exists() else {}
     robots = [nnsmc.builtin_robot(name) for name in args.robots.split(",")]
+    report = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": platform.node(), "rounds": args.rounds,
+              "calls_per_block": CALLS, "pinocchio": pin.__version__, "mujoco": mujoco.__version__}
     with tempfile.TemporaryDirectory() as folder:
-        report = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": platform.node(), "rounds": args.rounds,
-                  "calls_per_block": CALLS, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
-                  "calls": [row for robot in robots for row in calls(robot, Path(folder), args.rounds)],
-                  "closed_loop": [closed_loop(robot, Path(folder), max(3, args.rounds // 2)) for robot in robots]}
+        if "calls" in sections:
+            report["calls"] = [row for robot in robots for row in calls(robot, Path(folder), args.rounds)]
+        if "loop" in sections:
+            report["closed_loop"] = [closed_loop(robot, Path(folder), max(3, args.rounds // 2)) for robot in robots]
+    if "torch" in sections:
+        import anchor_torch
+
+        report["torch"] = [anchor_torch.compare(nnsmc.builtin_robot("direct-drive"), name, TORCH_STEPS, args.rounds)
+                           for name in ("cnnsmc", "dnnsmc")]
+    if "gym" in sections:
+        import anchor_gym
+
+        report["gym"] = anchor_gym.compare(GYM_STEPS, args.rounds)
     table = f"Measured {report['date']} ({report['rounds']} rounds, Pinocchio {pin.__version__}, MuJoCo " \
             f"{mujoco.__version__}; `python benchmarks/anchors.py`):\n\n{markdown(report)}\n"
-    args.out.write_text(json.dumps(report, indent=2) + "\n")
-    args.out.with_suffix(".md").write_text(table)
+    regressions = worse(report, baseline)
+    out = args.out or (HERE / "anchors.json" if set(sections) == set(SECTIONS) else None)
+    if out is not None:
+        out.write_text(json.dumps(report, indent=2) + "\n")
+        out.with_suffix(".md").write_text(table)
     print(table)
+    print(f"Worse than {args.baseline.name} ({baseline.get('date', 'no baseline')}) by more than 10 %:")
+    print("\n".join(f"- {line}" for line in regressions) if regressions else "- none")
 
 
 if __name__ == "__main__":
