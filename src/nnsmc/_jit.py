@@ -42,13 +42,15 @@ kernel = numba.njit(cache=True, fastmath=False, nogil=True)
 inline_kernel = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
 
 
-def entry(dispatcher, *args):
+def entry(dispatcher, *args, literal: tuple[int, ...] = ()):
     """The machine code of the kernel `dispatcher` for the types of `args` (from the cache, or compiled
     now), to call once a sample from Python without Numba's dispatch, which types every argument on
     every call (what that costs: benchmarks/HISTORY.md, "The kernels' machine code called directly").
     It converts nothing and checks no dtype or layout: its caller passes arguments of exactly these
-    types, or they are misread."""
-    return dispatcher.compile(tuple(dispatcher.typeof_pyval(a) for a in args))
+    types, or they are misread. The arguments at the positions `literal` are typed as their values:
+    the machine code is specialised to them (and must be called with the same values)."""
+    return dispatcher.compile(tuple(numba.types.literal(a) if i in literal else dispatcher.typeof_pyval(a)
+                                    for i, a in enumerate(args)))
 
 
 def not_compiled(keys: set[str]) -> list[str]:

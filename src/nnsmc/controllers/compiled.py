@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from numba import types
+from numba.extending import overload
+
 from .._jit import kernel
 from ..errors import ConfigError
 from ._nnsmc_kernel import P_CONFIGURATION, configuration_inertia, nnsmc_step
@@ -33,20 +36,71 @@ def compiled_step(controller: Controller) -> tuple[int, Any, Any, Any] | None:
 
 
 @kernel
-def controller_step(kind, mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
-    """Write the torque command (n,) of the controller of this kind into tau and update its mem in
-    place; q, qd: the measurement (n,), the reference (n,) each; `like`, a joint tuple, gives n."""
+def nnsmc_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
+    """The four NNSMC controllers' step (Mhat at q first with nominal_inertia "configuration")."""
+    if mem[P_CONFIGURATION] > 0.0:
+        configuration_inertia(mem, nominal, like, q)
+    nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
+
+
+@kernel
+def adaptive_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
+    adaptive_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau)
+
+
+@kernel
+def ctc_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
+    tau[:] = ctc_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
+
+
+@kernel
+def smc_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
+    tau[:] = smc_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
+
+
+@kernel
+def pd_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
+    tau[:] = pd_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
+
+
+LAWS = {CONTROLLER_NNSMC: nnsmc_law, CONTROLLER_ADAPTIVE: adaptive_law, CONTROLLER_CTC: ctc_law,
+        CONTROLLER_SMC: smc_law, CONTROLLER_PD: pd_law}
+
+
+@kernel
+def any_law(kind, mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
+    """The law of the kind given at run time: every law is compiled in."""
     if kind == CONTROLLER_NNSMC:
-        if mem[P_CONFIGURATION] > 0.0:
-            configuration_inertia(mem, nominal, like, q)
-        nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau)
+        nnsmc_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau)
     elif kind == CONTROLLER_ADAPTIVE:
-        adaptive_step(mem, par, q, qd, q_ref, qd_ref, qdd_ref, tau)
+        adaptive_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau)
     elif kind == CONTROLLER_CTC:
-        tau[:] = ctc_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
+        ctc_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau)
     elif kind == CONTROLLER_SMC:
-        tau[:] = smc_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
+        smc_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau)
     elif kind == CONTROLLER_PD:
-        tau[:] = pd_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
+        pd_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau)
     else:                                    # refused before any loop starts (compiled_step)
         raise ValueError("controller_step: unknown compiled controller kind")
+
+
+def controller_step(kind, mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
+    """Write the torque command (n,) of the controller of this kind into tau and update its mem in
+    place; q, qd: the measurement (n,), the reference (n,) each; `like`, a joint tuple, gives n.
+
+    Called from kernels only. A kernel compiled with `kind` typed as its value (_jit.entry's
+    `literal`) compiles that kind's law alone (a first run compiles less); typed as an integer, every
+    law (any_law)."""
+    raise TypeError("controller_step runs inside compiled kernels only")
+
+
+@overload(controller_step, prefer_literal=True, jit_options={"cache": True, "nogil": True})
+def _controller_step(kind, mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau):
+    if isinstance(kind, types.IntegerLiteral):
+        law = LAWS.get(kind.literal_value)
+        if law is None:
+            raise ConfigError(f"controller_step: unknown compiled controller kind {kind.literal_value}")
+        return lambda kind, mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau: \
+            law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau)
+    return lambda kind, mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau: \
+        any_law(kind, mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau)

@@ -13,12 +13,14 @@ controller takes in Python. This module chooses the engine, runs it and turns th
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
 from collections.abc import Callable
 
 import numpy as np
 
+from .._jit import entry
 from .._validation import integer, positive_float, typed
 from ..analysis.result import Result
 from ..controllers.base import Controller
@@ -41,6 +43,8 @@ from .sensors import Sensor, SensorConfig
 ProgressCallback = Callable[[int, int], None]
 MAX_TIP_ERROR_M = 0.25
 ENGINES = ("auto", "python", "compiled", "mujoco")
+# closed_loop's argument typed as its value (_jit.entry's `literal`): the controller's kind
+KIND_ARGUMENT = list(inspect.signature(compiled_loop.closed_loop.py_func).parameters).index("controller_kind")
 
 
 def _tip_error(robot: Robot, q: np.ndarray, q_ref: np.ndarray) -> float:
@@ -71,14 +75,15 @@ def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_conf
     models = [plant.robot.with_payload(p).arrays for p in run.payloads]   # only link 3 differs
     noise = Sensor(sensor_config, scenario.sample_time_s, seed=seed).noise_sequence(n, robot.n_joints)
     rec = run.rec
-    last, status, joint = compiled_loop.closed_loop(
-        models[0], np.array([m.mass for m in models]), np.array([m.com for m in models]),
+    args = (models[0], np.array([m.mass for m in models]), np.array([m.com for m in models]),
         np.array([m.inertia for m in models]), run.plant_index, robot.arrays, tuple(scenario.q0_rad), plant.substeps,
         scenario.sample_time_s, run.q_ref, run.qd_ref, run.qdd_ref, run.external,
         sensor_config.mode == "ideal", sensor_config.resolution_rad, noise,
         lowpass_gain(sensor_config.velocity_cutoff_hz, scenario.sample_time_s), robot.torque_limits_Nm,
         robot.position_limits_rad, max_tip_error_m, kind, mem, par, nominal,
         rec["q"], rec["qd"], rec["q_meas"], rec["qd_meas"], rec["tau_cmd"], rec["tau"])
+    # the controller's kind typed as its value: only that controller's law is compiled into the loop
+    last, status, joint = entry(compiled_loop.closed_loop, *args, literal=(KIND_ARGUMENT,))(*args)
     if progress is not None:
         progress(n - 1, n)
     return last, _stop_message(robot, run, last, status, joint, max_tip_error_m), None
