@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -146,19 +147,28 @@ def gym_env_speed(steps: int = 20000, warmup_steps: int = 200) -> dict[str, floa
 
 
 def startup_times() -> dict[str, float]:
-    """Wall time of `nnsmc reproduce` cold, as on a fresh machine (empty kernel cache, matplotlib
-    font cache and bytecode cache), and warm (the same caches again)."""
+    """Wall and CPU time (user and system, its children included) of `nnsmc reproduce` cold, as on a
+    fresh machine (empty kernel cache, matplotlib font cache and bytecode cache), and warm (the same
+    caches again), and cold over warm of each (the CPU ratio is the one a loaded machine moves least)."""
     command = [sys.executable, "-m", "nnsmc.cli", "reproduce", "--out"]
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NNSMC_CACHE_DIR=str(Path(tmp) / "cache"), MPLCONFIGDIR=str(Path(tmp) / "matplotlib"),
                    PYTHONPYCACHEPREFIX=str(Path(tmp) / "bytecode"))
         times = {}
         for kind in ("cold", "warm"):
-            t0 = time.perf_counter()
+            t0, cpu0 = time.perf_counter(), _children_cpu_s()
             subprocess.run([*command, str(Path(tmp) / kind)], env=env, check=True, capture_output=True,
                            preexec_fn=functools.partial(die_with_parent, os.getpid()))
             times[f"reproduce_{kind}_s"] = time.perf_counter() - t0
+            times[f"reproduce_{kind}_cpu_s"] = _children_cpu_s() - cpu0
+    for measure in ("s", "cpu_s"):
+        times[f"cold_over_warm_{measure}"] = times[f"reproduce_cold_{measure}"] / times[f"reproduce_warm_{measure}"]
     return times
+
+
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)     # the finished children, theirs included
+    return usage.ru_utime + usage.ru_stime
 
 
 def _has_gym() -> bool:
@@ -291,5 +301,7 @@ def format_report(report: dict[str, Any]) -> str:
     if "startup" in report:
         st = report["startup"]
         lines += ["", f"`nnsmc reproduce`: cold {st['reproduce_cold_s']:.1f} s (empty caches, as on a fresh machine), "
-                      f"warm {st['reproduce_warm_s']:.1f} s"]
+                      f"warm {st['reproduce_warm_s']:.1f} s: {st['cold_over_warm_s']:.1f}x; CPU time cold "
+                      f"{st['reproduce_cold_cpu_s']:.1f} s, warm {st['reproduce_warm_cpu_s']:.1f} s: "
+                      f"{st['cold_over_warm_cpu_s']:.1f}x"]
     return "\n".join(lines) + "\n"
