@@ -9,13 +9,19 @@ alternating, on the same arm (docs/PERFORMANCE.md, "Against the anchors"):
 2. the compiled closed loop (CNNSMC on `paper`, learning and all, the RK4 analytic plant) against a
    Python loop over `mujoco.mj_step` with a joint PD at the same 2 ms sample (two 1 ms steps a sample,
    `implicitfast`, no contacts), and against `mujoco.rollout` (MuJoCo's C loop) replaying the torques
-   of the nnsmc run open loop: real-time factors and their ratios.
+   of the nnsmc run open loop: real-time factors and their ratios;
+3. the accuracy of the plant behind those factors (`accuracy`): the analytic plant as the run integrates
+   it (RK4, `substeps` 2 a 2 ms sample) against the same plant at FINE_SUBSTEPS (20x finer), over one
+   sample from each true state of the run under its torque and over the whole closed-loop run; the
+   largest difference of q (rad) and of the tip (mm). MuJoCo's loop beside it: 1 ms `implicitfast`
+   against MuJoCo's RK4 at a 20x finer timestep, one sample from the same states (`mujoco.rollout`).
 
 Each call is timed in blocks of CALLS calls, the two sides alternated ROUNDS times; the median block
 gives a call's time, and the ratio is nnsmc's time over the anchor's (above 1: nnsmc is slower). The
 largest difference of the two sides' results is given beside each call (the same arm, the same state).
 
-    python benchmarks/anchors.py [--robots direct-drive,panda,ur5] [--rounds 7] [--out FILE.json]
+    python benchmarks/anchors.py [--robots direct-drive,panda,ur5] [--rounds 7] [--sections calls,loop,accuracy]
+                                 [--out FILE.json]
 
 writes FILE.json and beside it FILE.md, the tables (default benchmarks/anchors.json, .md).
 """
@@ -37,6 +43,7 @@ import pinocchio as pin
 import nnsmc
 
 CALLS = 2000
+FINE_SUBSTEPS = 40      # RK4 steps of the fine reference a 2 ms sample: 50 µs, 20x the plant's 1 ms
 HERE = Path(__file__).resolve().parent
 
 
@@ -159,18 +166,92 @@ def closed_loop(robot: nnsmc.Robot, folder: Path, rounds: int) -> dict:
             "nnsmc_over_rollout": factor["nnsmc"] / factor["rollout"]}
 
 
+def _one_sample(robot: nnsmc.Robot, scenario, result, substeps: int) -> np.ndarray:
+    """q (N - 1, n) at k + 1 of the analytic plant at `substeps` RK4 steps a sample, started at each of the
+    run's true states k under its torque, payload and disturbance of sample k."""
+    from nnsmc.sim.sample_loop import prepare
+
+    run = prepare(scenario, robot)
+    plant = nnsmc.AnalyticPlant(robot.with_payload(run.payloads[0]), substeps=substeps)
+    q = np.empty_like(result.q[1:])
+    for k in range(len(q)):
+        plant.set_payload(run.payloads[run.plant_index[k]])
+        plant.reset(result.q[k], result.qd[k])
+        plant.advance(result.tau[k], scenario.sample_time_s, run.external[k])
+        q[k] = plant.state[0]
+    return q
+
+
+def _mujoco_one_sample(robot: nnsmc.Robot, folder: Path, result, integrator, per_sample: int) -> np.ndarray:
+    """q (N - 1, n) at k + 1 of MuJoCo's model of the arm (to_mjcf, the initial payload) started at each of
+    the run's true states k under its torque of sample k held for `per_sample` steps of `integrator`
+    (mujoco.rollout, one rollout a sample)."""
+    path = folder / f"{robot.name}-one-sample-{per_sample}.xml"
+    path.write_text(nnsmc.to_mjcf(robot, timestep_s=0.002 / per_sample))
+    model = mujoco.MjModel.from_xml_path(str(path))
+    model.opt.integrator = integrator
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    states = np.zeros((len(result.q) - 1, mujoco.mj_stateSize(model, spec)))
+    for k in range(len(states)):
+        data.qpos[:], data.qvel[:] = result.q[k], result.qd[k]
+        mujoco.mj_getState(model, data, states[k], spec)
+    torques = np.repeat(np.asarray(result.tau[:-1])[:, None, :], per_sample, axis=1)
+    reached, _ = mujoco.rollout.rollout(model, data, states, torques)
+    return reached[:, -1, 1:1 + robot.n_joints]
+
+
+def _differences(robot: nnsmc.Robot, q: np.ndarray, reference: np.ndarray) -> dict:
+    """The largest difference of two trajectories q (N, n): of q, rad, and of the tip, mm."""
+    from nnsmc.model.kinematics import tip_positions
+
+    tip_gap = np.linalg.norm(tip_positions(robot, q) - tip_positions(robot, reference), axis=1)
+    return {"max_q_error_rad": float(np.max(np.abs(q - reference))), "max_tip_error_mm": float(1e3 * np.max(tip_gap))}
+
+
+def accuracy(robot: nnsmc.Robot, folder: Path) -> dict:
+    """Section 3 for one arm: the integration error of the plant of the CNNSMC `paper` run (the analytic
+    plant's default RK4) against RK4 at FINE_SUBSTEPS, over one sample from each of the run's states
+    ("one_sample"; the fine reference's own error beside it, against twice FINE_SUBSTEPS) and over the
+    whole closed-loop run ("run"), and MuJoCo's 1 ms implicitfast against its RK4 at a 20x finer timestep
+    over one sample from the same states. (The run's torques replayed open loop are no test: the arm
+    without its feedback drifts apart from any difference, 1e3 mm at the fine step too.)"""
+    scenario = nnsmc.scenario("paper", robot=robot)
+    make = lambda: nnsmc.make_controller("cnnsmc", robot, 0)
+    result = nnsmc.simulate(robot, make(), scenario)
+    fine_plant = nnsmc.AnalyticPlant(robot.with_payload(scenario.initial_payload), substeps=FINE_SUBSTEPS)
+    fine_run = nnsmc.simulate(robot, make(), scenario, plant=fine_plant)
+    default = _one_sample(robot, scenario, result, nnsmc.AnalyticPlant(robot).substeps)
+    fine = _one_sample(robot, scenario, result, FINE_SUBSTEPS)
+    mj_fine = _mujoco_one_sample(robot, folder, result, mujoco.mjtIntegrator.mjINT_RK4, 40)
+    return {"arm": robot.name, "samples": len(result.t), "fine_substeps": FINE_SUBSTEPS,
+            "replay_equals_run_rad": float(np.max(np.abs(default - result.q[1:]))),
+            "one_sample": _differences(robot, default, fine),
+            "reference_itself": _differences(robot, fine, _one_sample(robot, scenario, result, 2 * FINE_SUBSTEPS)),
+            "run": _differences(robot, np.asarray(result.q), np.asarray(fine_run.q)),
+            "mujoco_implicitfast": _differences(robot, _mujoco_one_sample(
+                robot, folder, result, mujoco.mjtIntegrator.mjINT_IMPLICITFAST, 2), mj_fine)}
+
+
 def markdown(report: dict) -> str:
     lines = ["| arm | call (nnsmc / Pinocchio) | nnsmc [µs] | Pinocchio [µs] | ratio | largest difference |",
              "|---|---|---|---|---|---|"]
-    for row in report["calls"]:
+    for row in report.get("calls", []):
         lines.append(f"| {row['arm']} | {row['call']} | {row['nnsmc_us']:.2f} | {row['anchor_us']:.2f} | "
                      f"{row['ratio']:.1f}x | {row['max_difference']:.1e} |")
     lines += ["", "| arm | nnsmc CNNSMC, compiled loop [x real time] | Python loop over mj_step, PD [x] | "
               "mujoco.rollout, open loop [x] | nnsmc / mj_step loop | nnsmc / rollout |", "|---|---|---|---|---|---|"]
-    for row in report["closed_loop"]:
+    for row in report.get("closed_loop", []):
         f = row["realtime_factor"]
         lines.append(f"| {row['arm']} | {f['nnsmc']:.0f} | {f['mujoco_loop']:.0f} | {f['rollout']:.0f} | "
                      f"{row['nnsmc_over_mujoco_loop']:.2f}x | {row['nnsmc_over_rollout']:.2f}x |")
+    lines += ["", f"| arm | nnsmc plant (RK4, 1 ms) against RK4 at 1/{FINE_SUBSTEPS // 2} of its step, one sample: "
+              "q [rad], tip [mm] | that reference against one twice finer | the whole `paper` run, closed loop | "
+              "MuJoCo implicitfast 1 ms against its RK4 at 50 µs, one sample |", "|---|---|---|---|---|"]
+    for row in report.get("accuracy", []):
+        cells = [f"{row[key]['max_q_error_rad']:.1e}, {row[key]['max_tip_error_mm']:.1e}"
+                 for key in ("one_sample", "reference_itself", "run", "mujoco_implicitfast")]
+        lines.append(f"| {row['arm']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -178,14 +259,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="direct-drive,panda,ur5")
     parser.add_argument("--rounds", type=int, default=7)
+    parser.add_argument("--sections", default="calls,loop,accuracy")
     parser.add_argument("--out", type=Path, default=HERE / "anchors.json")
     args = parser.parse_args()
     robots = [nnsmc.builtin_robot(name) for name in args.robots.split(",")]
+    sections = set(args.sections.split(","))
     with tempfile.TemporaryDirectory() as folder:
+        here = Path(folder)
         report = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": platform.node(), "rounds": args.rounds,
-                  "calls_per_block": CALLS, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
-                  "calls": [row for robot in robots for row in calls(robot, Path(folder), args.rounds)],
-                  "closed_loop": [closed_loop(robot, Path(folder), max(3, args.rounds // 2)) for robot in robots]}
+                  "calls_per_block": CALLS, "pinocchio": pin.__version__, "mujoco": mujoco.__version__}
+        if "calls" in sections:
+            report["calls"] = [row for robot in robots for row in calls(robot, here, args.rounds)]
+        if "loop" in sections:
+            report["closed_loop"] = [closed_loop(robot, here, max(3, args.rounds // 2)) for robot in robots]
+        if "accuracy" in sections:
+            report["accuracy"] = [accuracy(robot, here) for robot in robots]
     table = f"Measured {report['date']} ({report['rounds']} rounds, Pinocchio {pin.__version__}, MuJoCo " \
             f"{mujoco.__version__}; `python benchmarks/anchors.py`):\n\n{markdown(report)}\n"
     args.out.write_text(json.dumps(report, indent=2) + "\n")

@@ -35,7 +35,7 @@ def _clip(x: float, limit: float) -> float:
 
 @kernel
 def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, substeps, ts, q_ref, qd_ref, qdd_ref,
-                external,
+                tip_ref, external,
                 ideal_sensor, resolution, noise_counts, velocity_gain, torque_limits, position_limits,
                 max_tip_error, controller_kind, ctrl_mem, ctrl_par, nominal,
                 rec_q, rec_qd, rec_q_meas, rec_qd_meas, rec_tau_cmd, rec_tau):
@@ -44,7 +44,8 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
     The plant model in force at sample k is `plant` with link masses, centres of mass and inertias
     masses[i], coms[i], inertias[i] for i = plant_index[k] (one entry per payload state). The state
     lives in joint tuples (q0 is one: its length, the number of joints, is part of this kernel's
-    type); the controller reads the measurement from, and writes its torque into, the record rows."""
+    type); tip_ref (N, 3) is the tip at q_ref (Run.tip_ref, by the same tip_point); the controller reads the
+    measurement from, and writes its torque into, the record rows."""
     n = q_ref.shape[0]
     q = q0
     qd = vn.zeros_like(q0)
@@ -62,7 +63,7 @@ def closed_loop(plant, masses, coms, inertias, plant_index, geometry, q0, subste
         for j in range(len(q)):
             if q[j] < position_limits[j, 0] or q[j] > position_limits[j, 1]:
                 return k, STATUS_JOINT_LIMIT, j
-        tip_error = v3.sub(tip_point(geometry, q), tip_point(geometry, q_ref[k]))
+        tip_error = v3.sub(tip_point(geometry, q), v3.of(tip_ref[k]))
         if np.sqrt(v3.dot(tip_error, tip_error)) > max_tip_error:
             return k, STATUS_TIP_ERROR, -1
         q_meas = rec_q_meas[k]

@@ -74,7 +74,7 @@ def _run_compiled(robot, controller, scenario, plant: AnalyticPlant, sensor_conf
     last, status, joint = compiled_loop.closed_loop(
         models[0], np.array([m.mass for m in models]), np.array([m.com for m in models]),
         np.array([m.inertia for m in models]), run.plant_index, robot.arrays, tuple(scenario.q0_rad), plant.substeps,
-        scenario.sample_time_s, run.q_ref, run.qd_ref, run.qdd_ref, run.external,
+        scenario.sample_time_s, run.q_ref, run.qd_ref, run.qdd_ref, run.tip_ref, run.external,
         sensor_config.mode == "ideal", sensor_config.resolution_rad, noise,
         lowpass_gain(sensor_config.velocity_cutoff_hz, scenario.sample_time_s), robot.torque_limits_Nm,
         robot.position_limits_rad, max_tip_error_m, kind, mem, par, nominal,
