@@ -233,26 +233,34 @@ def accuracy(robot: nnsmc.Robot, folder: Path) -> dict:
                 robot, folder, result, mujoco.mjtIntegrator.mjINT_IMPLICITFAST, 2), mj_fine)}
 
 
+def _table(header: str, rows: list[str]) -> list[str]:
+    return [header, "|" + "---|" * header.count(" | ") + "---|", *rows, ""]
+
+
 def markdown(report: dict) -> str:
-    lines = ["| arm | call (nnsmc / Pinocchio) | nnsmc [µs] | Pinocchio [µs] | ratio | largest difference |",
-             "|---|---|---|---|---|---|"]
-    for row in report.get("calls", []):
-        lines.append(f"| {row['arm']} | {row['call']} | {row['nnsmc_us']:.2f} | {row['anchor_us']:.2f} | "
-                     f"{row['ratio']:.1f}x | {row['max_difference']:.1e} |")
-    lines += ["", "| arm | nnsmc CNNSMC, compiled loop [x real time] | Python loop over mj_step, PD [x] | "
-              "mujoco.rollout, open loop [x] | nnsmc / mj_step loop | nnsmc / rollout |", "|---|---|---|---|---|---|"]
-    for row in report.get("closed_loop", []):
-        f = row["realtime_factor"]
-        lines.append(f"| {row['arm']} | {f['nnsmc']:.0f} | {f['mujoco_loop']:.0f} | {f['rollout']:.0f} | "
-                     f"{row['nnsmc_over_mujoco_loop']:.2f}x | {row['nnsmc_over_rollout']:.2f}x |")
-    lines += ["", f"| arm | nnsmc plant (RK4, 1 ms) against RK4 at 1/{FINE_SUBSTEPS // 2} of its step, one sample: "
-              "q [rad], tip [mm] | that reference against one twice finer | the whole `paper` run, closed loop | "
-              "MuJoCo implicitfast 1 ms against its RK4 at 50 µs, one sample |", "|---|---|---|---|---|"]
-    for row in report.get("accuracy", []):
-        cells = [f"{row[key]['max_q_error_rad']:.1e}, {row[key]['max_tip_error_mm']:.1e}"
-                 for key in ("one_sample", "reference_itself", "run", "mujoco_implicitfast")]
-        lines.append(f"| {row['arm']} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    """The tables of the sections the report holds."""
+    lines: list[str] = []
+    if "calls" in report:
+        rows = [f"| {r['arm']} | {r['call']} | {r['nnsmc_us']:.2f} | {r['anchor_us']:.2f} | {r['ratio']:.1f}x | "
+                f"{r['max_difference']:.1e} |" for r in report["calls"]]
+        lines += _table("| arm | call (nnsmc / Pinocchio) | nnsmc [µs] | Pinocchio [µs] | ratio | largest difference |",
+                        rows)
+    if "closed_loop" in report:
+        rows = []
+        for r in report["closed_loop"]:
+            f = r["realtime_factor"]
+            rows.append(f"| {r['arm']} | {f['nnsmc']:.0f} | {f['mujoco_loop']:.0f} | {f['rollout']:.0f} | "
+                        f"{r['nnsmc_over_mujoco_loop']:.2f}x | {r['nnsmc_over_rollout']:.2f}x |")
+        lines += _table("| arm | nnsmc CNNSMC, compiled loop [x real time] | Python loop over mj_step, PD [x] | "
+                        "mujoco.rollout, open loop [x] | nnsmc / mj_step loop | nnsmc / rollout |", rows)
+    if "accuracy" in report:
+        keys = ("one_sample", "reference_itself", "run", "mujoco_implicitfast")
+        rows = [f"| {r['arm']} | " + " | ".join(f"{r[k]['max_q_error_rad']:.1e}, {r[k]['max_tip_error_mm']:.1e}"
+                                                for k in keys) + " |" for r in report["accuracy"]]
+        lines += _table(f"| arm | nnsmc plant (RK4, 1 ms) against RK4 at 1/{FINE_SUBSTEPS // 2} of its step, one "
+                        "sample: q [rad], tip [mm] | that reference against one twice finer | the whole `paper` run, "
+                        "closed loop | MuJoCo implicitfast 1 ms against its RK4 at 50 µs, one sample |", rows)
+    return "\n".join(lines).rstrip("\n")
 
 
 def main() -> None:
