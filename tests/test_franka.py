@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -26,10 +27,13 @@ franky_sim = pytest.importorskip("franky_sim")
 pytest.importorskip("pylibfranka")
 
 from nnsmc.model.dynamics import gravity_torque, mass_matrix  # noqa: E402
-from nnsmc.realtime.franka import DriveConfig, compensated_arm, drive, simulated_drive  # noqa: E402
+from nnsmc.realtime.franka import DriveConfig, _controller, _loop, compensated_arm, drive, simulated_drive  # noqa: E402
+from nnsmc.realtime.franka_plant import CompensatedPlant  # noqa: E402
 from nnsmc.realtime.franka_safety import check_real_robot, confirm_real_robot  # noqa: E402
-from nnsmc.realtime.franka_sim import Simulator, fr3_scenario  # noqa: E402
+from nnsmc.realtime.franka_sim import PERIOD_S, Simulator, fr3_scenario  # noqa: E402
+from nnsmc.sim.mujoco_plant import MuJoCoPlant  # noqa: E402
 from nnsmc.sim.sensors import SensorConfig  # noqa: E402
+from nnsmc.sim.simulation import prepare  # noqa: E402
 
 SHORT = {"first_change_s": 1.5, "change_interval_s": 0.75, "n_changes": 2}    # 3 s: a move, two payload changes
 _HOSTS = iter(range(1, 250))
@@ -70,23 +74,69 @@ def test_a_drive_completes_writes_the_record_and_moves_the_payload(tmp_path):
     np.testing.assert_allclose(simulated["rest_errors_mm"], rest, rtol=0.5)
 
 
-@pytest.mark.skip(reason="fails at every try on 2026-12-21 evening (the warm CNNSMC drive stops at 0.23 s on "
-                         "joint 4's speed guard, 2.82 against 2.62 rad/s), on the branch's own commit too: to be found "
-                         "before the short warm start is called a way to the rate limit (docs/FRANKA.md)")
-def test_a_warm_start_lets_cnnsmc_complete_with_the_fr3s_torque_rate_limit(tmp_path):
-    """The state learned on nnsmc's simulation of the FR3 without the limit starts the drive with it."""
-    arm = nnsmc.builtin_robot("fr3")
+@pytest.fixture(scope="module")
+def learned_state(tmp_path_factory) -> Path:
+    """CNNSMC's state after the 3 s scenario on nnsmc's own simulation of the FR3, without the rate limit."""
     cold, learned = simulated_drive(DriveConfig("127.0.0.1", "cnnsmc", "paper", 3.0, SHORT, torque_rate_Nm_s=None),
-                                    fr3_scenario("paper", 3.0, **SHORT), arm, SensorConfig())
+                                    fr3_scenario("paper", 3.0, **SHORT), nnsmc.builtin_robot("fr3"), SensorConfig())
     assert cold.meta["status"] == "completed", cold.meta["message"]
-    state = learned.save_state(tmp_path / "cnnsmc_state.npz")
+    return learned.save_state(tmp_path_factory.mktemp("learned") / "cnnsmc_state.npz")
+
+
+def test_a_warm_start_lets_cnnsmc_complete_with_the_fr3s_torque_rate_limit(tmp_path, learned_state):
+    """The state learned on nnsmc's simulation of the FR3 without the limit starts the drive with it."""
     host, warm = _host(), tmp_path / "warm"
     with Simulator(host, "paper", duration_s=3.0, scenario_options=SHORT):
-        timing = drive(DriveConfig(host, "cnnsmc", "paper", 3.0, SHORT, compare=False, state=state), warm)
+        timing = drive(DriveConfig(host, "cnnsmc", "paper", 3.0, SHORT, compare=False, state=learned_state), warm)
     assert timing["status"] == "completed", timing["message"]
     assert max(timing["rest_errors_mm"]) < 0.5
     result = Result.load(warm / "cnnsmc.npz")
     assert np.abs(np.diff(result.tau, axis=0)).max() <= 1.0 + 1e-9       # 1000 N m/s at 1 ms
+
+
+class _SkippingRobot:
+    """libfranka's torque loop on nnsmc's own plant of the FR3 (the robot's gravity compensation, the
+    scenario's payloads), whose clock skips the periods in `skipped`: the command is held over two."""
+
+    def __init__(self, scen, skipped: set[int]) -> None:
+        arm = nnsmc.builtin_robot("fr3")
+        self.plant = CompensatedPlant(MuJoCoPlant(arm.with_payload(scen.initial_payload), sample_time_s=PERIOD_S),
+                                      arm, None)
+        self.plant.reset(scen.q0_rad, np.zeros(7))
+        self.run, self.skipped, self.k = prepare(scen, arm), skipped, 0
+
+    def start_torque_control(self):
+        return self
+
+    def readOnce(self):
+        q, qd = self.plant.state
+        clock = SimpleNamespace(to_sec=lambda t=self.k * PERIOD_S: t)
+        return SimpleNamespace(time=clock, q=q.copy(), dq=qd.copy(), control_command_success_rate=1.0), None
+
+    def writeOnce(self, command) -> None:
+        for _ in range(2 if self.k + 1 in self.skipped else 1):
+            index = self.run.plant_index[min(self.k, len(self.run.plant_index) - 1)]
+            self.plant.set_payload(self.run.payloads[index])
+            self.plant.advance(np.array(command.tau_J), PERIOD_S)
+            self.k += 1
+
+
+def test_a_period_the_robots_clock_skips_is_measured_over_the_two(learned_state):
+    """A lost period (the machine's load) moves the arm for 2 ms before the next state: the velocity
+    estimate divides by the 2 ms the clock says, so it does not jump by the joint speed (as it did when
+    it divided by 1 ms, which made this warm drive and the one against franky-sim above leave the
+    speed guard under load)."""
+    import pylibfranka
+    scen, skipped = fr3_scenario("paper", 3.0, **SHORT), {300, 500, 676, 900}
+    config = DriveConfig("127.0.0.1", "cnnsmc", "paper", 3.0, SHORT, state=learned_state)
+    nominal = compensated_arm(nnsmc.builtin_robot("fr3"))
+    robot = _SkippingRobot(scen, skipped)
+    outcome = _loop(pylibfranka, robot, _controller(config, nominal), nominal, scen, robot.run, SensorConfig(),
+                    config.seed, config.torque_rate_Nm_s, None)
+    assert outcome.status == "completed", outcome.message
+    assert outcome.periods.summary(1.0)["lost_periods"] == len(skipped)
+    rec = robot.run.rec
+    assert np.abs(rec["qd_meas"] - rec["qd"]).max() < 0.05      # rad/s; the move's joints reach 1.9 rad/s
 
 
 def test_the_simulator_dying_mid_run_ends_the_run_with_a_status(tmp_path):

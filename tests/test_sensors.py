@@ -85,6 +85,26 @@ def test_sensor_velocity_from_quantized_ramp():
     np.testing.assert_allclose(est[100:].mean(axis=0), slope, rtol=0, atol=0.05 * bound)
 
 
+def test_a_skipped_period_is_differenced_over_the_period_measured():
+    """A real-time clock that skips a sample (the Franka driver's lost periods): q moved for two periods;
+    differenced over one, the estimate jumps by the slope (filtered); over the two measured, it stays."""
+    config = nnsmc.SensorConfig(velocity_cutoff_hz=None)
+    slope = np.array([0.5, -1.2, 3.0])
+    times = [k * TS for k in range(50)] + [51 * TS + k * TS for k in range(50)]      # sample 50 skipped
+    told, untold = Sensor(config, TS), Sensor(config, TS)
+    bound = config.resolution_rad / TS
+    previous = None
+    for t in times:
+        period = None if previous is None else t - previous
+        est = told.measure(slope * t, slope, period)[1]
+        jumped = untold.measure(slope * t, slope)[1]
+        if previous is not None:
+            assert np.all(np.abs(est - slope) <= bound / round(period / TS))
+        if previous is not None and period > 1.5 * TS:
+            assert np.all(np.abs(jumped - 2 * slope) <= bound)
+        previous = t
+
+
 def test_ideal_mode_passes_through():
     sensor = Sensor(nnsmc.SensorConfig(mode="ideal", noise_counts=10.0), TS)
     q = np.array([0.123456789, -1.0, 2.0])

@@ -3,9 +3,10 @@
 
 Each period: readOnce gives the robot's state; the sample index is the robot's time since the first
 state (RobotState.time, 1 ms a period; a period the robot skipped advances it by two), so the
-reference, the payload schedule and the law's measured period follow the robot's clock, never the
-wall. The controller sees what it sees everywhere (controllers/base.py): the measured q, a velocity
-estimated from it (sim/sensors.py) and the scenario's reference.
+reference, the payload schedule, the law's measured period and the velocity estimate's difference
+follow the robot's clock, never the wall. The controller sees what it sees everywhere
+(controllers/base.py): the measured q, a velocity estimated from it (sim/sensors.py) over the period
+measured and the scenario's reference.
 
 Gravity: libfranka adds the robot's own gravity compensation to every torque command. The controller
 is therefore built on the nominal model with gravity removed (`compensated_arm`: the arm as the
@@ -231,9 +232,9 @@ def _loop(franka, robot, controller, nominal: Robot, scen, run, sensor_config: S
                     message = f"stopped at t = {run.t[k]:.3f} s: {reason}" if reason is not None else \
                         f"{signal_name} at t = {run.t[k]:.3f} s ended the run"
                     break
-                q_meas, qd_meas = meter.measure(q, qd)
-                if previous_ns is not None:
-                    controller.set_period(max(robot_ns - previous_ns, 1_000_000) / 1e9)
+                period_s = ts if previous_ns is None else max(robot_ns - previous_ns, 1_000_000) / 1e9
+                q_meas, qd_meas = meter.measure(q, qd, period_s)      # a skipped period: q moved over two
+                controller.set_period(period_s)
                 previous_ns = robot_ns
                 s = time.perf_counter_ns()
                 tau_cmd = controller.step(q_meas, qd_meas, run.q_ref[k], run.qd_ref[k], run.qdd_ref[k])

@@ -151,13 +151,19 @@ class Sensor:
         _quantise(q_true, self._draw(q_true.shape[0]), self.noisy, self.config.resolution_rad, q_meas)
         return q_meas
 
-    def measure(self, q_true: np.ndarray, qd_true: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q_meas, qd_est) at this sample."""
+    def measure(self, q_true: np.ndarray, qd_true: np.ndarray,
+                period_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(q_meas, qd_est) at this sample; period_s, the time since the previous measurement (None:
+        the sample time), is what the velocity estimate divides by and filters over: a real-time run
+        whose clock skipped a period passes the period measured (realtime/franka.py)."""
         q_true, qd_true = np.asarray(q_true, dtype=np.float64), np.asarray(qd_true, dtype=np.float64)
         n = q_true.shape[0]
         q_meas, qd_est = np.empty(n), np.empty(n)
         ideal = self.config.mode == "ideal"
+        if period_s is None or period_s == self.sample_time_s:
+            period_s, gain = self.sample_time_s, self.velocity_gain
+        else:
+            gain = lowpass_gain(self.config.velocity_cutoff_hz, period_s)
         measure_into(q_true, qd_true, ideal, np.zeros(0) if ideal else self._draw(n), self.noisy,
-                     self.config.resolution_rad, self.velocity_gain, self.sample_time_s, self.filter_state(n),
-                     q_meas, qd_est)
+                     self.config.resolution_rad, gain, period_s, self.filter_state(n), q_meas, qd_est)
         return q_meas, qd_est
