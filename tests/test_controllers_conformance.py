@@ -13,6 +13,7 @@ import pytest
 from _helpers import hold_scenario
 
 import nnsmc
+from nnsmc.controllers._nnsmc_kernel import P_ACCEL_GAIN
 from nnsmc.sampling import DEFAULT_SAMPLE_TIME_S
 
 NAMES = nnsmc.controller_names()
@@ -132,3 +133,48 @@ def test_a_measured_period_reaches_the_compiled_step_as_it_reaches_the_reference
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
     nominal = _run(nnsmc.make_controller(name, seed=4), samples)
     assert not np.allclose(got, nominal, rtol=1e-12, atol=0)     # the period does enter the law
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_telling_the_command_as_the_applied_torque_changes_nothing(name):
+    """A plant whose limits did not change the command (the Franka driver tells only when they did)."""
+    samples = _measurements()
+    plain = _run(nnsmc.make_controller(name, seed=2), samples)
+    told = nnsmc.make_controller(name, seed=2)
+    got = []
+    for s in samples:
+        got.append(told.step(*(x.copy() for x in s)))
+        told.set_applied_torque(got[-1].copy())
+    np.testing.assert_array_equal(np.array(got), plain)
+
+
+@pytest.mark.parametrize("name", [n for n in NAMES if n.endswith("nnsmc")])
+def test_an_applied_torque_reaches_the_compiled_step_as_it_reaches_the_reference(name):
+    """The torque held back (here: a rate limit of 0.5 N m a sample) enters the learning signal as
+    the acceleration Mhat^-1 (applied - command), low-passed as the acceleration estimate is."""
+    fast, reference = nnsmc.make_controller(name, seed=4), nnsmc.make_controller(name, seed=4)
+    samples = _measurements()
+    got, want, last = [], [], np.zeros(3)
+    for s in samples:
+        got.append(fast.step(*(x.copy() for x in s)))
+        want.append(reference.reference_step(*(x.copy() for x in s)))
+        applied = np.clip(got[-1], last - 0.5, last + 0.5)
+        for ctrl in (fast, reference):
+            ctrl.set_applied_torque(applied)
+        last = applied
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
+    assert not np.allclose(got, _run(nnsmc.make_controller(name, seed=4), samples), rtol=1e-12, atol=0)
+
+
+def test_the_torque_not_applied_enters_the_learning_signal_through_the_nominal_inertia():
+    ctrl, twin = nnsmc.make_controller("cnnsmc", seed=1), nnsmc.make_controller("cnnsmc", seed=1)
+    first, second = _measurements(2)
+    tau = [c.step(*(x.copy() for x in first)) for c in (ctrl, twin)][0]
+    missing = np.array([2.0, -1.0, 0.5])
+    ctrl.set_applied_torque(tau + missing)
+    for c in (ctrl, twin):
+        c.step(*(x.copy() for x in second))
+    signal = lambda c: c._filter[7:10]       # noqa: E731  (D sigma + sigma_dot, after 2 n + 1 entries)
+    np.testing.assert_allclose(signal(twin) - signal(ctrl),
+                               twin.kv * ctrl.par[P_ACCEL_GAIN] * np.linalg.solve(ctrl.m_hat, missing),
+                               rtol=1e-9, atol=1e-12)

@@ -94,6 +94,21 @@ def test_a_warm_start_lets_cnnsmc_complete_with_the_fr3s_torque_rate_limit(tmp_p
     assert np.abs(np.diff(result.tau, axis=0)).max() <= 1.0 + 1e-9       # 1000 N m/s at 1 ms
 
 
+@pytest.mark.parametrize("name", ["cnnsmc", "dnnsmc"])
+def test_a_cold_start_completes_with_the_fr3s_torque_rate_limit(tmp_path, name):
+    """The limit holds the torque back (by up to 235 N m for CNNSMC, 21 N m for DNNSMC): the driver tells
+    the law the torque it sent (set_applied_torque), so the law does not learn the shortfall as a
+    disturbance and wind up (without, CNNSMC left the joint limits at 0.43 s)."""
+    host = _host()
+    with Simulator(host, "paper", duration_s=3.0, scenario_options=SHORT):
+        timing = drive(DriveConfig(host, name, "paper", 3.0, SHORT, compare=False), tmp_path)
+    assert timing["status"] == "completed", timing["message"]
+    assert max(timing["rest_errors_mm"]) < 0.5
+    result = Result.load(tmp_path / f"{name}.npz")
+    assert np.abs(np.diff(result.tau, axis=0)).max() <= 1.0 + 1e-9
+    assert np.abs(result.tau_cmd - result.tau).max() > 10.0          # the limit did hold the command back
+
+
 class _SkippingRobot:
     """libfranka's torque loop on nnsmc's own plant of the FR3 (the robot's gravity compensation, the
     scenario's payloads), whose clock skips the periods in `skipped`: the command is held over two."""

@@ -20,6 +20,13 @@ header's B, H and m:
     HELD + (0..n)               the screen's last torque and rejected-sample count (_screen.py)
     DELAYED + (0..n-1)          with a computation delay (P_DELAY): the torque computed at the last
                                 accepted sample, applied at the next one (zeros before the first)
+    APPLIED + (0..n-1)          the acceleration the nominal model gives the torque the plant did not
+                                apply of the last command, Mhat^-1 (tau_applied - tau), as told by
+                                set_applied_torque (zeros: applied as commanded); the next step
+                                consumes it
+    APPLIED + (n..2n-1)         its low-pass, by the acceleration estimate's gain: subtracted from the
+                                estimate in the learning signal (the network learns from the torque
+                                applied, not from the one it asked for)
     [WORK, end)                 scratch of one step (inputs, hidden outputs, output signals, ...)
 
 The transposed storage lets the sums over inputs run across neurons (vectorized) while each sum
@@ -52,7 +59,7 @@ def filter_size(n_joints: int) -> int:
 @kernel
 def mem_layout(n_blocks: int, n_hidden: int, per_block: int):
     """Offsets into `mem` (module docstring): (kp, kv, d, eta, mhat, w_hidden, w_out, filter, held,
-    delayed, work, total size)."""
+    delayed, applied, work, total size)."""
     n = n_blocks * per_block
     n_in = 3 * per_block
     n_out = 2 * per_block
@@ -63,9 +70,10 @@ def mem_layout(n_blocks: int, n_hidden: int, per_block: int):
     filt = w_out + n_blocks * n_out * (n_hidden + 1)
     held = filt + 3 * n + 1
     delayed = held + n + 1
-    work = delayed + n
+    applied = delayed + n
+    work = applied + 2 * n
     size = work + (n_in + 1) + (n_hidden + 1) + n_out + n_hidden + 4 * n
-    return kp, kp + n, kp + 2 * n, kp + 3 * n, mhat, w_hidden, w_out, filt, held, delayed, work, size
+    return kp, kp + n, kp + 2 * n, kp + 3 * n, mhat, w_hidden, w_out, filt, held, delayed, applied, work, size
 
 
 @kernel
@@ -133,7 +141,7 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
     n_joints = n_blocks * m
     n_in = 3 * m
     n_out = 2 * m
-    p_kp, p_kv, p_d, p_eta, p_mhat, w_hidden_at, w_out_at, filt, held_at, delayed_at, work, _ = \
+    p_kp, p_kv, p_d, p_eta, p_mhat, w_hidden_at, w_out_at, filt, held_at, delayed_at, applied_at, work, _ = \
         mem_layout(n_blocks, n_hidden, m)
     held = mem[held_at:delayed_at]
     if not finite(q, qd, q_ref, qd_ref, qdd_ref):
@@ -156,16 +164,20 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
     ts = par[P_TS]
     gain = par[P_ACCEL_GAIN]
     started = mem[started_at] > 0.0
+    unapplied = mem[applied_at:applied_at + n_joints]
+    unapplied_lp = mem[applied_at + n_joints:applied_at + 2 * n_joints]
     for j in range(n_joints):
         if started:
             accel[j] += gain * ((qd[j] - qd_prev[j]) / ts - accel[j])
+            unapplied_lp[j] += gain * (unapplied[j] - unapplied_lp[j])
+        unapplied[j] = 0.0
         qd_prev[j] = qd[j]
     mem[started_at] = 1.0
     for j in range(n_joints):
         kp = mem[p_kp + j]
         kv = mem[p_kv + j]
         sigma[j] = kp * (q[j] - q_ref[j]) + kv * (qd[j] - qd_ref[j])
-        sigma_dot = kp * (qd[j] - qd_ref[j]) + kv * (accel[j] - qdd_ref[j])
+        sigma_dot = kp * (qd[j] - qd_ref[j]) + kv * (accel[j] - unapplied_lp[j] - qdd_ref[j])
         signal[j] = mem[p_d + j] * sigma[j] + sigma_dot
 
     linear = par[P_LINEAR] > 0.0

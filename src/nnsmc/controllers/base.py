@@ -122,6 +122,10 @@ class Controller(ABC):
         period (nnsmc.realtime); laws that need no time ignore it. reset() keeps it."""
         self.period_s = period_s
 
+    def set_applied_torque(self, tau_Nm: np.ndarray) -> None:
+        """The torque the plant applied for the last step's command, when its limits (a torque-rate
+        limit, saturation) changed it: a law that learns from its torque uses it; the others ignore it."""
+
     def reset(self) -> None:
         """Return to the initial state: the law's (_reset), with the learned arrays of the last
         load_state in place of the initial ones; no torque held, no sample rejected."""

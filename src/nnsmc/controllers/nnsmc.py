@@ -91,7 +91,7 @@ class NNSMCController(Controller):
         n_blocks, per_block = self.blocks.shape
         self._x_scale = np.repeat(np.array(o.input_scale), per_block)
         self._out_scale = np.repeat(np.array(o.output_scale), per_block)
-        *_, w_hidden_at, w_out_at, filter_at, held_at, delayed_at, work_at, size = \
+        *_, w_hidden_at, w_out_at, filter_at, held_at, delayed_at, applied_at, work_at, size = \
             k.mem_layout(n_blocks, o.hidden, per_block)
         self.mem = np.zeros(size)
         self.par = self.mem[:w_hidden_at]     # the header and the per-joint gains
@@ -104,7 +104,10 @@ class NNSMCController(Controller):
         self.w_out = self.mem[w_out_at:filter_at].reshape(n_blocks, o.hidden + 1, 2 * per_block).transpose(0, 2, 1)
         self._filter = self.mem[filter_at:held_at]
         self._held = self.mem[held_at:delayed_at]
-        self._delayed = self.mem[delayed_at:work_at]    # the torque computed, not yet applied (delay 1)
+        self._delayed = self.mem[delayed_at:applied_at]    # the torque computed, not yet applied (delay 1)
+        # the acceleration of the torque the plant did not apply (set_applied_torque), and its low-pass
+        self._unapplied, self._unapplied_lp = self.mem[applied_at:applied_at + n], self.mem[applied_at + n:work_at]
+        self._m_hat_inv = None if self._configuration else np.linalg.inv(self.m_hat)
         self.state = self.mem[:held_at]   # parameters, weights and filter; then the screen's and the scratch
         self.reset()
 
@@ -118,7 +121,7 @@ class NNSMCController(Controller):
         weights = n_blocks * (hidden * (3 * per_block + 1) + 2 * per_block * (hidden + 1))
         parameters = k.N_PAR + 4 * n_joints + n_joints * n_joints
         scratch = 3 * per_block + 2 * hidden + 2 * per_block + 2 + 4 * n_joints
-        return 16.0 * (parameters + weights + k.filter_size(n_joints) + 2 * n_joints + 1 + scratch)
+        return 16.0 * (parameters + weights + k.filter_size(n_joints) + 4 * n_joints + 1 + scratch)
 
     def _input_matrix(self, q: np.ndarray | None = None) -> np.ndarray:
         """Mhat of the law: nominal M, its diagonal, or mu times the identity (Eq. 18, 28, 36, 38); M
@@ -158,6 +161,8 @@ class NNSMCController(Controller):
         self.w_out[...] = w_out
         self._filter[:] = 0.0
         self._delayed[:] = 0.0
+        self._unapplied[:] = 0.0
+        self._unapplied_lp[:] = 0.0
 
     def _state_arrays(self) -> dict[str, np.ndarray]:
         """Weights and filter; with a computation delay also the torque not yet applied, so that a
@@ -197,6 +202,17 @@ class NNSMCController(Controller):
         self.par[k.P_TS] = period_s
         self.par[k.P_ACCEL_GAIN] = lowpass_gain(self.options.accel_cutoff_hz, period_s)
 
+    def set_applied_torque(self, tau_Nm: np.ndarray) -> None:
+        """The learning signal's acceleration estimate, at the next step, loses the acceleration that
+        the nominal model (Mhat) gives the torque not applied, Mhat^-1 (tau_Nm - the last command),
+        low-passed as the estimate is: the network learns Z from the torque the plant applied, not
+        from the one it asked for (without this a torque-rate limit or saturation that holds the
+        torque back reads as a disturbance to compensate, and the law winds up). A warm start
+        (load_state) begins with none."""
+        missing = np.asarray(tau_Nm, dtype=np.float64) - self._held[:-1]
+        self._unapplied[:] = (np.linalg.solve(self.m_hat, missing) if self._m_hat_inv is None
+                              else self._m_hat_inv @ missing)
+
     def _step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         tau = np.empty(self._shape)
         if self._configuration:
@@ -218,9 +234,11 @@ class NNSMCController(Controller):
         qd_prev, accel, started, signal = f[0:n], f[n:2 * n], 2 * n, f[2 * n + 1:3 * n + 1]
         if f[started] > 0.0:
             accel[:] = filtered_difference(qd, qd_prev, accel, self.par[k.P_ACCEL_GAIN], self.par[k.P_TS])
+            self._unapplied_lp += self.par[k.P_ACCEL_GAIN] * (self._unapplied - self._unapplied_lp)
+        self._unapplied[:] = 0.0
         qd_prev[:] = qd
         f[started] = 1.0
-        qdd_hat = accel
+        qdd_hat = accel - self._unapplied_lp
         sigma = self.kp * (q - q_ref) + self.kv * (qd - qd_ref)
         sigma_dot = self.kp * (qd - qd_ref) + self.kv * (qdd_hat - qdd_ref)
         p, n_p, n_v = self.estimate(q, qd, q_ref)

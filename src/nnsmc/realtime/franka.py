@@ -173,7 +173,7 @@ def simulated_drive(config: DriveConfig, scen, true_arm: Robot, sensor_config: S
     the controller as it left it (its learned state: a warm start for a drive)."""
     twin = _controller(config, compensated_arm(true_arm))
     plant = CompensatedPlant(MuJoCoPlant(true_arm.with_payload(scen.initial_payload), sample_time_s=PERIOD_S),
-                             true_arm, config.torque_rate_Nm_s)
+                             true_arm, config.torque_rate_Nm_s, told=twin.set_applied_torque)
     return simulate(true_arm, twin, scen, plant=plant, sensor=sensor_config, seed=config.seed, engine="python"), twin
 
 
@@ -238,13 +238,15 @@ def _loop(franka, robot, controller, nominal: Robot, scen, run, sensor_config: S
                 previous_ns = robot_ns
                 s = time.perf_counter_ns()
                 tau_cmd = controller.step(q_meas, qd_meas, run.q_ref[k], run.qd_ref[k], run.qdd_ref[k])
-                periods.step_ns.append(time.perf_counter_ns() - s)
                 tau = np.clip(np.clip(tau_cmd, last_tau - rate, last_tau + rate), -limits, limits)
-                c = time.perf_counter_ns()
                 if not np.all(np.isfinite(tau)):
                     status, message = "aborted", f"stopped at t = {run.t[k]:.3f} s: the controller returned a " \
                                                  f"non-finite torque"
                     break
+                if np.any(tau != tau_cmd):        # the limits held it back: the law learns from what is sent
+                    controller.set_applied_torque(tau)
+                periods.step_ns.append(time.perf_counter_ns() - s)
+                c = time.perf_counter_ns()
                 command = franka.Torques(tau.tolist())
                 finished = k == n - 1
                 command.motion_finished = finished

@@ -2,9 +2,12 @@
 sim-to-sim comparison with franky-sim: the driver limits the torque's rate of change, and the robot
 adds its gravity compensation, computed from its model without the payload at the measured q, to the
 command, held over the period; the inner plant (the fr3 with gravity and the scenario's payloads)
-clips the sum to the motor limits, as franky-sim does."""
+clips the sum to the motor limits, as franky-sim does. As the driver does, the plant tells the
+controller the torque it applied (Controller.set_applied_torque)."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -15,12 +18,14 @@ from ..sim.plant import Plant
 
 class CompensatedPlant(Plant):
     """`inner` driven through the driver's rate limit (torque_rate_Nm_s, None: none) and the robot's
-    gravity compensation from `model` (the arm without payload)."""
+    gravity compensation from `model` (the arm without payload); told(tau) hears each torque applied
+    (before the compensation)."""
 
     name = "fr3-compensated"
 
-    def __init__(self, inner: Plant, model: Robot, torque_rate_Nm_s: float | None) -> None:
-        self.inner, self.model, self.torque_rate_Nm_s = inner, model, torque_rate_Nm_s
+    def __init__(self, inner: Plant, model: Robot, torque_rate_Nm_s: float | None,
+                 told: Callable[[np.ndarray], None] = lambda tau: None) -> None:
+        self.inner, self.model, self.torque_rate_Nm_s, self.told = inner, model, torque_rate_Nm_s, told
         self._last = np.zeros(model.n_joints)
 
     @property
@@ -43,5 +48,6 @@ class CompensatedPlant(Plant):
             step = self.torque_rate_Nm_s * duration_s
             tau_Nm = np.clip(tau_Nm, self._last - step, self._last + step)
         self._last = np.asarray(tau_Nm, dtype=np.float64).copy()
+        self.told(self._last)
         q, _ = self.inner.state
         self.inner.advance(self._last + gravity_torque(self.model, q), duration_s, external_Nm)
