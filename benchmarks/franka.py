@@ -5,10 +5,9 @@ period apart from the driver's own compute and from libfranka's readOnce / write
 
     python benchmarks/franka.py [--controllers cnnsmc,dnnsmc] [--out FILE.json]
 
-Each controller is driven twice: cold without the rate limit (a cold CNNSMC diverges in its first
-0.5 s under the FR3's 1000 N m/s), then warm, from the state the first drive learned, with the FR3's
-limit (docs/FRANKA.md, "The torque-rate limit and the warm start"). About 4 minutes a controller on
-this project's 2-core machine (franky-sim runs slower than real time there).
+Each controller is driven twice, both with the FR3's 1000 N m/s torque-rate limit: cold, then warm,
+from the state the first drive learned (docs/FRANKA.md, "The torque-rate limit"). About 4 minutes a
+controller on this project's 2-core machine (franky-sim runs slower than real time there).
 """
 
 from __future__ import annotations
@@ -37,7 +36,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for i, name in enumerate(args.controllers.split(",")):
             cold = Path(folder) / f"{name}-cold"
-            cases.append(_case(name, f"127.0.{os.getpid() % 250 + 1}.{2 * i + 1}", cold, None, None))
+            cases.append(_case(name, f"127.0.{os.getpid() % 250 + 1}.{2 * i + 1}", cold, TORQUE_RATE_NM_S, None))
             cases.append(_case(name, f"127.0.{os.getpid() % 250 + 1}.{2 * i + 2}", Path(folder) / f"{name}-warm",
                                TORQUE_RATE_NM_S, cold / f"{name}_state.npz"))
     args.out.write_text(json.dumps({"date": date.today().isoformat(), "machine": platform.platform(),
@@ -53,11 +52,11 @@ def _case(name: str, host: str, out: Path, torque_rate: float | None, state: Pat
             "payloads_applied": sim.payloads, **timing,
                     "aims": {"completed": timing["status"] == "completed",
                      "rest_below_mm": max(timing["rest_errors_mm"]) < REST_MM,
-                     "commanded_fraction": timing["commanded_fraction"] >= SUCCESS,
+                     "commanded_fraction": timing["commanded_fraction"]["value"] >= SUCCESS,
                      "step_p99_fraction": timing["controller_step_us"]["p99"] <= STEP_FRACTION * 1e3}}
     print(f"{name} ({'warm, ' if state else 'cold, '}torque rate {torque_rate or 'none'}): {timing['status']}, "
           f"rest [mm] {[round(e, 4) for e in timing['rest_errors_mm']]}, "
-          f"commanded {timing['commanded_fraction']:.4f}, "
+          f"commanded {timing['commanded_fraction']['value']:.4f} (lost {timing['lost_periods']}), "
           f"step p50/p99 {timing['controller_step_us']['p50']:.0f}/{timing['controller_step_us']['p99']:.0f} us, "
           f"compute p99 {timing['compute_us']['p99']:.0f} us, "
           f"readOnce p50 {timing['libfranka_read_us']['p50']:.0f} us; "

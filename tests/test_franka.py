@@ -55,7 +55,9 @@ def test_a_drive_completes_writes_the_record_and_moves_the_payload(tmp_path):
     assert _gone(sim.proc)
     assert timing["status"] == "completed", timing["message"]
     assert timing["periods"] + timing["lost_periods"] == 3000 + 1
-    assert timing["control_command_success_rate"]["min"] >= 0.99
+    commanded = timing["commanded_fraction"]
+    assert commanded["periods_elapsed"] == commanded["periods_commanded"] + timing["lost_periods"]
+    assert commanded["value"] >= 0.99            # the robot's own success rate: franky-sim's is always 1.0
     assert {p["t_s"] for p in sim.payloads} == {1.5, 2.25}
     assert [p["mass_kg"] for p in sim.payloads] == [nnsmc.builtin_robot("fr3").rated_payload_kg, 0.0]
     for name in ("pd.npz", "pd_simulated.npz", "summary.json", "summary.md", "timing.json", "report.html",

@@ -17,9 +17,11 @@ default-gain rule uses the inertia alone (controllers/gain_rule.py), so the gain
 
 Guards, each period before the torque is sent: the stop rules of the simulation (state finite,
 joints inside their position limits, tip error below MAX_TIP_ERROR_M), joint speeds below the arm's
-limits; the torque is clipped to the FR3's torque limits and its change to TORQUE_RATE_NM_S. Every
-end (the scenario's, a guard's, SIGINT or SIGTERM, an error) sends a last zero torque with
-motion_finished, so the robot is left holding still; libfranka's errors end the run with a status.
+limits; the torque is clipped to the FR3's torque limits and its change to TORQUE_RATE_NM_S, and a
+controller whose command the limits changed is told the torque sent (Controller.set_applied_torque:
+a learned law learns from it, not from the torque it asked for). Every end (the scenario's, a
+guard's, SIGINT or SIGTERM, an error) sends a last zero torque with motion_finished, so the robot is
+left holding still; libfranka's errors end the run with a status.
 """
 
 from __future__ import annotations
@@ -112,21 +114,27 @@ class _Periods:
         robot = np.asarray(self.robot_ns, dtype=np.int64)
         steps = np.diff(robot) // 1_000_000 if len(robot) > 1 else np.zeros(0, np.int64)
         span_s = float((robot[-1] - robot[0]) / 1e9) if len(robot) > 1 else 0.0
+        lost = int(np.sum(np.maximum(steps - 1, 0)))
         return {"periods": len(robot),
                 "robot_time_s": span_s,
                 "wall_time_s": wall_s,
                 "real_time_factor": span_s / wall_s if wall_s > 0 else None,
                 "robot_period_us": percentiles_us(np.diff(robot)),
-                "lost_periods": int(np.sum(np.maximum(steps - 1, 0))),
+                "lost_periods": lost,
                 "late_periods": int(np.sum(steps > 1)),
                 "compute_us": percentiles_us(np.asarray(self.compute_ns)),
                 "controller_step_us": percentiles_us(np.asarray(self.step_ns)),
                 "libfranka_read_us": percentiles_us(np.asarray(self.read_ns)),
                 "libfranka_write_us": percentiles_us(np.asarray(self.write_ns)),
-                "commanded_fraction": len(robot) / (len(robot) + int(np.sum(np.maximum(steps - 1, 0))))
-                if len(robot) else None,
-                "control_command_success_rate": {"min": min(self.success, default=None),
-                                                  "last": self.success[-1] if self.success else None}}
+                "commanded_fraction": {
+                    "value": len(robot) / (len(robot) + lost) if len(robot) else None,
+                    "periods_commanded": len(robot), "periods_elapsed": len(robot) + lost,
+                    "counted_by": "this driver: the periods that got a fresh command over the periods of the "
+                                  "robot's clock (RobotState.time)"},
+                "control_command_success_rate": {
+                    "min": min(self.success, default=None), "last": self.success[-1] if self.success else None,
+                    "reported_by": "the robot, in its RobotState (libfranka's figure; franky-sim's is 1.0 "
+                                   "whatever happens)"}}
 
 
 def drive(config: DriveConfig, out: Path, *, force: bool = False,
@@ -353,7 +361,8 @@ def format_report(timing: dict[str, Any]) -> str:
         + (f" ({timing['message']})" if timing["message"] else ""),
         f"periods {timing['periods']} over {timing['robot_time_s']:.3f} s of robot time in "
         f"{timing['wall_time_s']:.2f} s, "
-        f"lost {timing['lost_periods']}, control_command_success_rate min {rate['min']}",
+        f"lost {timing['lost_periods']}: commanded {_fraction(timing['commanded_fraction']['value'])} of the robot's "
+        f"periods (this driver's count); the robot's control_command_success_rate min {rate['min']}",
         f"[us] p50 / p99 / max: controller step {us(timing['controller_step_us'])}, compute in all "
         f"{us(timing['compute_us'])}; libfranka readOnce {us(timing['libfranka_read_us'])}, writeOnce "
         f"{us(timing['libfranka_write_us'])}",
@@ -363,6 +372,10 @@ def format_report(timing: dict[str, Any]) -> str:
             f"nnsmc's simulation of the FR3: {timing['simulated']['status']}, rest per phase [mm]: "
             f"{_mm(timing['simulated']['rest_errors_mm'])}; tip errors differ by at most "
             f"{_mm([timing['simulated']['max_tip_error_difference_mm']])} mm"])])
+
+
+def _fraction(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.4f}"
 
 
 def _mm(values: list[float]) -> str:
