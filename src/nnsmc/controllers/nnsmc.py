@@ -107,7 +107,6 @@ class NNSMCController(Controller):
         self._delayed = self.mem[delayed_at:applied_at]    # the torque computed, not yet applied (delay 1)
         # the acceleration of the torque the plant did not apply (set_applied_torque), and its low-pass
         self._unapplied, self._unapplied_lp = self.mem[applied_at:applied_at + n], self.mem[applied_at + n:work_at]
-        self._m_hat_inv = None if self._configuration else np.linalg.inv(self.m_hat)
         self.state = self.mem[:held_at]   # parameters, weights and filter; then the screen's and the scratch
         self.reset()
 
@@ -209,9 +208,7 @@ class NNSMCController(Controller):
         from the one it asked for (without this a torque-rate limit or saturation that holds the
         torque back reads as a disturbance to compensate, and the law winds up). A warm start
         (load_state) begins with none."""
-        missing = np.asarray(tau_Nm, dtype=np.float64) - self._held[:-1]
-        self._unapplied[:] = (np.linalg.solve(self.m_hat, missing) if self._m_hat_inv is None
-                              else self._m_hat_inv @ missing)
+        k.tell_applied(self.mem, np.ascontiguousarray(tau_Nm, dtype=np.float64))
 
     def _step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         tau = np.empty(self._shape)

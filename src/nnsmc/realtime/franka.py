@@ -246,14 +246,17 @@ def _loop(franka, robot, controller, nominal: Robot, scen, run, sensor_config: S
                 previous_ns = robot_ns
                 s = time.perf_counter_ns()
                 tau_cmd = controller.step(q_meas, qd_meas, run.q_ref[k], run.qd_ref[k], run.qdd_ref[k])
+                step_ns = time.perf_counter_ns() - s
                 tau = np.clip(np.clip(tau_cmd, last_tau - rate, last_tau + rate), -limits, limits)
                 if not np.all(np.isfinite(tau)):
                     status, message = "aborted", f"stopped at t = {run.t[k]:.3f} s: the controller returned a " \
                                                  f"non-finite torque"
                     break
                 if np.any(tau != tau_cmd):        # the limits held it back: the law learns from what is sent
+                    s = time.perf_counter_ns()
                     controller.set_applied_torque(tau)
-                periods.step_ns.append(time.perf_counter_ns() - s)
+                    step_ns += time.perf_counter_ns() - s
+                periods.step_ns.append(step_ns)
                 c = time.perf_counter_ns()
                 command = franka.Torques(tau.tolist())
                 finished = k == n - 1
