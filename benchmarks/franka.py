@@ -3,7 +3,7 @@ scenario on the simulated FR3 (payload changes in its physics), beside the same 
 simulation of the FR3; the rest error per phase, the robot's lost periods, the controller's step per
 period apart from the driver's own compute and from libfranka's readOnce / writeOnce.
 
-    python benchmarks/franka.py [--controllers cnnsmc,dnnsmc] [--out FILE.json]
+    python benchmarks/franka.py [--controllers cnnsmc,dnnsmc] [--out FILE.json] [--keep DIR]
 
 Each controller is driven twice, both with the FR3's 1000 N m/s torque-rate limit: cold, then warm,
 from the state the first drive learned (docs/FRANKA.md, "The torque-rate limit"). About 4 minutes a
@@ -17,6 +17,7 @@ import json
 import os
 import platform
 import tempfile
+from contextlib import nullcontext
 from datetime import date
 from pathlib import Path
 
@@ -31,9 +32,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--controllers", default="cnnsmc,dnnsmc")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("franka.json"))
+    parser.add_argument("--keep", type=Path, help="write the drives' records here (default: a temporary folder)")
     args = parser.parse_args()
     cases = []
-    with tempfile.TemporaryDirectory() as folder:
+    with tempfile.TemporaryDirectory() if args.keep is None else nullcontext(args.keep) as folder:
         for i, name in enumerate(args.controllers.split(",")):
             cold = Path(folder) / f"{name}-cold"
             cases.append(_case(name, f"127.0.{os.getpid() % 250 + 1}.{2 * i + 1}", cold, TORQUE_RATE_NM_S, None))
