@@ -4,8 +4,11 @@ alternating, on the same arm (docs/PERFORMANCE.md, "Against the anchors"):
 1. the public dynamics and kinematics functions called from Python with NumPy arrays, against
    Pinocchio's equivalents on the arm exported with `to_mjcf` and read by Pinocchio's MJCF parser
    (`mass_matrix` / `crba`, `bias_torque` / `rnea` at zero acceleration, `gravity_torque` /
-   `computeGeneralizedGravity`, `forward_dynamics` / `aba`, `tip_position` / `framesForwardKinematics`
-   and the tip frame, `tip_jacobian` / `computeFrameJacobian`, world-aligned);
+   `computeGeneralizedGravity`, `inverse_dynamics` / `rnea` with an acceleration (nnsmc's adds the
+   friction torque, which Pinocchio's arm has not), `forward_dynamics` / `aba`, `tip_position` /
+   `framesForwardKinematics` and the tip frame, `tip_jacobian` / `computeFrameJacobian`,
+   world-aligned); with --against REV, an earlier revision's function too (benchmarks/against.py
+   imports it beside this checkout), timed in the same alternation;
 2. the compiled closed loop (CNNSMC on `paper`, learning and all, the RK4 analytic plant) against a
    Python loop over `mujoco.mj_step` with a joint PD at the same 2 ms sample (two 1 ms steps a sample,
    `implicitfast`, no contacts), and against `mujoco.rollout` (MuJoCo's C loop) replaying the torques
@@ -15,7 +18,8 @@ Each call is timed in blocks of CALLS calls, the two sides alternated ROUNDS tim
 gives a call's time, and the ratio is nnsmc's time over the anchor's (above 1: nnsmc is slower). The
 largest difference of the two sides' results is given beside each call (the same arm, the same state).
 
-    python benchmarks/anchors.py [--robots direct-drive,panda,ur5] [--rounds 7] [--out FILE.json]
+    python benchmarks/anchors.py [--robots direct-drive,panda,ur5] [--rounds 7] [--sections calls,loop]
+                                 [--against REV] [--out FILE.json]
 
 writes FILE.json and beside it FILE.md, the tables (default benchmarks/anchors.json, .md).
 """
@@ -24,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import tempfile
 import time
@@ -47,14 +52,16 @@ def _median_block(fn, rounds_times: list[float]) -> None:
     rounds_times.append((time.perf_counter() - started) / CALLS)
 
 
-def paired(ours, anchor, rounds: int) -> tuple[float, float]:
-    """Median time of a call of each, s, the two alternated `rounds` times (after one warm-up each)."""
-    ours(), anchor()
-    times: dict[str, list[float]] = {"ours": [], "anchor": []}
+def paired(sides: dict, rounds: int) -> dict[str, float]:
+    """Median time of a call of each of `sides` (name: callable), s, the calls alternated `rounds`
+    times (after one warm-up each)."""
+    times: dict[str, list[float]] = {name: [] for name in sides}
+    for fn in sides.values():
+        fn()
     for _ in range(rounds):
-        _median_block(ours, times["ours"])
-        _median_block(anchor, times["anchor"])
-    return float(np.median(times["ours"])), float(np.median(times["anchor"]))
+        for name, fn in sides.items():
+            _median_block(fn, times[name])
+    return {name: float(np.median(t)) for name, t in times.items()}
 
 
 def pinocchio_of(robot: nnsmc.Robot, folder: Path):
@@ -64,13 +71,14 @@ def pinocchio_of(robot: nnsmc.Robot, folder: Path):
     return model, model.createData(), model.getFrameId("tip")
 
 
-def calls(robot: nnsmc.Robot, folder: Path, rounds: int) -> list[dict]:
-    """Section 1 for one arm: a row per function."""
+def calls(robot: nnsmc.Robot, folder: Path, rounds: int, before=None) -> list[dict]:
+    """Section 1 for one arm: a row per function (`before`: an earlier revision's package, timed too)."""
     model, data, tip = pinocchio_of(robot, folder)
     rng = np.random.default_rng(0)
     low, high = robot.position_limits_rad.T
     q, qd = rng.uniform(low, high), rng.uniform(-1, 1, robot.n_joints)
     tau = nnsmc.gravity_torque(robot, q)
+    qdd = rng.uniform(-1, 1, robot.n_joints)
     zero = np.zeros(robot.n_joints)
     frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -88,6 +96,8 @@ def calls(robot: nnsmc.Robot, folder: Path, rounds: int) -> list[dict]:
         "bias_torque / rnea": (lambda: nnsmc.bias_torque(robot, q, qd), lambda: pin.rnea(model, data, q, qd, zero)),
         "gravity_torque / computeGeneralizedGravity": (lambda: nnsmc.gravity_torque(robot, q),
                                                        lambda: pin.computeGeneralizedGravity(model, data, q)),
+        "inverse_dynamics / rnea": (lambda: nnsmc.inverse_dynamics(robot, q, qd, qdd),
+                                    lambda: pin.rnea(model, data, q, qd, qdd)),
         "forward_dynamics / aba": (lambda: nnsmc.forward_dynamics(robot, q, qd, tau),
                                    lambda: pin.aba(model, data, q, qd, tau)),
         "tip_position / framesForwardKinematics": (lambda: nnsmc.tip_position(robot, q), tip_pin),
@@ -95,15 +105,29 @@ def calls(robot: nnsmc.Robot, folder: Path, rounds: int) -> list[dict]:
     }
     frictionless = robot.without_friction()      # Pinocchio's rnea and aba know no friction
     compare = {"bias_torque / rnea": lambda: nnsmc.bias_torque(frictionless, q, qd),
+               "inverse_dynamics / rnea": lambda: nnsmc.inverse_dynamics(frictionless, q, qd, qdd),
                "forward_dynamics / aba": lambda: nnsmc.forward_dynamics(frictionless, q, qd, tau)}
+    if before is not None:
+        old = before.builtin_robot(robot.name)
+        functions = {name.split(" / ")[0]: getattr(before, name.split(" / ")[0]) for name in pairs}
+        arguments = {"mass_matrix": (q,), "bias_torque": (q, qd), "gravity_torque": (q,), "tip_position": (q,),
+                     "inverse_dynamics": (q, qd, qdd), "forward_dynamics": (q, qd, tau), "tip_jacobian": (q,)}
     symmetric = {"mass_matrix / crba": lambda m: np.triu(m) + np.triu(m, 1).T}   # crba fills the upper part
     rows = []
     for name, (ours, anchor) in pairs.items():
-        ours_s, anchor_s = paired(ours, anchor, rounds)
+        sides = {"ours": ours, "anchor": anchor}
+        if before is not None:
+            function, args = functions[name.split(" / ")[0]], arguments[name.split(" / ")[0]]
+            sides["before"] = lambda: function(old, *args)
+        times = paired(sides, rounds)
         theirs = symmetric.get(name, np.asarray)(np.array(anchor()))
         difference = float(np.max(np.abs(np.asarray(compare.get(name, ours)()) - theirs)))
-        rows.append({"arm": robot.name, "call": name, "nnsmc_us": 1e6 * ours_s, "anchor_us": 1e6 * anchor_s,
-                     "ratio": ours_s / anchor_s, "max_difference": difference})
+        row = {"arm": robot.name, "call": name, "nnsmc_us": 1e6 * times["ours"], "anchor_us": 1e6 * times["anchor"],
+               "ratio": times["ours"] / times["anchor"], "max_difference": difference}
+        if before is not None:
+            row |= {"before_us": 1e6 * times["before"], "before_ratio": times["before"] / times["anchor"],
+                    "same_as_before": bool(np.array_equal(ours(), sides["before"]()))}
+        rows.append(row)
     return rows
 
 
@@ -160,14 +184,20 @@ def closed_loop(robot: nnsmc.Robot, folder: Path, rounds: int) -> dict:
 
 
 def markdown(report: dict) -> str:
-    lines = ["| arm | call (nnsmc / Pinocchio) | nnsmc [µs] | Pinocchio [µs] | ratio | largest difference |",
-             "|---|---|---|---|---|---|"]
-    for row in report["calls"]:
+    before = report.get("against")
+    extra = f" {before} [µs] | {before} ratio | same result |" if before else ""
+    lines = ["| arm | call (nnsmc / Pinocchio) | nnsmc [µs] | Pinocchio [µs] | ratio | largest difference |" + extra,
+             "|---|---|---|---|---|---|" + "---|" * (3 if before else 0)]
+    for row in report.get("calls", []):
+        same = "yes" if row.get("same_as_before") else "no"
+        cells = f" {row['before_us']:.2f} | {row['before_ratio']:.1f}x | {same} |" if before else ""
         lines.append(f"| {row['arm']} | {row['call']} | {row['nnsmc_us']:.2f} | {row['anchor_us']:.2f} | "
-                     f"{row['ratio']:.1f}x | {row['max_difference']:.1e} |")
-    lines += ["", "| arm | nnsmc CNNSMC, compiled loop [x real time] | Python loop over mj_step, PD [x] | "
-              "mujoco.rollout, open loop [x] | nnsmc / mj_step loop | nnsmc / rollout |", "|---|---|---|---|---|---|"]
-    for row in report["closed_loop"]:
+                     f"{row['ratio']:.1f}x | {row['max_difference']:.1e} |" + cells)
+    if "closed_loop" in report:
+        lines += ["", "| arm | nnsmc CNNSMC, compiled loop [x real time] | Python loop over mj_step, PD [x] | "
+                  "mujoco.rollout, open loop [x] | nnsmc / mj_step loop | nnsmc / rollout |",
+                  "|---|---|---|---|---|---|"]
+    for row in report.get("closed_loop", []):
         f = row["realtime_factor"]
         lines.append(f"| {row['arm']} | {f['nnsmc']:.0f} | {f['mujoco_loop']:.0f} | {f['rollout']:.0f} | "
                      f"{row['nnsmc_over_mujoco_loop']:.2f}x | {row['nnsmc_over_rollout']:.2f}x |")
@@ -178,16 +208,33 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="direct-drive,panda,ur5")
     parser.add_argument("--rounds", type=int, default=7)
+    parser.add_argument("--sections", default="calls,loop")
+    parser.add_argument("--against", metavar="REV", help="time this earlier revision's calls too")
     parser.add_argument("--out", type=Path, default=HERE / "anchors.json")
     args = parser.parse_args()
     robots = [nnsmc.builtin_robot(name) for name in args.robots.split(",")]
+    sections = set(args.sections.split(","))
+    before = None
+    if args.against:
+        from against import export
+
+        sha, before = export(args.against)
     with tempfile.TemporaryDirectory() as folder:
+        here = Path(folder)
         report = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": platform.node(), "rounds": args.rounds,
                   "calls_per_block": CALLS, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
-                  "calls": [row for robot in robots for row in calls(robot, Path(folder), args.rounds)],
-                  "closed_loop": [closed_loop(robot, Path(folder), max(3, args.rounds // 2)) for robot in robots]}
+                  "load_average": os.getloadavg()}
+        if before is not None:
+            report["against"] = sha[:7]
+        if "calls" in sections:
+            report["calls"] = [row for robot in robots for row in calls(robot, here, args.rounds, before)]
+        if "loop" in sections:
+            report["closed_loop"] = [closed_loop(robot, here, max(3, args.rounds // 2)) for robot in robots]
+    load = ", ".join(f"{x:.1f}" for x in report["load_average"])
     table = f"Measured {report['date']} ({report['rounds']} rounds, Pinocchio {pin.__version__}, MuJoCo " \
-            f"{mujoco.__version__}; `python benchmarks/anchors.py`):\n\n{markdown(report)}\n"
+            f"{mujoco.__version__}, load average {load} at the start; `python benchmarks/anchors.py " \
+            f"--sections {args.sections}{' --against ' + args.against if args.against else ''}`):\n\n" \
+            f"{markdown(report)}\n"
     args.out.write_text(json.dumps(report, indent=2) + "\n")
     args.out.with_suffix(".md").write_text(table)
     print(table)

@@ -43,12 +43,14 @@ inline_kernel = numba.njit(cache=True, fastmath=False, nogil=True, inline="alway
 
 
 def entry(dispatcher, *args):
-    """The machine code of the kernel `dispatcher` for the types of `args` (from the cache, or compiled
-    now), to call once a sample from Python without Numba's dispatch, which types every argument on
-    every call (what that costs: benchmarks/HISTORY.md, "The kernels' machine code called directly").
-    It converts nothing and checks no dtype or layout: its caller passes arguments of exactly these
-    types, or they are misread."""
-    return dispatcher.compile(tuple(dispatcher.typeof_pyval(a) for a in args))
+    """The machine code of the kernel `dispatcher` for the types of `args` (a Numba type stands for
+    itself) (from the cache, or compiled now), to call once a sample from Python without Numba's
+    dispatch, which types every argument on every call (what that costs: benchmarks/HISTORY.md, "The
+    kernels' machine code called directly"). It converts nothing and checks no dtype, dimension or
+    layout: its caller passes arguments of exactly these types, or they are misread (an array of more
+    dimensions overwrites memory)."""
+    return dispatcher.compile(tuple(a if isinstance(a, numba.types.Type) else dispatcher.typeof_pyval(a)
+                                    for a in args))
 
 
 def not_compiled(keys: set[str]) -> list[str]:

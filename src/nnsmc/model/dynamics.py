@@ -2,22 +2,97 @@
 
 The functions that take a Robot validate shapes and return float64 arrays: torques in N m (N for a
 prismatic joint), angles in rad. The computation is dynamics_kernels.py's (the recursive
-Newton-Euler and composite-rigid-body algorithms, one code path for every n).
+Newton-Euler and composite-rigid-body algorithms, one code path for every n); each public function
+is one kernel here, called from Python as calls.py describes (a float64 array of shape (n,) per
+argument goes straight to its machine code; any other input is checked and converted first).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .._jit import inline_kernel
 from .._validation import state_vector
 from . import vecn as vn
-from .dynamics_kernels import _friction, _mass_matrix, _potential_energy, forward_dynamics_kernel, rnea
-from .robot import Robot
+from .calls import admitted, call, inlined, per_joint, square, store
+from .dynamics_kernels import (
+    ArmModel,
+    _friction_tuple,
+    _potential_energy,
+    _rnea_frames,
+    accelerations,
+    arm_model,
+    inverse_dynamics_kernel,
+    link_frames,
+    mass_frames,
+)
+from .robot import Robot, unpacked
+
+_unpacked, _arm_model, _accelerations = inlined(unpacked), inlined(arm_model), inlined(accelerations)
 
 
-def _joint(robot: Robot, name: str, value: object) -> tuple[float, ...]:
-    """A validated joint-space value as the kernels take it: a tuple of n floats."""
-    return vn.joint_tuple(state_vector(name, value, robot.n_joints))
+@inline_kernel
+def _arm(packed, like) -> ArmModel:
+    """The ArmModel of the packed arm (Robot.packed)."""
+    return _arm_model(_unpacked(packed), like)
+
+
+@call(("q",), square)
+def _mass_matrix(packed, like, out, q) -> bool:
+    """M(q) into out (n, n)."""
+    if not admitted(like, q):
+        return False
+    arm, q = _arm(packed, like), vn.of(like, q)
+    store(out, mass_frames(arm, link_frames(arm, q), q))
+    return True
+
+
+@call(("q", "qd"), per_joint)
+def _bias_torque(packed, like, out, q, qd) -> bool:
+    """h(q, qd) + G_f(q) into out (n,)."""
+    if not (admitted(like, q) and admitted(like, qd)):
+        return False
+    arm, q = _arm(packed, like), vn.of(like, q)
+    store(out, _rnea_frames(arm, link_frames(arm, q), vn.of(like, qd), vn.zeros_like(like), arm.gravity))
+    return True
+
+
+@call(("q",), per_joint)
+def _gravity_torque(packed, like, out, q) -> bool:
+    """G_f(q) into out (n,)."""
+    if not admitted(like, q):
+        return False
+    arm, q = _arm(packed, like), vn.of(like, q)
+    zero = vn.zeros_like(like)
+    store(out, _rnea_frames(arm, link_frames(arm, q), zero, zero, arm.gravity))
+    return True
+
+
+@call(("qd",), per_joint)
+def _friction_torque(packed, like, out, qd) -> bool:
+    """F(qd) into out (n,)."""
+    if not admitted(like, qd):
+        return False
+    store(out, _friction_tuple(_arm(packed, like), vn.of(like, qd)))
+    return True
+
+
+@call(("q", "qd", "qdd"), per_joint)
+def _inverse_dynamics(packed, like, out, q, qd, qdd) -> bool:
+    """T of Eq. (1) without disturbance into out (n,)."""
+    if not (admitted(like, q) and admitted(like, qd) and admitted(like, qdd)):
+        return False
+    store(out, inverse_dynamics_kernel(_arm(packed, like), vn.of(like, q), vn.of(like, qd), vn.of(like, qdd)))
+    return True
+
+
+@call(("q", "qd", "tau"), per_joint)
+def _forward_dynamics(packed, like, out, q, qd, tau) -> bool:
+    """qdd under tau into out (n,)."""
+    if not (admitted(like, q) and admitted(like, qd) and admitted(like, tau)):
+        return False
+    store(out, _accelerations(_arm(packed, like), vn.of(like, q), vn.of(like, qd), vn.of(like, tau)))
+    return True
 
 
 def mass_matrix(robot: Robot, q: object) -> np.ndarray:
@@ -40,7 +115,7 @@ def mass_matrix(robot: Robot, q: object) -> np.ndarray:
     ConfigError
         If a joint-space argument is not n finite numbers.
     """
-    return _mass_matrix(robot.arrays, _joint(robot, "q", q))
+    return _mass_matrix(robot, q)
 
 
 def bias_torque(robot: Robot, q: object, qd: object) -> np.ndarray:
@@ -65,9 +140,7 @@ def bias_torque(robot: Robot, q: object, qd: object) -> np.ndarray:
     ConfigError
         If a joint-space argument is not n finite numbers.
     """
-    a = robot.arrays
-    zero = (0.0,) * robot.n_joints
-    return rnea(a, _joint(robot, "q", q), _joint(robot, "qd", qd), zero, a.gravity)
+    return _bias_torque(robot, q, qd)
 
 
 def gravity_torque(robot: Robot, q: object) -> np.ndarray:
@@ -90,9 +163,7 @@ def gravity_torque(robot: Robot, q: object) -> np.ndarray:
     ConfigError
         If a joint-space argument is not n finite numbers.
     """
-    a = robot.arrays
-    zero = (0.0,) * robot.n_joints
-    return rnea(a, _joint(robot, "q", q), zero, zero, a.gravity)
+    return _gravity_torque(robot, q)
 
 
 def friction_torque(robot: Robot, qd: object) -> np.ndarray:
@@ -115,7 +186,7 @@ def friction_torque(robot: Robot, qd: object) -> np.ndarray:
     ConfigError
         If a joint-space argument is not n finite numbers.
     """
-    return _friction(robot.arrays, _joint(robot, "qd", qd))
+    return _friction_torque(robot, qd)
 
 
 def inverse_dynamics(robot: Robot, q: object, qd: object, qdd: object) -> np.ndarray:
@@ -142,9 +213,7 @@ def inverse_dynamics(robot: Robot, q: object, qd: object, qdd: object) -> np.nda
     ConfigError
         If a joint-space argument is not n finite numbers.
     """
-    a = robot.arrays
-    qd = _joint(robot, "qd", qd)
-    return rnea(a, _joint(robot, "q", q), qd, _joint(robot, "qdd", qdd), a.gravity) + _friction(a, qd)
+    return _inverse_dynamics(robot, q, qd, qdd)
 
 
 def forward_dynamics(robot: Robot, q: object, qd: object, tau: object) -> np.ndarray:
@@ -171,16 +240,15 @@ def forward_dynamics(robot: Robot, q: object, qd: object, tau: object) -> np.nda
     ConfigError
         If a joint-space argument is not n finite numbers.
     """
-    return forward_dynamics_kernel(robot.arrays, _joint(robot, "q", q), _joint(robot, "qd", qd),
-                             _joint(robot, "tau", tau))
+    return _forward_dynamics(robot, q, qd, tau)
 
 
 def kinetic_energy(robot: Robot, q: object, qd: object) -> float:
     """0.5 qd^T M(q) qd, J."""
-    qd = np.array(_joint(robot, "qd", qd))
+    qd = state_vector("qd", qd, robot.n_joints)
     return float(0.5 * qd @ mass_matrix(robot, q) @ qd)
 
 
 def potential_energy(robot: Robot, q: object) -> float:
     """Gravitational potential energy sum_i m_i g z_ci, J (zero at the base origin's height)."""
-    return float(_potential_energy(robot.arrays, _joint(robot, "q", q)))
+    return float(_potential_energy(robot.arrays, vn.joint_tuple(state_vector("q", q, robot.n_joints))))

@@ -224,19 +224,6 @@ def rnea(a: RobotArrays, q, qd, qdd, gravity) -> np.ndarray:
 
 
 @kernel
-def _mass_matrix(a: RobotArrays, q) -> np.ndarray:
-    """M(q) (n, n), rotors included, at q (tuple)."""
-    arm = arm_model(a, q)
-    return vn.to_array(mass_frames(arm, link_frames(arm, q), q)).reshape((len(q), len(q)))
-
-
-@kernel
-def _friction(a: RobotArrays, qd) -> np.ndarray:
-    """Viscous plus smoothed Coulomb friction (n,), N m, at qd (tuple)."""
-    return vn.to_array(_friction_tuple(arm_model(a, qd), qd))
-
-
-@kernel
 def forward_dynamics_kernel(a: RobotArrays, q, qd, tau) -> np.ndarray:
     """forward_dynamics compiled: qdd (n,) at (q, qd) (tuples) under tau."""
     return vn.to_array(accelerations(arm_model(a, q), q, qd, tau))

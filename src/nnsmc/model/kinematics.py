@@ -15,7 +15,8 @@ from .._jit import inline_kernel, kernel
 from .._validation import state_vector, vector
 from ..errors import ConfigError
 from . import vec3 as v3
-from .robot import Robot, RobotArrays
+from .calls import admitted, call, inlined, jacobian, point
+from .robot import Robot, RobotArrays, unpacked
 
 
 @inline_kernel
@@ -65,10 +66,10 @@ def _tip_batch(a: RobotArrays, q) -> np.ndarray:
     return out
 
 
-@kernel
-def _tip_jacobian(a: RobotArrays, q) -> np.ndarray:
-    """(3, n) d(tip position)/dq: column i is z_i x (tip - o_i) for a revolute joint, z_i for a
-    prismatic one (z_i its axis, o_i its origin, base frame)."""
+@inline_kernel
+def _jacobian_into(a: RobotArrays, q, jac) -> None:
+    """d(tip position)/dq into jac (3, n): column i is z_i x (tip - o_i) for a revolute joint, z_i
+    for a prismatic one (z_i its axis, o_i its origin, base frame)."""
     n = q.shape[0]
     z = np.empty((n, 3))
     origin = np.empty((n, 3))
@@ -79,12 +80,39 @@ def _tip_jacobian(a: RobotArrays, q) -> np.ndarray:
         v3.store_row(z, i, v3.matvec(rot, v3.row(a.joint_axis, i)))
         v3.store_row(origin, i, o)
     p = v3.add(o, v3.matvec(rot, v3.of(a.tip)))
-    jac = np.empty((3, n))
     for i in range(n):
         col = v3.row(z, i) if a.prismatic[i] > 0.0 else v3.cross(v3.row(z, i), v3.sub(p, v3.row(origin, i)))
         for r in range(3):
             jac[r, i] = col[r]
+
+
+@kernel
+def _tip_jacobian(a: RobotArrays, q) -> np.ndarray:
+    """The tip Jacobian (3, n) at q (n,)."""
+    jac = np.empty((3, q.shape[0]))
+    _jacobian_into(a, q, jac)
     return jac
+
+
+_unpacked, _tip_point = inlined(unpacked), inlined(tip_point)
+
+
+@call(("q",), point)
+def _tip_position_call(packed, like, out, q) -> bool:
+    """tip_position into out (3,)."""
+    if not admitted(like, q):
+        return False
+    v3.store(out, _tip_point(_unpacked(packed), q))
+    return True
+
+
+@call(("q",), jacobian)
+def _tip_jacobian_call(packed, like, out, q) -> bool:
+    """tip_jacobian into out (3, n)."""
+    if not admitted(like, q):
+        return False
+    _jacobian_into(_unpacked(packed), q, out)
+    return True
 
 
 def tip_position(robot: Robot, q: object) -> np.ndarray:
@@ -107,7 +135,7 @@ def tip_position(robot: Robot, q: object) -> np.ndarray:
     ConfigError
         If q is not n finite numbers.
     """
-    return tip_position_kernel(robot.arrays, state_vector("q", q, robot.n_joints))
+    return _tip_position_call(robot, q)
 
 
 def tip_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -135,7 +163,7 @@ def tip_jacobian(robot: Robot, q: object) -> np.ndarray:
     ConfigError
         If q is not n finite numbers.
     """
-    return _tip_jacobian(robot.arrays, state_vector("q", q, robot.n_joints))
+    return _tip_jacobian_call(robot, q)
 
 
 IK_TOLERANCE_M = 1e-10

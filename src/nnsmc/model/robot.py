@@ -62,6 +62,14 @@ class RobotArrays(NamedTuple):
         return np.concatenate([np.ravel(field) for field in self])
 
 
+class PackedRobot(NamedTuple):
+    """A Robot as the kernels called once from Python take it (calls.py, Robot.packed)."""
+
+    flat: np.ndarray            # RobotArrays.packed()
+    like: tuple[float, ...]     # n zeros: the joint tuple that gives a kernel n
+    n: int                      # the number of joints
+
+
 @kernel
 def unpacked(flat) -> RobotArrays:
     """RobotArrays.packed() inverted: the fields as views of `flat` (n = (len - 7) / 33 joints)."""
@@ -232,6 +240,14 @@ class Robot:
             gravity=np.array([0.0, 0.0, -self.gravity_m_s2]),
             tip=tip,
         )
+
+    @cached_property
+    def packed(self) -> PackedRobot:
+        """The arm as the public dynamics and kinematics functions pass it to their kernels
+        (model/calls.py): `arrays` packed into one array, with n zeros and n. Made once,
+        like `arrays` (a Robot is frozen: another payload is another Robot, with arrays of its own)."""
+        n = self.n_joints
+        return PackedRobot(self.arrays.packed(), (0.0,) * n, n)
 
 
 def puma_like(geometry: Geometry, links: tuple[RigidBody, RigidBody, RigidBody],
