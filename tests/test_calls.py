@@ -5,6 +5,7 @@ raises the ConfigError it always did."""
 
 from __future__ import annotations
 
+import pickle
 import re
 
 import numpy as np
@@ -125,3 +126,11 @@ def test_another_payload_is_another_model():
     # the unloaded arm's cached model is untouched by the loaded one's
     np.testing.assert_array_equal(nnsmc.mass_matrix(robot, q), empty[0])
     np.testing.assert_array_equal(nnsmc.gravity_torque(robot.with_payload(3.0), q), heavy[1])
+
+
+def test_an_arm_used_by_the_calls_pickles_and_computes_the_same():
+    robot = nnsmc.builtin_robot("ur5")
+    q, qd, _ = _state(robot)
+    expected = nnsmc.bias_torque(robot, q, qd)
+    copy = pickle.loads(pickle.dumps(robot))
+    np.testing.assert_array_equal(nnsmc.bias_torque(copy, q, qd), expected)

@@ -40,6 +40,9 @@ llvmlite.binding.set_option("nnsmc", "-unroll-threshold=4000")
 kernel = numba.njit(cache=True, fastmath=False, nogil=True)
 # A kernel's helper, inlined into its caller by Numba (no call overhead in inner loops).
 inline_kernel = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
+# A kernel of a microsecond called once from Python (model/calls.py): it keeps the GIL, whose release
+# and retaking around the call cost more than the call does otherwise (measured: 55 ns of 160).
+python_kernel = numba.njit(cache=True, fastmath=False)
 
 
 def entry(dispatcher, *args):

@@ -24,7 +24,7 @@ from collections.abc import Callable
 import numpy as np
 from numba import types
 
-from .._jit import entry, inline_kernel, kernel
+from .._jit import entry, inline_kernel, python_kernel
 from .._validation import state_vector
 from .robot import PackedRobot, Robot
 
@@ -88,7 +88,7 @@ def call(names: tuple[str, ...], shape: Shape) -> Callable[[Body], Callable[...,
     compiled, as the function (robot, *arguments) -> result of shape shape(n); `names` are the
     arguments' (in the ConfigError of a bad one). The compiled kernel is the function's `kernel`."""
     def decorate(body: Body) -> Callable[..., np.ndarray]:
-        compiled = kernel(body)
+        compiled = python_kernel(body)
         codes: dict[int, tuple[Body, tuple[int, ...]]] = {}    # per number of joints: machine code, result shape
 
         def machine_code(arm: PackedRobot) -> tuple[Body, tuple[int, ...]]:

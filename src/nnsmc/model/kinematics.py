@@ -2,7 +2,8 @@
 
 Kernels (compiled by kernel or inline_kernel) are plain functions over the RobotArrays; those sim's
 kernels call have public names (tip_point, tip_position_kernel), the rest a leading underscore. The
-functions that take a Robot validate their input and return NumPy float64 arrays. Frames and zero
+functions that take a Robot validate their input and return NumPy float64 arrays; tip_position and
+tip_jacobian are one kernel each, called from Python as calls.py describes. Frames and zero
 pose: see robot.py. Inverse kinematics is closed-form for the PUMA-like arms (those with a Geometry) and numerical
 (damped least squares) for any other.
 """
