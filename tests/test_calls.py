@@ -75,6 +75,27 @@ def test_float64_arrays_take_the_fast_path(monkeypatch):
         nnsmc.mass_matrix(robot, args[0].tolist())
 
 
+class _LooksLikeAnArray:
+    """1-D float64 by its attributes (as a pandas Series is), an array only through __array__."""
+
+    ndim = 1
+    dtype = np.dtype(np.float64)
+
+    def __init__(self, values: np.ndarray):
+        self.values = values
+
+    def __array__(self, dtype=None, copy=None):
+        return self.values
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_an_object_that_only_looks_like_an_array_is_converted(name):
+    function, k = FUNCTIONS[name]
+    robot = ARMS[1]
+    args = _state(robot)[:k]
+    np.testing.assert_array_equal(function(robot, *map(_LooksLikeAnArray, args)), function(robot, *args))
+
+
 def test_each_call_returns_a_new_array():
     robot = ARMS[1]
     q1, q2, _ = _state(robot)

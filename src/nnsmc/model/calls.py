@@ -12,9 +12,11 @@ nothing computed, unless each has n entries, all finite.
 
 `call` makes such a kernel the function that calls its machine code (_jit.entry, made once per
 number of joints) directly when every argument is a 1-D float64 array (what the machine code can
-read: another dimension would be misread, or overwrite memory). Any other input, or a refusal, takes
-the long way: each argument checked and converted by state_vector (the ConfigError of a bad one),
-then the same kernel. One computation on both paths, so both give the same result bit for bit.
+read: another dimension would be misread, or overwrite memory; an object with the same `ndim` and
+`dtype` that is not an ndarray, a pandas Series say, is refused by the machine code with a
+TypeError). Any other input, or a refusal, takes the long way: each argument checked and converted
+by state_vector (the ConfigError of a bad one), then the same kernel. One computation on both paths,
+so both give the same result bit for bit.
 """
 
 from __future__ import annotations
@@ -110,7 +112,7 @@ def call(names: tuple[str, ...], shape: Shape) -> Callable[[Body], Callable[...,
                 else:
                     if code(arm.flat, arm.like, out, *values):
                         return out
-            except AttributeError:      # not an array
+            except (AttributeError, TypeError):     # not an array (TypeError: one that only looks like one)
                 pass
             checked = [state_vector(name, value, arm.n) for name, value in zip(names, values)]
             if not code(arm.flat, arm.like, out, *checked):
