@@ -40,16 +40,21 @@ llvmlite.binding.set_option("nnsmc", "-unroll-threshold=4000")
 kernel = numba.njit(cache=True, fastmath=False, nogil=True)
 # A kernel's helper, inlined into its caller by Numba (no call overhead in inner loops).
 inline_kernel = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
+# A kernel of a microsecond called once from Python (model/calls.py): it keeps the GIL, whose release
+# and retaking around the call cost more than the call does otherwise (measured: 55 ns of 160).
+python_kernel = numba.njit(cache=True, fastmath=False)
 
 
 def entry(dispatcher, *args, literal: tuple[int, ...] = ()):
-    """The machine code of the kernel `dispatcher` for the types of `args` (from the cache, or compiled
-    now), to call once a sample from Python without Numba's dispatch, which types every argument on
-    every call (what that costs: benchmarks/HISTORY.md, "The kernels' machine code called directly").
-    It converts nothing and checks no dtype or layout: its caller passes arguments of exactly these
-    types, or they are misread. The arguments at the positions `literal` are typed as their values:
+    """The machine code of the kernel `dispatcher` for the types of `args` (a Numba type stands for
+    itself) (from the cache, or compiled now), to call once a sample from Python without Numba's
+    dispatch, which types every argument on every call (what that costs: benchmarks/HISTORY.md, "The
+    kernels' machine code called directly"). It converts nothing and checks no dtype, dimension or
+    layout: its caller passes arguments of exactly these types, or they are misread (an array of more
+    dimensions overwrites memory). The arguments at the positions `literal` are typed as their values:
     the machine code is specialised to them (and must be called with the same values)."""
-    return dispatcher.compile(tuple(numba.types.literal(a) if i in literal else dispatcher.typeof_pyval(a)
+    return dispatcher.compile(tuple(numba.types.literal(a) if i in literal
+                                    else a if isinstance(a, numba.types.Type) else dispatcher.typeof_pyval(a)
                                     for i, a in enumerate(args)))
 
 
