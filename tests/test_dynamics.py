@@ -203,9 +203,19 @@ def test_point_payload_changes_mass_matrix_by_m_JtJ(q, mass):
 
 # --- Coriolis / centrifugal -----------------------------------------------------------------------
 
-def _dm_dq(robot, q, h=1e-6):
+FD_STEP = 1e-6
+
+
+def _dm_dq(robot, q, h=FD_STEP):
     return np.array([(nnsmc.mass_matrix(robot, q + h * e) - nnsmc.mass_matrix(robot, q - h * e)) / (2 * h)
                      for e in np.eye(3)])  # [k, i, j] = dM_ij / dq_k
+
+
+def _fd_roundoff(robot, q, qd, h=FD_STEP) -> float:
+    """A bound on the rounding error of a sum of dM/dq qd qd terms from _dm_dq: each difference quotient
+    carries about eps |M_ij| / h, which the velocities multiply (|qd|_1 |qd|^T |M| |qd|, a few eps)."""
+    m = np.abs(nnsmc.mass_matrix(robot, q))
+    return 8 * np.finfo(float).eps / h * np.abs(qd).sum() * (np.abs(qd) @ m @ np.abs(qd))
 
 
 @given(q=joint_angles(), qd=joint_speeds(), payload=payloads())
@@ -216,10 +226,11 @@ def test_coriolis_from_lagrangian(q, qd, payload):
     dm = _dm_dq(robot, q)
     expected = np.einsum("kij,j,k->i", dm, qd, qd) - 0.5 * np.einsum("ijk,j,k->i", dm, qd, qd)
     h = nnsmc.bias_torque(robot, q, qd) - nnsmc.gravity_torque(robot, q)
-    assert close_rel(h, expected, 1e-6, 1e-6), (h, expected)
+    floor = 1e-6 + _fd_roundoff(robot, q, qd)      # the finite differences' own error
+    assert close_rel(h, expected, 1e-6, floor), (h, expected)
     # power balance: qd . h = 1/2 qd^T Mdot qd
     m_dot = np.einsum("kij,k->ij", dm, qd)
-    assert qd @ h == pytest.approx(0.5 * qd @ m_dot @ qd, rel=1e-6, abs=1e-6)
+    assert qd @ h == pytest.approx(0.5 * qd @ m_dot @ qd, rel=1e-6, abs=floor)
 
 
 @given(q=joint_angles(), qd=joint_speeds())
