@@ -20,15 +20,12 @@ from .neural_adaptive import CONTROLLER_ADAPTIVE, adaptive_step
 from .nnsmc import CONTROLLER_NNSMC
 from .pd import CONTROLLER_PD, pd_step
 
-KINDS = {CONTROLLER_PD: "pd", CONTROLLER_NNSMC: "nnsmc", CONTROLLER_CTC: "ctc", CONTROLLER_SMC: "smc",
-         CONTROLLER_ADAPTIVE: "adaptive"}
-
 
 def compiled_step(controller: Controller) -> tuple[int, Any, Any, Any] | None:
     """controller.compiled(), refused with a ConfigError when its kind is none of controller_step's."""
     compiled = controller.compiled()
-    if compiled is not None and compiled[0] not in KINDS:
-        known = ", ".join(f"{k} {name}" for k, name in KINDS.items())
+    if compiled is not None and compiled[0] not in LAWS:
+        known = ", ".join(f"{k} {law.py_func.__name__.removesuffix('_law')}" for k, law in LAWS.items())
         raise ConfigError(f"controller {controller.name!r}: compiled() gives kind {compiled[0]!r}, which no "
                           f"compiled loop runs (known: {known}); return None from compiled() to run in the Python "
                           "loop")
@@ -63,8 +60,8 @@ def pd_law(mem, par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref, tau) -> None:
     tau[:] = pd_step(par, nominal, like, q, qd, q_ref, qd_ref, qdd_ref)
 
 
-LAWS = {CONTROLLER_NNSMC: nnsmc_law, CONTROLLER_ADAPTIVE: adaptive_law, CONTROLLER_CTC: ctc_law,
-        CONTROLLER_SMC: smc_law, CONTROLLER_PD: pd_law}
+LAWS = {CONTROLLER_PD: pd_law, CONTROLLER_NNSMC: nnsmc_law, CONTROLLER_CTC: ctc_law, CONTROLLER_SMC: smc_law,
+        CONTROLLER_ADAPTIVE: adaptive_law}      # the kinds controller_step runs, and each one's law
 
 
 @kernel
