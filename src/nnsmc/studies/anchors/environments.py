@@ -1,11 +1,12 @@
-"""The Gymnasium anchor of benchmarks/anchors.py: the step of nnsmc's environment against Gymnasium's own
-MuJoCo environments of similar size, each made by `gymnasium.make` (so with the same wrappers: the
-passive checker, the order enforcer, the time limit) and stepped with random actions drawn beforehand.
+"""The `gym` anchor: the step of nnsmc's environment against Gymnasium's own MuJoCo environments of
+similar size, each made by `gymnasium.make` (so with the same wrappers: the passive checker, the order
+enforcer, the time limit) and stepped with random actions drawn beforehand (the `bench` extra).
 
 `Reacher-v5` is a 2-joint planar arm (MuJoCo, 2 steps of 10 ms a step), `Pusher-v5` a 7-joint arm
-pushing an object (5 steps of 10 ms); `nnsmc/ArmPayload-v0` one 2 ms control sample of the paper's
-3-joint arm (its RK4 plant, sensors, payload changes and reward). A step's time is what a learner
-pays; the simulated time per wall second is given beside it, since their steps cover different times.
+pushing an object (5 steps of 10 ms); `nnsmc/ArmPayload-v0` (registered as nnsmc is imported) one 2 ms
+control sample of the paper's 3-joint arm (its RK4 plant, sensors, payload changes and reward). A step's
+time is what a learner pays; the simulated time per wall second is given beside it, since their steps
+cover different times.
 """
 
 from __future__ import annotations
@@ -14,8 +15,6 @@ import time
 
 import gymnasium as gym
 import numpy as np
-
-import nnsmc  # noqa: F401  (registers nnsmc/ArmPayload-v0)
 
 ENVS = {"nnsmc": ("nnsmc/ArmPayload-v0", {}), "reacher": ("Reacher-v5", {}), "pusher": ("Pusher-v5", {})}
 

@@ -1,5 +1,5 @@
-"""The PyTorch anchor of benchmarks/anchors.py: one NNSMC step (learn + law) written in PyTorch on the
-CPU, as a researcher would write it without nnsmc, against nnsmc's compiled step on the same state.
+"""The `pytorch` anchor: one NNSMC step (learn + law) written in PyTorch on the CPU, as a researcher would
+write it without nnsmc, against nnsmc's compiled step on the same state (the `bench` extra).
 
 `TorchNNSMC` copies an nnsmc controller's gains, nominal inertia and initial weights and runs the same
 equations (nnsmc/controllers/nnsmc.py, nn.py) in float64 tensors: the acceleration estimate by a
@@ -16,8 +16,10 @@ import time
 import numpy as np
 import torch
 
-import nnsmc
-from nnsmc.controllers import _nnsmc_kernel as k
+from ...controllers import make_controller
+from ...model.robot import Robot
+from ...sampling import lowpass_gain
+from ...sim.scenarios import scenario
 
 torch.set_num_threads(1)       # one step of a few hundred flops: threads only add overhead
 
@@ -27,7 +29,7 @@ class TorchNNSMC:
 
     def __init__(self, controller) -> None:
         o = controller.options
-        if controller._configuration or o.compute_delay_samples:
+        if (o.nominal_inertia == "configuration" and not controller.simplified) or o.compute_delay_samples:
             raise ValueError("the PyTorch anchor covers the constant nominal inertia without a computation delay")
         as_tensor = lambda a: torch.tensor(np.array(a, dtype=float), dtype=torch.float64)
         self.kp, self.kv, self.d, self.eta = (as_tensor(g) for g in (controller.kp, controller.kv, controller.d,
@@ -35,11 +37,12 @@ class TorchNNSMC:
         self.m_hat = as_tensor(controller.m_hat)
         self.blocks = torch.as_tensor(controller.blocks)
         self.per_block = controller.blocks.shape[1]
-        self.x_scale = as_tensor(controller._x_scale)
-        self.out_scale = as_tensor(controller._out_scale)
+        self.x_scale = as_tensor(np.repeat(np.array(o.input_scale), self.per_block))
+        self.out_scale = as_tensor(np.repeat(np.array(o.output_scale), self.per_block))
         self.w_hidden = as_tensor(controller.w_hidden).requires_grad_()     # (B, H, I + 1)
         self.w_out = as_tensor(controller.w_out).requires_grad_()           # (B, O, H + 1)
-        self.gain, self.ts = float(controller.par[k.P_ACCEL_GAIN]), float(controller.par[k.P_TS])
+        self.ts = float(controller.sample_time_s)
+        self.gain = lowpass_gain(o.accel_cutoff_hz, self.ts)
         self.linear = o.output_activation == "linear"
         self.learning, self.learn_first = o.learning, o.learning_order == "learn_first"
         self.qd_prev: torch.Tensor | None = None
@@ -83,21 +86,21 @@ class TorchNNSMC:
             return (-self.m_hat @ (v / self.kv)).numpy()
 
 
-def inputs(robot: nnsmc.Robot, steps: int) -> list[tuple[np.ndarray, ...]]:
+def inputs(robot: Robot, steps: int) -> list[tuple[np.ndarray, ...]]:
     """`steps` samples of the `paper` reference with a measured state off it by a few mrad."""
     t = 0.002 * np.arange(steps)[:, None]
-    q_ref, qd_ref, qdd_ref = nnsmc.scenario("paper", robot=robot).trajectory.sample(t[:, 0])
+    q_ref, qd_ref, qdd_ref = scenario("paper", robot=robot).trajectory.sample(t[:, 0])
     phase = np.random.default_rng(1).uniform(0, 2 * np.pi, robot.n_joints)
     w = 2 * np.pi * 1.5
     q, qd = q_ref + 0.005 * np.sin(w * t + phase), qd_ref + 0.005 * w * np.cos(w * t + phase)
     return [tuple(np.ascontiguousarray(a[i]) for a in (q, qd, q_ref, qd_ref, qdd_ref)) for i in range(steps)]
 
 
-def compare(robot: nnsmc.Robot, controller: str, steps: int, rounds: int) -> dict:
+def compare(robot: Robot, controller: str, steps: int, rounds: int) -> dict:
     """Time per step of each (median of `rounds` alternated passes over the same `steps` inputs, each from
     a fresh controller of seed 0), their ratio, and the largest torque difference over the first pass."""
     samples = inputs(robot, steps)
-    fresh = lambda: nnsmc.make_controller(controller, robot, 0, sample_time_s=0.002)
+    fresh = lambda: make_controller(controller, robot, 0, sample_time_s=0.002)
     ours = fresh()
     theirs = TorchNNSMC(ours)
     ours_tau = np.array([ours.step(*s) for s in samples])
