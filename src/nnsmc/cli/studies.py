@@ -151,30 +151,60 @@ def tune(controllers: str | None, out: Path, workers: int | None, seeds: str, sa
               help="Whole-scenario runs per controller on the analytic plant (the median is reported).")
 @click.option("--no-mujoco", is_flag=True, help="Skip the MuJoCo-plant runs.")
 @click.option("--no-startup", is_flag=True, help="Skip timing `nnsmc reproduce` cold and warm (about 40 s).")
+@click.option("--anchors", is_flag=True,
+              help="Also measure nnsmc against the anchors, as ratios (docs/PERFORMANCE.md): Pinocchio's calls, "
+                   "MuJoCo's mj_step loop and mujoco.rollout, the plant's accuracy (on --robot), PyTorch's NNSMC "
+                   "step, Gymnasium's Reacher and Pusher; about a minute.")
+@click.option("--anchor-sections", metavar="LIST", default=None,
+              help="With --anchors: comma-separated among calls, loop, accuracy, torch, gym (default: all; torch "
+                   "and gym need the [bench] extra, and are skipped without it unless named here).")
+@click.option("--anchor-rounds", type=click.IntRange(min=1), default=None,
+              help="With --anchors: alternated rounds of each anchor (default: 3; benchmarks/anchors.py takes 7, "
+                   "on three arms).")
+@click.option("--baseline", type=click.Path(dir_okay=False, path_type=Path), default=None, metavar="FILE.json",
+              help="With --anchors: name each ratio worse by more than 10 % than in this earlier "
+                   "`nnsmc bench --anchors --out` file or benchmarks/anchors.json.")
 @robot_options(DEFAULT_ROBOT)
-def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no_mujoco: bool,
-          no_startup: bool, robot: str, tip: str | None, freeze: dict[str, float] | None) -> None:
-    """Measure step times, whole-scenario speed on both plants, memory and start-up (docs/PERFORMANCE.md);
-    the controller stages on --robot (memory, the Gymnasium environment and start-up on the default arm)."""
+def bench(out: Path | None, repeats: int, controllers: str | None, runs: int, no_mujoco: bool, no_startup: bool,
+          anchors: bool, anchor_sections: str | None, anchor_rounds: int | None, baseline: Path | None, robot: str,
+          tip: str | None, freeze: dict[str, float] | None) -> None:
+    """Measure step times, whole-scenario speed on both plants, memory and start-up, and with --anchors the
+    ratios against other tools (docs/PERFORMANCE.md); the controller stages and the anchors' calls, loop and
+    accuracy on --robot (memory, the Gymnasium environment and start-up on the default arm)."""
     from tqdm import tqdm
 
-    from ..studies.bench import format_report, run_benchmarks, stages
+    from ..studies.anchors.report import against_baseline, read_baseline
+    from ..studies.anchors.run import SECTIONS, parse_sections, runnable
+    from ..studies.bench import ANCHOR_ROUNDS, format_report, run_benchmarks, stages
     from ..studies.configuration import build_robot, robot_table
     from ..studies.outputs import check_file
     from ..studies.running import write_json
 
     names = _controller_list(controllers)
+    given = [name for name, value in (("--anchor-sections", anchor_sections), ("--baseline", baseline),
+                                      ("--anchor-rounds", anchor_rounds)) if value is not None]
+    if given and not anchors:
+        raise click.UsageError(f"{given[0]} applies to the anchors: add --anchors")
+    sections, note = runnable(parse_sections(anchor_sections or ",".join(SECTIONS)),
+                              asked=anchor_sections is not None) if anchors else ([], None)
+    earlier = read_baseline(baseline) if baseline is not None else None
     arm = build_robot(robot_table(robot, tip, freeze))     # checked before check_file makes the folders of --out
     if out is not None:
         check_file(out)
-    with tqdm(total=len(stages(names, startup=not no_startup)), unit="stage", dynamic_ncols=True) as bar:
+    if note:
+        click.echo(note, err=True)
+    with tqdm(total=len(stages(names, startup=not no_startup, anchors=sections)), unit="stage",
+              dynamic_ncols=True) as bar:
         def begin(stage: str) -> None:
             if bar.desc:                    # a stage has run before this one: it is done
                 bar.update(1)
             bar.set_description(stage)
         report = run_benchmarks(repeats=repeats, controllers=names, runs=runs, mujoco=not no_mujoco,
-                                startup=not no_startup, robot=arm, progress=begin)
+                                startup=not no_startup, anchors=sections, anchor_rounds=anchor_rounds or ANCHOR_ROUNDS,
+                                robot=arm, progress=begin)
         bar.update(1)
+    if earlier is not None:
+        report["anchors"]["baseline"] = against_baseline(report["anchors"], earlier, str(baseline))
     click.echo(format_report(report))
     if out is not None:
         write_json(out, report)

@@ -11,7 +11,9 @@
 - the Gymnasium environment (nnsmc.envs, with the [gym] extra): steps per second under random torques;
 - start-up: wall time of `nnsmc reproduce` in a fresh process with empty caches, as on a fresh
   machine (cold: kernel compilation, matplotlib's font cache and Python's bytecode included), and
-  again with those caches filled (warm).
+  again with those caches filled (warm);
+- the anchors, if asked for (studies/anchors): nnsmc against Pinocchio's calls, MuJoCo's mj_step loop
+  and mujoco.rollout, PyTorch's NNSMC step and Gymnasium's Reacher and Pusher, as ratios.
 """
 
 from __future__ import annotations
@@ -41,6 +43,8 @@ from ..model.robots import default_robot
 from ..sim.plant import AnalyticPlant
 from ..sim.scenarios import scenario
 from ..sim.simulation import simulate
+
+ANCHOR_ROUNDS = 3       # the anchors' rounds: fewer than benchmarks/anchors.py's 7, for a short bench
 
 
 def percentiles_us(samples_ns: np.ndarray) -> dict[str, float]:
@@ -177,11 +181,13 @@ def _has_gym() -> bool:
     return importlib.util.find_spec("gymnasium") is not None
 
 
-def stages(controllers: list[str] | None = None, *, memory: bool = True, startup: bool = True) -> list[str]:
+def stages(controllers: list[str] | None = None, *, memory: bool = True, startup: bool = True,
+           anchors: list[str] = ()) -> list[str]:
     """The stages run_benchmarks goes through, in order: one per controller, then memory, the
-    Gymnasium environment (with the [gym] extra installed), start-up."""
+    Gymnasium environment (with the [gym] extra installed), start-up, one per section of the anchors."""
     return [*(controllers or controller_names()), *(["memory"] if memory else []),
-            *(["gym environment"] if memory and _has_gym() else []), *(["start-up"] if startup else [])]
+            *(["gym environment"] if memory and _has_gym() else []), *(["start-up"] if startup else []),
+            *(f"anchors: {section}" for section in anchors)]
 
 
 def _simulated_s(result, scen) -> float:
@@ -191,10 +197,12 @@ def _simulated_s(result, scen) -> float:
 
 def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper", controllers: list[str] | None = None,
                    runs: int = 5, mujoco: bool = True, memory: bool = True, startup: bool = True,
-                   robot: Robot | None = None, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+                   anchors: list[str] = (), anchor_rounds: int = ANCHOR_ROUNDS, robot: Robot | None = None,
+                   progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Every figure `nnsmc bench` measures (docs/PERFORMANCE.md), as plain data; progress(stage) is called as each of
-    stages(...) begins. `robot` (default: the default arm) is the arm of the controller stages; memory,
-    the Gymnasium environment and start-up are measured on the default arm."""
+    stages(...) begins. `robot` (default: the default arm) is the arm of the controller stages and of the
+    anchors' calls, loop and accuracy (`anchors`: some of anchors.run.SECTIONS, alternated `anchor_rounds`
+    times); memory, the Gymnasium environment and start-up are measured on the default arm."""
     robot = robot if robot is not None else default_robot()
     names = controllers or controller_names()
     begin = progress if progress is not None else (lambda stage: None)
@@ -253,6 +261,10 @@ def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper", contro
     if startup:
         begin("start-up")
         report["startup"] = startup_times()
+    if anchors:
+        from .anchors.run import run_anchors
+
+        report["anchors"] = run_anchors([robot], list(anchors), anchor_rounds, progress=begin)
     return report
 
 
@@ -304,4 +316,12 @@ def format_report(report: dict[str, Any]) -> str:
                       f"warm {st['reproduce_warm_s']:.1f} s: {st['cold_over_warm_s']:.1f}x; CPU time cold "
                       f"{st['reproduce_cold_cpu_s']:.1f} s, warm {st['reproduce_warm_cpu_s']:.1f} s: "
                       f"{st['cold_over_warm_cpu_s']:.1f}x"]
+    if "anchors" in report:
+        from .anchors.report import comparison, markdown
+
+        a = report["anchors"]
+        lines += ["", f"Against the anchors ({a['rounds']} rounds, Pinocchio {a['pinocchio']}, MuJoCo {a['mujoco']}):",
+                  "", markdown(a)]
+        if "baseline" in a:
+            lines += ["", comparison(a["baseline"])]
     return "\n".join(lines) + "\n"
