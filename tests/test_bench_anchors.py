@@ -125,7 +125,8 @@ def test_the_calls_section_times_both_sides_on_the_same_results():
         "mass_matrix", "bias_torque", "gravity_torque", "inverse_dynamics", "forward_dynamics", "tip_position",
         "tip_jacobian"]
     for row in report["calls"]:
-        assert row["nnsmc_us"] > 0 and row["anchor_us"] > 0 and row["ratio"] == pytest.approx(row["nnsmc_us"] / row["anchor_us"])
+        assert row["nnsmc_us"] > 0 and row["anchor_us"] > 0
+        assert row["ratio"] == pytest.approx(row["nnsmc_us"] / row["anchor_us"])
         assert row["max_difference"] < 1e-12          # the same quantity on both sides, or the timing means nothing
     assert bench.stages(["pd"], memory=False, startup=False, anchors=["calls", "gym"]) == [
         "pd", "anchors: calls", "anchors: gym"]

@@ -20,7 +20,8 @@ from types import ModuleType
 import numpy as np
 import pinocchio as pin
 
-from ...model import dynamics, kinematics
+import nnsmc  # the calls as a user makes them: nnsmc.mass_matrix, 1-2 % slower than the module's own name
+
 from ...model.mjcf import to_mjcf
 from ...model.robot import Robot
 
@@ -60,7 +61,7 @@ def calls(robot: Robot, folder: Path, rounds: int, before: ModuleType | None = N
     rng = np.random.default_rng(0)
     low, high = robot.position_limits_rad.T
     q, qd = rng.uniform(low, high), rng.uniform(-1, 1, robot.n_joints)
-    tau = dynamics.gravity_torque(robot, q)
+    tau = nnsmc.gravity_torque(robot, q)
     qdd = rng.uniform(-1, 1, robot.n_joints)
     zero = np.zeros(robot.n_joints)
     frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -75,21 +76,21 @@ def calls(robot: Robot, folder: Path, rounds: int, before: ModuleType | None = N
         return pin.getFrameJacobian(model, data, tip, frame)[:3].copy()
 
     pairs = {
-        "mass_matrix / crba": (lambda: dynamics.mass_matrix(robot, q), lambda: pin.crba(model, data, q)),
-        "bias_torque / rnea": (lambda: dynamics.bias_torque(robot, q, qd), lambda: pin.rnea(model, data, q, qd, zero)),
-        "gravity_torque / computeGeneralizedGravity": (lambda: dynamics.gravity_torque(robot, q),
+        "mass_matrix / crba": (lambda: nnsmc.mass_matrix(robot, q), lambda: pin.crba(model, data, q)),
+        "bias_torque / rnea": (lambda: nnsmc.bias_torque(robot, q, qd), lambda: pin.rnea(model, data, q, qd, zero)),
+        "gravity_torque / computeGeneralizedGravity": (lambda: nnsmc.gravity_torque(robot, q),
                                                        lambda: pin.computeGeneralizedGravity(model, data, q)),
-        "inverse_dynamics / rnea": (lambda: dynamics.inverse_dynamics(robot, q, qd, qdd),
+        "inverse_dynamics / rnea": (lambda: nnsmc.inverse_dynamics(robot, q, qd, qdd),
                                     lambda: pin.rnea(model, data, q, qd, qdd)),
-        "forward_dynamics / aba": (lambda: dynamics.forward_dynamics(robot, q, qd, tau),
+        "forward_dynamics / aba": (lambda: nnsmc.forward_dynamics(robot, q, qd, tau),
                                    lambda: pin.aba(model, data, q, qd, tau)),
-        "tip_position / framesForwardKinematics": (lambda: kinematics.tip_position(robot, q), tip_pin),
-        "tip_jacobian / computeFrameJacobian": (lambda: kinematics.tip_jacobian(robot, q), jac_pin),
+        "tip_position / framesForwardKinematics": (lambda: nnsmc.tip_position(robot, q), tip_pin),
+        "tip_jacobian / computeFrameJacobian": (lambda: nnsmc.tip_jacobian(robot, q), jac_pin),
     }
     frictionless = robot.without_friction()      # Pinocchio's rnea and aba know no friction
-    compare = {"bias_torque / rnea": lambda: dynamics.bias_torque(frictionless, q, qd),
-               "inverse_dynamics / rnea": lambda: dynamics.inverse_dynamics(frictionless, q, qd, qdd),
-               "forward_dynamics / aba": lambda: dynamics.forward_dynamics(frictionless, q, qd, tau)}
+    compare = {"bias_torque / rnea": lambda: nnsmc.bias_torque(frictionless, q, qd),
+               "inverse_dynamics / rnea": lambda: nnsmc.inverse_dynamics(frictionless, q, qd, qdd),
+               "forward_dynamics / aba": lambda: nnsmc.forward_dynamics(frictionless, q, qd, tau)}
     if before is not None:
         old = before.builtin_robot(robot.name)
         functions = {name.split(" / ")[0]: getattr(before, name.split(" / ")[0]) for name in pairs}
