@@ -27,7 +27,7 @@ import sys
 import tempfile
 import time
 import tracemalloc
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -182,7 +182,7 @@ def _has_gym() -> bool:
 
 
 def stages(controllers: list[str] | None = None, *, memory: bool = True, startup: bool = True,
-           anchors: list[str] = ()) -> list[str]:
+           anchors: Sequence[str] = ()) -> list[str]:
     """The stages run_benchmarks goes through, in order: one per controller, then memory, the
     Gymnasium environment (with the [gym] extra installed), start-up, one per section of the anchors."""
     return [*(controllers or controller_names()), *(["memory"] if memory else []),
@@ -197,7 +197,7 @@ def _simulated_s(result, scen) -> float:
 
 def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper", controllers: list[str] | None = None,
                    runs: int = 5, mujoco: bool = True, memory: bool = True, startup: bool = True,
-                   anchors: list[str] = (), anchor_rounds: int = ANCHOR_ROUNDS, robot: Robot | None = None,
+                   anchors: Sequence[str] = (), anchor_rounds: int = ANCHOR_ROUNDS, robot: Robot | None = None,
                    progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Every figure `nnsmc bench` measures (docs/PERFORMANCE.md), as plain data; progress(stage) is called as each of
     stages(...) begins. `robot` (default: the default arm) is the arm of the controller stages and of the
