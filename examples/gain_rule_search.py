@@ -25,6 +25,7 @@ from held_out_table import markdown
 from tqdm import tqdm
 
 import nnsmc
+from nnsmc.analysis import metrics
 from nnsmc.controllers import gain_rule
 from nnsmc.studies.sweeps.runner import run_one
 from nnsmc.studies.sweeps.spec import Run, Sweep
@@ -59,11 +60,12 @@ def _run(job: tuple[dict, Run]) -> dict:
 
 
 def _built_in(job: tuple[str, str]) -> str:
-    """The status of `paper`, seed 0, of the law on a built-in arm."""
+    """The outcome of `paper`, seed 0, of the law on a built-in arm, and its worst rest error (mm)."""
     law, arm = job
     robot = nnsmc.builtin_robot(arm)
     result = nnsmc.simulate(robot, nnsmc.make_controller(law, robot, 0), nnsmc.scenario("paper", robot=robot))
-    return f"{arm} {result.meta['status']}"
+    summary = metrics.summary(result, robot.torque_limits_Nm)
+    return f"{arm} {summary['outcome']} ({summary['steady_state_error_mm']:.3g} mm)"
 
 
 def main() -> None:

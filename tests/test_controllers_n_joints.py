@@ -23,7 +23,7 @@ LOOP_ROBOTS = {1: random_chain(1), **ROBOTS, 4: random_chain(4)}   # the joint c
 BUILT_IN = ("pd", "cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc", "ctc", "smc", "adaptive")
 NN = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 # the controllers whose rule gains hold the arm in the run below (the others: docs/CONTROLLERS.md)
-HOLDS = {2: BUILT_IN, 7: tuple(name for name in BUILT_IN if name not in ("adaptive", "dnnsmc"))}
+HOLDS = {2: BUILT_IN, 7: tuple(name for name in BUILT_IN if name != "dnnsmc")}
 PER_JOINT = {"pd": "kp", "ctc": "kd", "smc": "lam", "adaptive": "kv", "cnnsmc": "eta", "dnnsmc": "d",
              "scnnsmc": "kp", "sdnnsmc": "kv"}
 
@@ -87,7 +87,10 @@ def test_compiled_step_equals_the_numpy_reference(name, n):
         u = compiled.step(*x)
         u_ref = reference.reference_step(*x)
         np.testing.assert_allclose(u, u_ref, rtol=1e-9, atol=1e-9 * np.abs(u_ref).max())
-    np.testing.assert_allclose(compiled.state, reference.state, rtol=1e-9, atol=1e-12)
+    # to the state's own scale: 30 learning steps on random inputs amplify the two implementations'
+    # rounding (SCNNSMC's 7-joint rates M_jj / mu apart: from 1e-19 to 2e-12 of the largest entry)
+    np.testing.assert_allclose(compiled.state, reference.state, rtol=1e-9,
+                               atol=1e-10 * max(1.0, np.abs(reference.state).max()))
     assert compiled.m_hat.shape == (n, n)
 
 

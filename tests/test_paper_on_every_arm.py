@@ -1,7 +1,8 @@
 """Every built-in controller, with its default options for the arm (the tuned presets on the arms they
 were tuned on, the default-gain rule elsewhere: docs/CONTROLLERS.md), completes the `paper` scenario
-sized for that arm: on every built-in arm, on the 4-joint MJCF arm and the 3-joint URDF arm (a rotated
-inertial, a fixed tool link as the tip) written by the tests. Each run is also the one its cell of the
+sized for that arm, but the runs of EVERY_ARM_LEAVES, which leave it: on every built-in arm, on the
+4-joint MJCF arm and the 3-joint URDF arm (a rotated inertial, a fixed tool link as the tip) written
+by the tests. Each run is also the one its cell of the
 every-arm table of docs/CONTROLLERS.md quotes (written by docs/regenerate.py from these runs), and the
 committed cell must give its figures to their printed precision: the table cannot drift."""
 
@@ -11,7 +12,7 @@ import importlib.util
 from pathlib import Path
 
 import pytest
-from _helpers import EVERY_ARM_CONTROLLERS, EVERY_ARM_FILES, every_arm
+from _helpers import EVERY_ARM_CONTROLLERS, EVERY_ARM_FILES, EVERY_ARM_LEAVES, every_arm
 
 import nnsmc
 
@@ -60,7 +61,10 @@ def test_a_cell_agrees_within_half_its_last_printed_digit():
 def test_every_controller_completes_paper_on_every_arm_as_the_docs_table_says(arms, table, arm, name):
     robot = arms[arm]
     result, summary = regenerate.run(robot, name)
-    assert result.meta["status"] == "completed", result.meta.get("message")
-    assert len(summary["load_peak_error_mm"]) == len(nnsmc.scenario("paper", robot=robot).payload_changes)
+    if (arm, name) in EVERY_ARM_LEAVES:
+        assert result.meta["status"] == "aborted" and summary["outcome"] == "diverged", result.meta.get("message")
+    else:
+        assert result.meta["status"] == "completed", result.meta.get("message")
+        assert len(summary["load_peak_error_mm"]) == len(nnsmc.scenario("paper", robot=robot).payload_changes)
     differences = regenerate.cell_differences(table.get(arm, {}).get(name, "(no cell)"), summary)
     assert not differences, f"{arm} {name}: {'; '.join(differences)}. {STALE}"

@@ -21,7 +21,7 @@ design (kp = 2500, 2500, 900). Each law then places its poles at w_j (critical d
     NNSMC      kv = 1,  kp = w / 2 (the surface e_dot + (w/2) e),  d = 2 w  (d = 2 (M_jj / mu) w for
                the simplified laws, whose input matrix is mu I),
                eta_j = ETA_FRACTION L r_j / (kappa^KAPPA_POWER |(kp_j, kv_j)| kp_j d_j), per law,
-               r_j = M_jj / mu for SDNNSMC (RATE_PER_INERTIA), 1 for the others;
+               r_j = M_jj / mu for the simplified laws (RATE_PER_INERTIA), 1 for the full ones;
                the full laws keep the paper's constant Mhat = M(q_mid) (or its diagonal) where its
                kappa <= KAPPA_CONSTANT, and take M(q) (its diagonal) at the measured q elsewhere
                (nominal_inertia = "configuration"); the simplified ones mu = min_j M_jj
@@ -34,13 +34,15 @@ so that, with the network's estimate exact, the law is a PD of stiffness M_jj w^
 L is its mean over the preset's joints. At the full magnitude the networks diverge on the test arms
 of 2 and 7 joints (the rule's surface, w / 2 = 12..25 1/s, is far steeper than the presets'
 1.7..9 1/s). ETA_FRACTION, KAPPA_POWER and RATE_PER_INERTIA were chosen per law on generated arms of
-the tuning seeds, mismatched (examples/gain_rule_search.py; docs/TUNING.md, "The default-gain rule"),
-among the candidates that complete `paper` on every built-in arm: CNNSMC keeps 0.1 and kappa^2;
-DNNSMC, whose best learning rate on those arms grew about as kappa while the rule divided by kappa^2,
-takes 0.3 and kappa^1.5 (kappa^1 and kappa^0.5 rested better still there, and left the Panda);
-SDNNSMC learns M_jj / mu times faster on its heavier joints, whose outputs must be M_jj / mu times
-larger (the input matrix is mu I), at 0.03; SCNNSMC keeps 0.1 and the division by d_j (the same
-change left the Panda at every fraction down to 0.01).
+the tuning seeds, mismatched (examples/gain_rule_search.py; docs/TUNING.md, "The default-gain rule"):
+the candidate with the largest share at the law's target (within 0.1 mm for the full laws, 1 mm for
+the simplified ones) among those that complete 95 % and keep the aim on every built-in arm that
+reached it. CNNSMC keeps 0.1 and kappa^2; DNNSMC, whose best learning rate on those arms fell only
+about as 1/kappa, takes 0.15 and kappa^0.5; both simplified laws learn M_jj / mu times faster on
+their heavier joints, whose outputs must be M_jj / mu times larger (the input matrix is mu I), at
+0.03. On the Panda, whose `paper` reference passes kappa = 13-32 (joints 1 and 3 aligned near
+q2 = 0), DNNSMC and SCNNSMC miss the aim at every rate tried: they leave the arm at these rates, and
+saturated its motors for most of the run, 17-130 mm off, at the slower ones.
 
 kappa, the coupling factor, is the median over N_POSES poses drawn uniformly in the position limits
 (seeded) of the largest eigenvalue of M(q)^-1 Mhat(q), Mhat the law's input matrix at q: 1 for the
@@ -66,9 +68,9 @@ K_FRACTION = 0.01      # SMC switching gain, a fraction of the torque limit
 F_FRACTION = 0.1       # adaptive output-layer learning rate, a fraction of the 3-joint arm's tuned f
 # NNSMC learning rate: a fraction of the 3-joint presets' learning-signal magnitude, and the power of
 # the coupling factor it is divided by, per law (docs/TUNING.md, "The default-gain rule")
-ETA_FRACTION = {"cnnsmc": 0.1, "dnnsmc": 0.3, "scnnsmc": 0.1, "sdnnsmc": 0.03}
-KAPPA_POWER = {"cnnsmc": 2.0, "dnnsmc": 1.5, "scnnsmc": 2.0, "sdnnsmc": 2.0}
-RATE_PER_INERTIA = ("sdnnsmc",)   # laws whose eta_j keeps d_j's M_jj / mu: heavier joints learn faster
+ETA_FRACTION = {"cnnsmc": 0.1, "dnnsmc": 0.15, "scnnsmc": 0.03, "sdnnsmc": 0.03}
+KAPPA_POWER = {"cnnsmc": 2.0, "dnnsmc": 0.5, "scnnsmc": 2.0, "sdnnsmc": 2.0}
+RATE_PER_INERTIA = ("scnnsmc", "sdnnsmc")   # laws whose eta_j keeps d_j's M_jj / mu: heavier joints learn faster
 N_POSES = 64           # poses of the coupling factor's median
 KAPPA_CONSTANT = 2.0   # the largest coupling factor at which the rule keeps the paper's constant Mhat
 
