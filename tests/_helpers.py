@@ -286,8 +286,8 @@ ARM3_URDF = """<robot name="arm3">
 # docs/CONTROLLERS.md from the same runs; both take the set from here.
 EVERY_ARM_CONTROLLERS = ("pd", "ctc", "smc", "adaptive", "cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 # the runs whose defaults leave the arm (docs/CONTROLLERS.md: the Panda's reference passes a coupling
-# the diagonal and mu I miss, kappa = 13-32); every other run completes
-EVERY_ARM_LEAVES = {("panda", "dnnsmc"), ("panda", "scnnsmc")}
+# its diagonal misses, kappa = 13-32); every other run completes
+EVERY_ARM_LEAVES = {("panda", "dnnsmc")}
 EVERY_ARM_FILES = {"arm4.xml": (ARM4_XML, None),                   # file name: (text, tip)
                    "arm3.urdf": (ARM3_URDF.replace("INERTIAL_RPY", "0.3 -0.2 0.5"), "tool")}
 

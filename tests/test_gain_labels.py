@@ -17,7 +17,8 @@ NEURAL = ("cnnsmc", "dnnsmc", "scnnsmc", "sdnnsmc")
 def test_the_gains_come_from_the_preset_on_its_arms_and_from_the_rule_elsewhere(name):
     preset = "the 'tuned' preset" if name in NEURAL else "the tuned preset"
     assert nnsmc.make_controller(name, nnsmc.builtin_robot("direct-drive")).gains == preset
-    assert nnsmc.make_controller(name, nnsmc.builtin_robot("panda")).gains == "the gain rule"
+    on_panda = "the gain rule (d, eta of this arm's preset)" if name == "scnnsmc" else "the gain rule"
+    assert nnsmc.make_controller(name, nnsmc.builtin_robot("panda")).gains == on_panda
     ctrl = nnsmc.make_controller(name, nnsmc.builtin_robot("pelican"))
     assert ctrl.describe()["gains"] == ctrl.gains and ctrl.gains.startswith("the gain rule")
 

@@ -42,7 +42,8 @@ about as 1/kappa, takes 0.15 and kappa^0.5; both simplified laws learn M_jj / mu
 their heavier joints, whose outputs must be M_jj / mu times larger (the input matrix is mu I), at
 0.03. On the Panda, whose `paper` reference passes kappa = 13-32 (joints 1 and 3 aligned near
 q2 = 0), DNNSMC and SCNNSMC miss the aim at every rate tried: they leave the arm at these rates, and
-saturated its motors for most of the run, 17-130 mm off, at the slower ones.
+saturated its motors for most of the run, 17-130 mm off, at the slower ones (SCNNSMC takes the
+Panda's own tuned gains there, nnsmc_options.ARM_PRESETS).
 
 kappa, the coupling factor, is the median over N_POSES poses drawn uniformly in the position limits
 (seeded) of the largest eigenvalue of M(q)^-1 Mhat(q), Mhat the law's input matrix at q: 1 for the

@@ -139,11 +139,15 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 
 
 # "tuned" on a built-in arm without presets: the default-gain rule's values but these, where the rule's
-# do not complete the `paper` scenario (docs/CONTROLLERS.md: on the Pelican the rule's learning rate
+# do not complete the `paper` scenario (docs/CONTROLLERS.md). On the Pelican the rule's learning rate
 # diverges SCNNSMC at the first payload step for seeds 0-3; 0.03 times it, the largest of 1, 0.3, 0.1,
-# 0.03 that completed seeds 0-3, is written to the last digit).
+# 0.03 that completed seeds 0-3, is written to the last digit. On the Panda the rule's SCNNSMC leaves the
+# arm at 0.63 s; `nnsmc tune --robot panda --controllers scnnsmc` (defaults: seeds 0-2, 30 draws, 2
+# descents of 80) found these d and eta, as it prints them, which complete seeds 3-22 it did not see.
 ARM_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "pelican": {"scnnsmc": {"eta": (3.5800695378837714e-09, 1.0160275841529747e-07)}},
+    "panda": {"scnnsmc": {"d": (5578.0, 1.604e4, 1372.0, 4585.0, 867.5, 274.8, 42.49),
+                          "eta": (6.451e-06, 9.553e-06, 1.538e-06, 8.966e-07, 1.018e-06, 5.089e-07, 1.018e-06)}},
 }
 
 
