@@ -3,16 +3,25 @@
 Numba keys a cached function on its own file only, so a kernel that inlines a kernel from another
 file could load stale machine code after that other file changed. The cache therefore lives in a
 folder named by a hash of all of this package's sources: any change of the code starts a new cache.
+
+Numba adds an entry to a function's cache by reading its index, picking the first free number for the
+machine code's file, and writing both back: two processes adding different signatures of one function
+at once (a sweep's workers on an empty cache, running different controllers through the one compiled
+loop) can pick the same number, and the index of one can then name the machine code of the other. Each
+entry is therefore added under a lock (`_one_writer_at_a_time`), held across processes.
 """
 
 from __future__ import annotations
 
+import fcntl
+import functools
 import hashlib
 import os
 from pathlib import Path
 
 import llvmlite.binding
 import numba
+from numba.core import caching
 
 _PACKAGE = Path(__file__).resolve().parent
 
@@ -32,6 +41,22 @@ def _cache_dir() -> Path:
 
 CACHE_DIR = _cache_dir()
 numba.config.CACHE_DIR = str(CACHE_DIR)
+SAVE_LOCK = CACHE_DIR / "save.lock"
+
+
+def _one_writer_at_a_time(save):
+    """Numba's IndexDataCacheFile.save (read the index, number the new entry, write both) under an
+    exclusive lock on SAVE_LOCK, so no two processes number entries of one function at once."""
+    @functools.wraps(save)
+    def locked(self, key, data):
+        SAVE_LOCK.parent.mkdir(parents=True, exist_ok=True)
+        with SAVE_LOCK.open("a") as handle:
+            fcntl.flock(handle, fcntl.LOCK_EX)       # released when the file closes
+            save(self, key, data)
+    return locked
+
+
+caching.IndexDataCacheFile.save = _one_writer_at_a_time(caching.IndexDataCacheFile.save)
 # The kernels loop over the joints with a trip count fixed by the joint tuples' length (model/vecn.py):
 # unrolled, the tuples live in registers; LLVM's default threshold (150) leaves the larger loop
 # bodies rolled, and each tuple_setitem then copies the whole tuple through memory (measured: a 7-
