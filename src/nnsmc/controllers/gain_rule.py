@@ -32,18 +32,19 @@ so that, with the network's estimate exact, the law is a PD of stiffness M_jj w^
 3-joint preset per radian of error at rest: the output signals of joint j, eta_j (kp_j, kv_j)
 (d_j sigma_j + sigma_dot_j), have for a unit error at rest the norm eta_j |(kp_j, kv_j)| d_j kp_j, and
 L is its mean over the preset's joints. At the full magnitude the networks diverge on the test arms
-of 2 and 7 joints (the rule's surface, w / 2 = 12..25 1/s, is far steeper than the presets'
-1.7..9 1/s). ETA_FRACTION, KAPPA_POWER and RATE_PER_INERTIA were chosen per law on generated arms of
-the tuning seeds, mismatched (examples/gain_rule_search.py; docs/TUNING.md, "The default-gain rule"):
-the candidate with the largest share at the law's target (within 0.1 mm for the full laws, 1 mm for
-the simplified ones) among those that complete 95 % and keep the aim on every built-in arm that
-reached it. CNNSMC keeps 0.1 and kappa^2; DNNSMC, whose best learning rate on those arms fell only
-about as 1/kappa, takes 0.15 and kappa^0.5; both simplified laws learn M_jj / mu times faster on
-their heavier joints, whose outputs must be M_jj / mu times larger (the input matrix is mu I), at
-0.03. On the Panda, whose `paper` reference passes kappa = 13-32 (joints 1 and 3 aligned near
-q2 = 0), DNNSMC and SCNNSMC miss the aim at every rate tried: they leave the arm at these rates, and
-saturated its motors for most of the run, 17-130 mm off, at the slower ones (SCNNSMC takes the
-Panda's own tuned gains there, nnsmc_options.ARM_PRESETS).
+of 2 and 7 joints (the rule's surface, w / 2 = 12..25 1/s, is far steeper than the presets' 1.7..9
+1/s). ETA_FRACTION, KAPPA_POWER and RATE_PER_INERTIA were chosen per law on generated arms of the
+tuning seeds, mismatched (examples/gain_rule_search.py; docs/TUNING.md, "The default-gain rule"):
+the candidate with the largest share at the law's target (within 0.1 mm for the full laws, a run
+counting only if it completed; within 1 mm for the simplified ones, among the candidates that
+complete 95 %) that keeps the aim on every built-in arm that reached it. CNNSMC keeps 0.1 and
+kappa^2; DNNSMC, whose best learning rate on those arms fell only about as 1/kappa, takes 0.15 and
+kappa^0.5; both simplified laws learn M_jj / mu times faster on their heavier joints, whose outputs
+must be M_jj / mu times larger (the input matrix is mu I), at 0.03. On the Panda, whose `paper`
+reference passes kappa = 13-32 (joints 1 and 3 aligned near q2 = 0), DNNSMC and SCNNSMC miss the aim
+at every rate tried: they leave the arm at these rates, and saturated its motors for most of the
+run, 17-130 mm off, at the slower ones (SCNNSMC takes the Panda's own tuned gains there,
+nnsmc_options.ARM_PRESETS).
 
 kappa, the coupling factor, is the median over N_POSES poses drawn uniformly in the position limits
 (seeded) of the largest eigenvalue of M(q)^-1 Mhat(q), Mhat the law's input matrix at q: 1 for the
