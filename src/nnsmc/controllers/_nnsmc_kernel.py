@@ -39,7 +39,7 @@ import numpy as np
 
 from .._jit import inline_kernel, kernel
 from ..model import vecn as vn
-from ..model.dynamics_kernels import arm_model, link_frames, mass_frames
+from ..model.dynamics_kernels import arm_model, link_frames, mass_frames, solve_spd
 from ..model.robot import unpacked
 from ._screen import finite, hold, keep
 
@@ -243,32 +243,18 @@ def nnsmc_step(mem, q, qd, q_ref, qd_ref, qdd_ref, tau):
 
 
 @kernel
-def tell_applied(mem, tau_applied) -> None:
-    """APPLIED (module docstring) = Mhat^-1 (tau_applied - the held torque, the last command), by
-    Cholesky (Mhat is symmetric positive definite); for Controller.set_applied_torque. The one kernel
-    here that allocates (its factor, n x n): it runs only in periods whose command a limit changed."""
+def tell_applied(mem, like, tau_applied) -> None:
+    """APPLIED (module docstring) = Mhat^-1 (tau_applied - the held torque, the last command), by the
+    dynamics' Cholesky solve (solve_spd: Mhat is symmetric positive definite); for
+    Controller.set_applied_torque. `like`, a joint tuple, gives n."""
     par = mem[:N_PAR]
-    n_blocks, m = int(par[P_BLOCKS]), int(par[P_PER_BLOCK])
-    n = n_blocks * m
-    _, _, _, _, p_mhat, _, _, _, held_at, _, applied_at, _, _ = mem_layout(n_blocks, int(par[P_HIDDEN]), m)
-    factor = np.zeros((n, n))
-    x = mem[applied_at:applied_at + n]
-    for r in range(n):
-        for c in range(r + 1):
-            acc = mem[p_mhat + n * r + c]
-            for i in range(c):
-                acc -= factor[r, i] * factor[c, i]
-            factor[r, c] = np.sqrt(acc) if r == c else acc / factor[c, c]
-    for r in range(n):                    # L y = tau_applied - held
-        acc = tau_applied[r] - mem[held_at + r]
-        for i in range(r):
-            acc -= factor[r, i] * x[i]
-        x[r] = acc / factor[r, r]
-    for r in range(n - 1, -1, -1):        # L^T x = y
-        acc = x[r]
-        for i in range(r + 1, n):
-            acc -= factor[i, r] * x[i]
-        x[r] = acc / factor[r, r]
+    n = len(like)
+    _, _, _, _, p_mhat, _, _, _, held_at, _, applied_at, _, _ = \
+        mem_layout(int(par[P_BLOCKS]), int(par[P_HIDDEN]), int(par[P_PER_BLOCK]))
+    shortfall = vn.sub(vn.of(like, tau_applied), vn.of(like, mem[held_at:held_at + n]))
+    x = solve_spd(vn.of(vn.squared(like), mem[p_mhat:p_mhat + n * n]), shortfall)
+    for j in range(n):
+        mem[applied_at + j] = x[j]
 
 
 @kernel

@@ -208,7 +208,7 @@ class NNSMCController(Controller):
         from the one it asked for (without this a torque-rate limit or saturation that holds the
         torque back reads as a disturbance to compensate, and the law winds up). A warm start
         (load_state) begins with none."""
-        k.tell_applied(self.mem, np.ascontiguousarray(tau_Nm, dtype=np.float64))
+        k.tell_applied(self.mem, self._like, np.ascontiguousarray(tau_Nm, dtype=np.float64))
 
     def _step(self, q, qd, q_ref, qd_ref, qdd_ref) -> np.ndarray:
         tau = np.empty(self._shape)

@@ -7,7 +7,7 @@ part of link n (robot.py). Inside a kernel the joint-space values are tuples of 
 compiled once per n, loops unrolled, no allocation) and each link's 3-vectors and 3x3 matrices are
 tuples too (vec3); the constant model is the RobotArrays. Kernels (compiled by kernel or
 inline_kernel) are plain functions; those the controllers' and sim's kernels call have public names
-(arm_model, link_frames, mass_frames, inverse_dynamics_kernel, accelerations, rnea,
+(arm_model, link_frames, mass_frames, solve_spd, inverse_dynamics_kernel, accelerations, rnea,
 forward_dynamics_kernel), the rest a leading underscore (dynamics.py calls them). dynamics.py gives
 them their checked face on a Robot.
 """
@@ -169,7 +169,7 @@ def _friction_tuple(a: ArmModel, qd):
 
 
 @inline_kernel
-def _solve_spd(m, b):
+def solve_spd(m, b):
     """x (tuple) with m x = b for a symmetric positive definite m (flat, row-major), by Cholesky
     factorisation m = L L^T (L in the lower triangle of a flat tuple)."""
     n = len(b)
@@ -213,7 +213,7 @@ def accelerations(a: ArmModel, q, qd, tau):
     frames = link_frames(a, q)
     bias = _rnea_frames(a, frames, qd, vn.zeros_like(qd), a.gravity)
     rhs = vn.sub(vn.sub(tau, bias), _friction_tuple(a, qd))
-    return _solve_spd(mass_frames(a, frames, q), rhs)
+    return solve_spd(mass_frames(a, frames, q), rhs)
 
 
 @kernel
