@@ -38,7 +38,7 @@ import numpy as np
 
 import nnsmc
 from nnsmc._jit import _cache_dir
-from nnsmc.studies.bench import _wall
+from nnsmc.studies.anchors.timing import wall
 
 PACKAGE = "nnsmc_before"
 SERIES = ("q_meas", "qd_meas", "q_ref", "qd_ref", "qdd_ref")
@@ -87,7 +87,7 @@ def _alternated(sides: dict, times: int, measure) -> tuple[np.ndarray, np.ndarra
 
 def paired_runs(before, now, rounds: int) -> dict:
     """`rounds` alternations of the two whole runs (zero-argument callables, each run once already)."""
-    b, n = _alternated({"before": before, "now": now}, rounds, lambda run, _: _wall(run))
+    b, n = _alternated({"before": before, "now": now}, rounds, lambda run, _: wall(run))
     return {"before_wall_s": float(np.median(b)), "now_wall_s": float(np.median(n)),
             "speedup_median": float(np.median(b / n)), "speedup_min": float(np.min(b / n)),
             "speedup_max": float(np.max(b / n))}

@@ -43,6 +43,7 @@ from ..model.robots import default_robot
 from ..sim.plant import AnalyticPlant
 from ..sim.scenarios import scenario
 from ..sim.simulation import simulate
+from .anchors.timing import wall
 
 ANCHOR_ROUNDS = 3       # the anchors' rounds: fewer than benchmarks/anchors.py's 7, for a short bench
 
@@ -94,14 +95,8 @@ def step_anatomy(ctrl, inputs: tuple[np.ndarray, ...], repeats: int) -> dict[str
     args = (kind, mem, par, nominal, (0.0,) * n, *(x[len(x) // 2].copy() for x in inputs), np.empty(n))
     block = max(1, repeats // 20)
     _repeated_step(*args, 1)
-    compute = np.median([_wall(lambda: _repeated_step(*args, block)) for _ in range(20)]) / block * 1e6
+    compute = np.median([wall(lambda: _repeated_step(*args, block)) for _ in range(20)]) / block * 1e6
     return {"call_from_python_us": call, "compute_us": float(compute)}
-
-
-def _wall(run) -> float:
-    t0 = time.perf_counter()
-    run()
-    return time.perf_counter() - t0
 
 
 def record_memory(duration_s: float = 600.0) -> dict[str, float]:
@@ -145,9 +140,9 @@ def gym_env_speed(steps: int = 20000, warmup_steps: int = 200) -> dict[str, floa
     env.reset(seed=0)
     t0, cpu0 = time.perf_counter(), time.process_time()
     episodes = _drive(env, actions)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
-    return {"steps": steps, "episodes": episodes, "step_us": wall / steps * 1e6, "cpu_step_us": cpu / steps * 1e6,
-            "real_time_factor": steps * env.scenario.sample_time_s / wall}
+    wall_s, cpu_s = time.perf_counter() - t0, time.process_time() - cpu0
+    return {"steps": steps, "episodes": episodes, "step_us": wall_s / steps * 1e6, "cpu_step_us": cpu_s / steps * 1e6,
+            "real_time_factor": steps * env.scenario.sample_time_s / wall_s}
 
 
 def startup_times() -> dict[str, float]:
@@ -220,18 +215,18 @@ def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper", contro
         begin(name)
         ctrl = make_controller(name, robot)
         result = simulate(robot, ctrl, scen)   # warm-up (compilation or cache load) and the recorded inputs
-        walls = [_wall(lambda: simulate(robot, ctrl, scen)) for _ in range(runs)]
+        walls = [wall(lambda: simulate(robot, ctrl, scen)) for _ in range(runs)]
         inputs = (result.q_meas, result.qd_meas, result.q_ref, result.qd_ref, result.qdd_ref)
         ctrl.reset()
-        wall = float(np.median(walls))
+        wall_s = float(np.median(walls))
         simulated_s = _simulated_s(result, scen)
         entry: dict[str, Any] = {
             "step": percentiles_us(time_steps(ctrl.step, inputs, repeats)),
             "engine": result.meta["engine"],
             "status": result.meta["status"],
             "simulated_s": simulated_s,
-            "scenario_wall_s": wall,
-            "real_time_factor": simulated_s / wall,
+            "scenario_wall_s": wall_s,
+            "real_time_factor": simulated_s / wall_s,
         }
         reference = getattr(ctrl, "reference_step", None)
         if reference is not None:
@@ -245,11 +240,11 @@ def run_benchmarks(*, repeats: int = 20000, scenario_name: str = "paper", contro
             mj_plant = MuJoCoPlant(robot.with_payload(scen.initial_payload), sample_time_s=scen.sample_time_s)
             mj_result = simulate(robot, ctrl, scen, plant=mj_plant)   # warm-up
             entry["mujoco_engine"] = mj_result.meta["engine"]
-            entry["mujoco_wall_s"] = float(np.median([_wall(lambda: simulate(robot, ctrl, scen, plant=mj_plant))
+            entry["mujoco_wall_s"] = float(np.median([wall(lambda: simulate(robot, ctrl, scen, plant=mj_plant))
                                                       for _ in range(runs)]))
             entry["mujoco_real_time_factor"] = _simulated_s(mj_result, scen) / entry["mujoco_wall_s"]
-            entry["mujoco_to_analytic"] = entry["mujoco_wall_s"] / wall
-            entry["mujoco_python_wall_s"] = _wall(lambda: simulate(robot, ctrl, scen, plant=mj_plant, engine="python"))
+            entry["mujoco_to_analytic"] = entry["mujoco_wall_s"] / wall_s
+            entry["mujoco_python_wall_s"] = wall(lambda: simulate(robot, ctrl, scen, plant=mj_plant, engine="python"))
             entry["mujoco_engine_speedup"] = entry["mujoco_python_wall_s"] / entry["mujoco_wall_s"]
         report["controllers"][name] = entry
     if memory:

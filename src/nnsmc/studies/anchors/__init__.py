@@ -8,6 +8,7 @@ alternating, on the same arm (docs/PERFORMANCE.md, "Against the anchors"), by se
 - `environments`: the Gymnasium environment's step against Gymnasium's own MuJoCo environments (the
   `bench` extra);
 - `report`: the sections run in order, their tables, and the ratios worse than a baseline's.
+- `timing`: the alternated measure every section (and nnsmc bench, benchmarks/against.py) takes.
 
 `nnsmc bench --anchors` and benchmarks/anchors.py run them.
 """

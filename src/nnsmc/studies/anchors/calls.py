@@ -13,7 +13,6 @@ largest difference of the two sides' results is given beside each call (the same
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from types import ModuleType
 
@@ -24,27 +23,23 @@ import nnsmc  # the calls as a user makes them: nnsmc.mass_matrix, 1-2 % slower 
 
 from ...model.mjcf import to_mjcf
 from ...model.robot import Robot
+from .timing import alternated, wall
 
 CALLS = 2000
 
 
-def _median_block(fn, rounds_times: list[float]) -> None:
-    started = time.perf_counter()
+def _calls(fn) -> None:
     for _ in range(CALLS):
         fn()
-    rounds_times.append((time.perf_counter() - started) / CALLS)
 
 
 def paired(sides: dict, rounds: int) -> dict[str, float]:
-    """Median time of a call of each of `sides` (name: callable), s, the calls alternated `rounds`
-    times (after one warm-up each)."""
-    times: dict[str, list[float]] = {name: [] for name in sides}
+    """Median time of a call of each of `sides` (name: callable), s, in blocks of CALLS calls alternated
+    `rounds` times (after one warm-up each)."""
     for fn in sides.values():
         fn()
-    for _ in range(rounds):
-        for name, fn in sides.items():
-            _median_block(fn, times[name])
-    return {name: float(np.median(t)) for name, t in times.items()}
+    return {name: t / CALLS for name, t in
+            alternated({name: lambda fn=fn: wall(lambda: _calls(fn)) for name, fn in sides.items()}, rounds).items()}
 
 
 def pinocchio_of(robot: Robot, folder: Path):

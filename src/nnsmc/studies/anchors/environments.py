@@ -11,10 +11,9 @@ cover different times.
 
 from __future__ import annotations
 
-import time
-
 import gymnasium as gym
-import numpy as np
+
+from .timing import alternated, wall
 
 ENVS = {"nnsmc": ("nnsmc/ArmPayload-v0", {}), "reacher": ("Reacher-v5", {}), "pusher": ("Pusher-v5", {})}
 
@@ -32,13 +31,14 @@ class Stepper:
 
     def block(self) -> float:
         """Wall time of one step, s, over the actions (resets included, which are rare)."""
+        return wall(self._steps) / len(self.actions)
+
+    def _steps(self) -> None:
         env = self.env
-        started = time.perf_counter()
         for action in self.actions:
             _, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 env.reset()
-        return (time.perf_counter() - started) / len(self.actions)
 
 
 def compare(steps: int, rounds: int) -> dict:
@@ -47,11 +47,7 @@ def compare(steps: int, rounds: int) -> dict:
     steppers = {name: Stepper(env_id, kwargs, steps) for name, (env_id, kwargs) in ENVS.items()}
     for s in steppers.values():
         s.block()                                    # warm-up: kernels, caches
-    times: dict[str, list[float]] = {name: [] for name in steppers}
-    for _ in range(rounds):
-        for name, s in steppers.items():
-            times[name].append(s.block())
-    step_us = {name: 1e6 * float(np.median(t)) for name, t in times.items()}
+    step_us = {name: 1e6 * t for name, t in alternated({name: s.block for name, s in steppers.items()}, rounds).items()}
     rows = [{"env": ENVS[name][0], "step_us": us, "dt_s": steppers[name].dt_s,
              "realtime_factor": steppers[name].dt_s / (1e-6 * us), "step_over_nnsmc": us / step_us["nnsmc"]}
             for name, us in step_us.items()]

@@ -13,7 +13,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import mujoco
@@ -29,6 +28,7 @@ from ...sim.plant import AnalyticPlant
 from ...sim.sample_loop import prepare
 from ...sim.scenarios import scenario
 from ...sim.simulation import simulate
+from .timing import alternated, wall
 
 FINE_SUBSTEPS = 40      # RK4 steps of the fine reference a 2 ms sample: 50 µs, 20x the plant's 1 ms
 
@@ -70,14 +70,9 @@ def closed_loop(robot: Robot, folder: Path, rounds: int) -> dict:
     def rollout():
         mujoco.rollout.rollout(model, data, state, torques)
 
-    walls: dict[str, list[float]] = {"nnsmc": [], "mujoco_loop": [], "rollout": []}
-    for _ in range(rounds):
-        for name, run in (("nnsmc", lambda: simulate(robot, make(), paper)),
-                          ("mujoco_loop", mujoco_loop), ("rollout", rollout)):
-            started = time.perf_counter()
-            run()
-            walls[name].append(time.perf_counter() - started)
-    factor = {name: simulated_s / float(np.median(w)) for name, w in walls.items()}
+    runs = {"nnsmc": lambda: simulate(robot, make(), paper), "mujoco_loop": mujoco_loop, "rollout": rollout}
+    walls = alternated({name: lambda run=run: wall(run) for name, run in runs.items()}, rounds)
+    factor = {name: simulated_s / w for name, w in walls.items()}
     return {"arm": robot.name, "simulated_s": simulated_s, "realtime_factor": factor,
             "nnsmc_over_mujoco_loop": factor["nnsmc"] / factor["mujoco_loop"],
             "nnsmc_over_rollout": factor["nnsmc"] / factor["rollout"]}

@@ -11,8 +11,6 @@ u = -Mhat Kv^-1 [Kp (N_p - qd_ref) + Kv (N_v - qdd_ref) + D sigma] (Eq. 19 / 29)
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import torch
 
@@ -20,6 +18,7 @@ from ...controllers import make_controller
 from ...model.robot import Robot
 from ...sampling import lowpass_gain
 from ...sim.scenarios import scenario
+from .timing import alternated, wall
 
 torch.set_num_threads(1)       # one step of a few hundred flops: threads only add overhead
 
@@ -105,15 +104,19 @@ def compare(robot: Robot, controller: str, steps: int, rounds: int) -> dict:
     theirs = TorchNNSMC(ours)
     ours_tau = np.array([ours.step(*s) for s in samples])
     torch_tau = np.array([theirs.step(*s) for s in samples])
-    times: dict[str, list[float]] = {"nnsmc": [], "torch": []}
-    for _ in range(rounds):
-        for name, make in (("nnsmc", fresh), ("torch", lambda: TorchNNSMC(fresh()))):
-            stepper = make()
-            started = time.perf_counter()
+
+    def per_step(make) -> float:
+        """A pass over the samples by a fresh stepper (made before the clock starts), s a step."""
+        stepper = make()
+
+        def run() -> None:
             for s in samples:
                 stepper.step(*s)
-            times[name].append((time.perf_counter() - started) / steps)
-    us = {name: 1e6 * float(np.median(t)) for name, t in times.items()}
+        return wall(run) / steps
+
+    us = {name: 1e6 * t for name, t in alternated({"nnsmc": lambda: per_step(fresh),
+                                                   "torch": lambda: per_step(lambda: TorchNNSMC(fresh()))},
+                                                  rounds).items()}
     scale = float(np.max(np.abs(ours_tau)))
     return {"arm": robot.name, "controller": controller, "steps": steps, "nnsmc_us": us["nnsmc"],
             "torch_us": us["torch"], "torch_over_nnsmc": us["torch"] / us["nnsmc"],
